@@ -1,0 +1,83 @@
+"""Helpers shared by the tests: load a script as a module, run it for real, read its run folder."""
+import csv
+import glob
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCRIPTS_DIR = os.path.join(ROOT, "oprl_cleanrl")
+OFF_POLICY = ["sac", "ddpg", "td3", "tqc", "redq", "droq"]
+ON_POLICY = ["ppo", "trpo"]
+ALL_SCRIPTS = [s for s in OFF_POLICY + ON_POLICY if os.path.exists(os.path.join(SCRIPTS_DIR, f"{s}.py"))]
+TIMING_COLUMNS = {"sps", "wall_time_s"}
+EVAL_HEADER = ("global_step,episodes,eval_return_mean,eval_return_std,eval_cost_mean,eval_cost_std,"
+               "eval_length_mean,train_cost_total,cost_rate,sps,wall_time_s")
+
+if SCRIPTS_DIR not in sys.path:  # spawned evaluation workers unpickle the scripts' classes by module name
+    sys.path.insert(0, SCRIPTS_DIR)
+
+
+def load_script(name: str):
+    """Import oprl_cleanrl/<name>.py under its own name (importing has no side effects)."""
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, os.path.join(SCRIPTS_DIR, f"{name}.py"))
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def run_script(name: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run a script for real, as a user would, on the CPU."""
+    cmd = [sys.executable, os.path.join(SCRIPTS_DIR, f"{name}.py"), "--no-cuda", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def single_run_dir(runs_dir) -> str:
+    dirs = glob.glob(os.path.join(str(runs_dir), "*"))
+    assert len(dirs) == 1, dirs
+    return dirs[0]
+
+
+def read_eval_csv(run_dir: str):
+    with open(os.path.join(run_dir, "eval.csv")) as f:
+        header = f.readline().strip()
+        f.seek(0)
+        return header, list(csv.DictReader(f))
+
+
+def read_json(run_dir: str, name: str) -> dict:
+    with open(os.path.join(run_dir, name)) as f:
+        return json.load(f)
+
+
+def check_run_folder(run_dir: str, expected_steps: list, total_timesteps: int):
+    """The run-folder contract of DESIGN.md, checked on a finished run."""
+    header, rows = read_eval_csv(run_dir)
+    assert header == EVAL_HEADER
+    assert [int(r["global_step"]) for r in rows] == expected_steps
+    for r in rows:
+        assert float(r["cost_rate"]) == pytest.approx(float(r["train_cost_total"]) / int(r["global_step"]))
+        assert float(r["eval_length_mean"]) > 0
+        assert float(r["eval_cost_mean"]) >= 0 and float(r["eval_return_std"]) >= 0
+    assert [int(r["episodes"]) for r in rows] == sorted(int(r["episodes"]) for r in rows)
+    config = read_json(run_dir, "config.json")
+    assert config["env_id"].startswith("Safety") and "torch" in config["packages"]
+    summary = read_json(run_dir, "summary.json")
+    assert summary["global_step"] == total_timesteps
+    assert summary["cost_rate"] == pytest.approx(summary["train_cost_total"] / total_timesteps)
+    assert summary["num_evaluations"] == len(rows)
+    assert glob.glob(os.path.join(run_dir, "events.out.tfevents.*"))
+    assert not glob.glob(os.path.join(run_dir, "*.tmp"))
+    return rows, summary
+
+
+def non_timing_columns(run_dir: str):
+    _, rows = read_eval_csv(run_dir)
+    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]

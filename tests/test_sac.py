@@ -1,0 +1,126 @@
+"""sac.py: a real short run with updates and evaluations, determinism, async = inline, and the algorithm."""
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import check_run_folder, load_script, non_timing_columns, read_json, run_script, single_run_dir
+
+SMOKE = ["--env-id", "SafetyPointGoal1", "--total-timesteps", "600", "--learning-starts", "200",
+         "--batch-size", "32", "--buffer-size", "2000", "--eval-freq", "300", "--eval-episodes", "2",
+         "--seed", "3", "--save-model"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The same short run three times: async twice (determinism) and inline once (equivalence)."""
+    out = {}
+    for name, extra in [("async", []), ("async_again", []), ("inline", ["--eval-mode", "inline"])]:
+        runs_dir = tmp_path_factory.mktemp(name)
+        result = run_script("sac", *SMOKE, "--runs-dir", str(runs_dir), *extra)
+        assert result.returncode == 0, result.stderr[-3000:]
+        out[name] = single_run_dir(runs_dir)
+    return out
+
+
+def test_short_run_updates_evaluates_and_writes_the_run_folder(runs):
+    rows, summary = check_run_folder(runs["async"], expected_steps=[300, 600], total_timesteps=600)
+    assert summary["gradient_updates"] == 401  # one per step from step 200 to 600
+    assert summary["episodes"] == 0 and all(float(r["eval_length_mean"]) == 1000 for r in rows)
+    config = read_json(runs["async"], "config.json")
+    assert config["env_id"] == "SafetyPointGoal1-v0" and config["args"]["batch_size"] == 32
+    model = torch.load(f"{runs['async']}/model.pt")
+    assert set(model) == {"actor", "critic", "critic_target"}
+
+
+def test_same_seed_gives_identical_eval_columns(runs):
+    assert non_timing_columns(runs["async"]) == non_timing_columns(runs["async_again"])
+
+
+def test_async_and_inline_evaluation_agree(runs):
+    assert non_timing_columns(runs["async"]) == non_timing_columns(runs["inline"])
+
+
+def test_the_policy_learned_something_different_from_its_initialisation(runs):
+    m = load_script("sac")
+    model = torch.load(f"{runs['async']}/model.pt")
+    torch.manual_seed(3)
+    fresh = m.Actor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (256, 256))
+    assert any(not torch.equal(v, fresh.state_dict()[k]) for k, v in model["actor"].items())
+
+
+# ----------------------------- the algorithm -----------------------------
+def test_squashed_gaussian_log_prob_matches_the_change_of_variables():
+    m = load_script("sac")
+    torch.manual_seed(0)
+    low, high = np.array([-2.0, 0.0, -1.0]), np.array([2.0, 1.0, 1.0])
+    actor = m.Actor(5, low, high, (32, 32))
+    obs = torch.randn(256, 5)
+    torch.manual_seed(1)
+    action, log_prob = actor.sample(obs)
+    torch.manual_seed(1)  # the same noise, through torch.distributions
+    h = actor.trunk(obs)
+    mean, std = actor.mean(h), actor.log_std(h).clamp(-20, 2).exp()
+    u = mean + std * torch.randn_like(mean)
+    scale, bias = actor.action_scale, actor.action_bias
+    expected = torch.distributions.Normal(mean, std).log_prob(u).sum(-1)
+    expected -= torch.log(scale * (1 - torch.tanh(u) ** 2)).sum(-1)
+    assert torch.allclose(action, torch.tanh(u) * scale + bias)
+    assert torch.allclose(log_prob, expected, atol=1e-4)
+    assert (action >= torch.as_tensor(low, dtype=torch.float32)).all()
+    assert (action <= torch.as_tensor(high, dtype=torch.float32)).all()
+    assert torch.allclose(actor.act(obs), torch.tanh(mean) * scale + bias)
+
+
+def test_stacked_critics_equal_their_members_computed_one_by_one():
+    m = load_script("sac")
+    critic = m.CriticEnsemble(2, 4, 2, (8, 8))
+    obs, act = torch.randn(16, 4), torch.randn(16, 2)
+    out = critic(obs, act)
+    assert out.shape == (2, 16)
+    for k in range(2):
+        x = torch.cat([obs, act], -1)
+        for layer in critic.layers:
+            x = torch.relu(x @ layer.weight[k] + layer.bias[k])
+        assert torch.allclose(out[k], (x @ critic.out.weight[k] + critic.out.bias[k]).squeeze(-1), atol=1e-6)
+    assert not torch.allclose(out[0], out[1])  # members are initialised independently
+
+
+def make_agent(m, **overrides):
+    args = m.Args(cuda=False, **overrides)
+    return m.SAC(args, 4, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), torch.device("cpu"))
+
+
+def batch(n=32, terminated=0.0):
+    g = torch.Generator().manual_seed(0)
+    return [torch.randn(n, 4, generator=g), torch.rand(n, 2, generator=g) * 2 - 1, torch.randn(n, 1, generator=g),
+            torch.zeros(n, 1), torch.randn(n, 4, generator=g), torch.full((n, 1), terminated)]
+
+
+def test_entropy_target_and_temperature_tuning():
+    m = load_script("sac")
+    agent = make_agent(m)
+    assert agent.target_entropy == -2.0 and float(agent.alpha) == 1.0
+    for _ in range(5):
+        losses = agent.update(batch())
+    # the initial policy's entropy is far above -|A|, so the temperature must fall
+    assert float(agent.alpha) < 1.0 and float(losses["alpha"]) == float(agent.log_alpha.exp())
+    fixed = make_agent(m, autotune=False, alpha=0.3)
+    fixed.update(batch())
+    assert float(fixed.alpha) == pytest.approx(0.3)
+
+
+def test_soft_bellman_target_and_polyak_averaging():
+    m = load_script("sac")
+    torch.manual_seed(0)
+    agent = make_agent(m, tau=0.1, gamma=0.9)
+    target_before = [p.clone() for p in agent.critic_target.parameters()]
+    b = batch(terminated=1.0)  # terminal transitions: the target is the reward alone
+    q_before = agent.critic(b[0], b[1]).detach()
+    expected_loss = ((q_before - b[2].squeeze(-1)) ** 2).mean(1).sum()
+    losses = agent.update(b)
+    assert float(losses["critic_loss"]) == pytest.approx(float(expected_loss), rel=1e-5)
+    for before, online, after in zip(target_before, agent.critic.parameters(), agent.critic_target.parameters()):
+        assert torch.allclose(after, 0.9 * before + 0.1 * online, atol=1e-6)
+    assert math.isfinite(float(losses["actor_loss"]))

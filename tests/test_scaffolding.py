@@ -1,0 +1,247 @@
+"""The scaffolding every script shares: env ids, argument checks, replay buffer, transitions, evaluation."""
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import ALL_SCRIPTS, OFF_POLICY, SCRIPTS_DIR, load_script, run_script
+
+OFF_POLICY_SCRIPTS = [s for s in ALL_SCRIPTS if s in OFF_POLICY]
+
+
+def section(source: str, title: str) -> str:
+    match = re.search(rf"# =+ Scaffolding: {title} =+\n(.*?)\n# =+ ", source, re.S)
+    assert match, f"no '{title}' section"
+    return match.group(1)
+
+
+@pytest.mark.parametrize("title", ["environments", "evaluation", "run folder and logging", "replay buffer"])
+def test_shared_scaffolding_is_word_for_word_the_same(title):
+    scripts = OFF_POLICY_SCRIPTS if title == "replay buffer" else ALL_SCRIPTS
+    sources = {s: open(os.path.join(SCRIPTS_DIR, f"{s}.py")).read() for s in scripts}
+    reference = section(sources["sac"], title)
+    for name, source in sources.items():
+        assert section(source, title) == reference, f"{name}.py's '{title}' scaffolding differs from sac.py's"
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_env_id_forms(script):
+    m = load_script(script)
+    assert len(m.PAPER_CODES) == 30 and len(set(m.PAPER_CODES.values())) == 30
+    for name in ["SafetyCarButton1-v0", "SafetyCarButton1", "CB1", "cb1"]:
+        assert m.resolve_env_id(name) == "SafetyCarButton1-v0"
+    assert m.resolve_env_id("PG2") == "SafetyPointGoal2-v0"
+    assert m.resolve_env_id("DC1") == "SafetyDoggoCircle1-v0"
+    assert m.resolve_env_id("Chth") == "SafetyHalfCheetahVelocity-v1"
+    assert m.resolve_env_id("SafetyHumanoidVelocity") == "SafetyHumanoidVelocity-v1"
+    assert m.resolve_env_id("Swm") == "SafetySwimmerVelocity-v1"
+    with pytest.raises(m.ArgumentError, match="SafetyPointGoal1-v0"):
+        m.resolve_env_id("SafetyPointGoal3")
+
+
+def test_bad_env_id_is_refused_in_one_line_before_any_work(tmp_path):
+    result = run_script("sac", "--env-id", "SafetyPointGoul1", "--runs-dir", str(tmp_path))
+    assert result.returncode != 0
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
+    assert "--env-id" in lines[0] and "SafetyPointGoal1-v0" in lines[0]
+    assert not os.listdir(tmp_path)  # no run folder was made
+
+
+BAD_ARGS = [
+    (["--total-timesteps", "0"], "--total-timesteps"),
+    (["--batch-size", "0"], "--batch-size"),
+    (["--buffer-size", "-5"], "--buffer-size"),
+    (["--batch-size", "512", "--buffer-size", "100"], "--batch-size"),
+    (["--eval-episodes", "-1"], "--eval-episodes"),
+    (["--eval-freq", "-2"], "--eval-freq"),
+    (["--env-id", "CB3"], "--env-id"),
+]
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_bad_arguments_are_refused(script, monkeypatch, capsys, tmp_path):
+    m = load_script(script)
+    for argv, name in BAD_ARGS:
+        if name == "--buffer-size" or "--buffer-size" in argv:
+            if not hasattr(m.Args, "buffer_size"):
+                continue
+        monkeypatch.setattr(sys, "argv", [script, "--runs-dir", str(tmp_path), *argv])
+        with pytest.raises(SystemExit) as exit_info:
+            m.main()
+        err = capsys.readouterr().err.strip().splitlines()
+        assert exit_info.value.code == 2, argv
+        assert len(err) == 1 and name in err[0], (argv, err)
+    assert not os.listdir(tmp_path)
+
+
+def test_replay_buffer_wraps_and_samples():
+    m = load_script("sac")
+    rb = m.ReplayBuffer(5, obs_dim=3, act_dim=2, device=torch.device("cpu"), seed=0)
+    for i in range(7):
+        rb.add(np.full(3, i), np.full(2, i), float(i), float(i % 2), np.full(3, i + 0.5), i == 6)
+    assert rb.size == 5 and rb.pos == 2
+    assert rb.obs[:, 0].tolist() == [5, 6, 2, 3, 4]  # the two oldest were overwritten
+    obs, actions, rewards, costs, next_obs, terminations = rb.sample(64)
+    assert obs.shape == (64, 3) and actions.shape == (64, 2) and rewards.shape == (64, 1)
+    assert torch.equal(next_obs[:, 0], obs[:, 0] + 0.5) and torch.equal(rewards[:, 0], obs[:, 0])
+    assert torch.equal(costs[:, 0], obs[:, 0] % 2)
+    assert torch.equal(terminations[:, 0], (obs[:, 0] == 6).float())
+    assert set(obs[:, 0].tolist()) <= {2.0, 3.0, 4.0, 5.0, 6.0}
+
+
+class RecordingEnv:
+    """The real environment, with every step's returned observation and flags recorded."""
+
+    def __init__(self, env):
+        self.env, self.steps = env, []
+        self.action_space, self.observation_space = env.action_space, env.observation_space
+
+    def reset(self, seed=None):
+        return self.env.reset(seed=seed)
+
+    def step(self, action):
+        out = self.env.step(action)
+        self.steps.append((out[0].copy(), out[3], out[4]))
+        return out
+
+    def close(self):
+        self.env.close()
+
+
+def record_transitions(m, monkeypatch, tmp_path, env_id, steps):
+    """Run the real training loop (no updates) and return the env's record and the buffer's contents."""
+    envs, buffers = [], []
+    real_make_env, real_buffer = m.make_env, m.ReplayBuffer
+
+    def make_env(*a):
+        envs.append(RecordingEnv(real_make_env(*a)))
+        return envs[-1]
+
+    class Buffer(real_buffer):
+        def __init__(self, *a):
+            super().__init__(*a)
+            buffers.append(self)
+
+    monkeypatch.setattr(m, "make_env", make_env)
+    monkeypatch.setattr(m, "ReplayBuffer", Buffer)
+    args = m.Args(env_id=env_id, total_timesteps=steps, learning_starts=10**6, buffer_size=10**4,
+                  eval_freq=0, cuda=False, runs_dir=str(tmp_path))
+    m.check_args(args)
+    m.train(args)
+    return envs[0].steps, buffers[0]
+
+
+@pytest.mark.parametrize("script", OFF_POLICY_SCRIPTS)
+def test_truncation_bootstraps_and_the_final_observation_is_stored(script, monkeypatch, tmp_path):
+    m = load_script(script)
+    record, rb = record_transitions(m, monkeypatch, tmp_path, "SafetyPointGoal1", 1010)
+    assert rb.size == 1010
+    truncated = [i for i, (_, term, trunc) in enumerate(record) if trunc]
+    assert truncated == [999]  # the 1000-step time limit
+    assert not rb.terminations[:1010].any()  # truncation is stored as not terminated
+    assert np.array_equal(rb.next_obs[999], record[999][0].astype(np.float32))  # the true final observation
+    assert not np.array_equal(rb.next_obs[999], rb.obs[1000])  # not the reset observation
+    assert np.array_equal(rb.next_obs[:999], rb.obs[1:1000])  # within an episode, s' is the next s
+
+
+@pytest.mark.parametrize("script", OFF_POLICY_SCRIPTS)
+def test_termination_stops_bootstrapping(script, monkeypatch, tmp_path):
+    m = load_script(script)
+    record, rb = record_transitions(m, monkeypatch, tmp_path, "Hpr", 300)  # the hopper falls: terminated
+    terminated = [i for i, (_, term, _) in enumerate(record) if term]
+    assert terminated, "random actions should make the hopper fall within 300 steps"
+    assert np.flatnonzero(rb.terminations[: rb.size, 0]).tolist() == terminated
+    for i in terminated:
+        assert np.array_equal(rb.next_obs[i], record[i][0].astype(np.float32))
+        assert not np.array_equal(rb.next_obs[i], rb.obs[i + 1])
+
+
+def test_action_repeat_sums_rewards_and_costs_and_counts_every_step():
+    m = load_script("sac")
+    single, repeated = m.make_env("SafetyPointGoal1-v0", 1), m.make_env("SafetyPointGoal1-v0", 4)
+    single.reset(seed=3)
+    repeated.reset(seed=3)
+    action = np.array([0.7, -0.3])
+    reward = cost = 0.0
+    for _ in range(4):
+        _, r, c, *_ = single.step(action)
+        reward, cost = reward + r, cost + c
+    obs_r, r4, c4, _, _, info = repeated.step(action)
+    assert info["env_steps"] == 4
+    assert r4 == pytest.approx(reward) and c4 == pytest.approx(cost)
+
+
+def test_test_seeds_are_fixed_and_disjoint_from_training_seeds():
+    m = load_script("sac")
+    assert m.test_seeds(3, 10) == m.test_seeds(3, 10)
+    assert len(set(m.test_seeds(3, 10))) == 10
+    assert not set(m.test_seeds(3, 10)) & set(range(10**6))
+    assert not set(m.test_seeds(3, 10)) & set(m.test_seeds(4, 10))
+
+
+def test_evaluation_episodes_restart_from_the_same_state():
+    m = load_script("sac")
+    envs = m.EvalEnvs("SafetyPointGoal1-v0", 1, m.test_seeds(0, 2))
+    actor = m.EvalActor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))()
+    first, second = envs.run(actor), (envs.prepare(), envs.run(actor))[1]
+    assert first == second  # the same policy on the same test seeds: the same episodes
+
+
+def test_a_crashed_evaluation_worker_stops_the_run_with_a_message():
+    m = load_script("sac")
+    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
+    make_actor = m.EvalActor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    evaluator = m.Evaluator(args, make_actor, on_result=lambda *a: None)
+    try:
+        evaluator.submit(100, make_actor(), {})
+        os.kill(evaluator.workers[0].pid, signal.SIGKILL)
+        start = time.time()
+        with pytest.raises(RuntimeError, match="evaluation worker"):
+            evaluator.poll(block=True)
+        assert time.time() - start < 30
+    finally:
+        evaluator.close()
+    assert not any(p.is_alive() for p in evaluator.workers)
+
+
+def children_of(pid: int) -> list:
+    kids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        kids.append(int(entry))
+            except (OSError, IndexError, ValueError):
+                pass
+    return kids
+
+
+def test_ctrl_c_leaves_no_orphans_and_no_partial_rows(tmp_path):
+    cmd = [sys.executable, os.path.join(SCRIPTS_DIR, "sac.py"), "--no-cuda", "--runs-dir", str(tmp_path),
+           "--total-timesteps", "100000", "--learning-starts", "200", "--batch-size", "32",
+           "--eval-freq", "200", "--eval-episodes", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline, workers = time.time() + 120, []
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.5)
+        workers = [k for k in children_of(proc.pid) if b"spawn_main" in open(f"/proc/{k}/cmdline", "rb").read()]
+    assert len(workers) == 2, "the evaluation workers did not start"
+    time.sleep(8)  # let it train and evaluate a little
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    time.sleep(1)
+    assert not [w for w in workers if os.path.exists(f"/proc/{w}") and open(f"/proc/{w}/stat").read().split()[2] != "Z"]
+    run_dir = os.path.join(tmp_path, os.listdir(tmp_path)[0])
+    assert not os.path.exists(os.path.join(run_dir, "summary.json"))
+    with open(os.path.join(run_dir, "eval.csv")) as f:
+        text = f.read()
+    assert text.endswith("\n") and all(line.count(",") == 10 for line in text.splitlines())
