@@ -170,12 +170,12 @@ class ReplayBuffer:
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, device: torch.device, seed: int):
         self.capacity, self.device, self.pos, self.size = capacity, device, 0, 0
-        self.obs = np.zeros((capacity, obs_dim), np.float32)
-        self.next_obs = np.zeros((capacity, obs_dim), np.float32)
-        self.actions = np.zeros((capacity, act_dim), np.float32)
-        self.rewards = np.zeros((capacity, 1), np.float32)
-        self.costs = np.zeros((capacity, 1), np.float32)
-        self.terminations = np.zeros((capacity, 1), np.float32)
+        # One row per transition, so that a minibatch is a single gather; the fields are column views.
+        self.widths = [obs_dim, act_dim, 1, 1, obs_dim, 1]
+        self.data = np.zeros((capacity, sum(self.widths)), np.float32)
+        bounds = np.cumsum([0] + self.widths)
+        self.obs, self.actions, self.rewards, self.costs, self.next_obs, self.terminations = (
+            self.data[:, a:b] for a, b in zip(bounds[:-1], bounds[1:]))
         self.rng = np.random.default_rng(seed)
 
     def add(self, obs, action, reward, cost, next_obs, terminated):
@@ -187,9 +187,9 @@ class ReplayBuffer:
         self.pos, self.size = (i + 1) % self.capacity, min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int):
+        """(obs, actions, rewards, costs, next_obs, terminations), each of shape (batch_size, width)."""
         idx = self.rng.integers(0, self.size, batch_size)
-        arrays = (self.obs, self.actions, self.rewards, self.costs, self.next_obs, self.terminations)
-        return [torch.from_numpy(a[idx]).to(self.device, non_blocking=True) for a in arrays]
+        return torch.from_numpy(self.data[idx]).to(self.device, non_blocking=True).split(self.widths, dim=1)
 
 
 # ===================== Scaffolding: evaluation =====================
@@ -416,7 +416,7 @@ class CriticEnsemble(nn.Module):
     def forward(self, obs, action):  # -> (n, B)
         x = torch.cat([obs, action], -1).expand(self.n, -1, -1)
         for layer in self.layers:
-            x = F.relu(layer(x))
+            x = F.relu(layer(x), inplace=True)
         return self.out(x).squeeze(-1)
 
 
@@ -444,10 +444,11 @@ class Actor(nn.Module):
         """Reparameterised action and its log-probability under the squashed Gaussian."""
         h = self.trunk(obs)
         mean, log_std = self.mean(h), self.log_std(h).clamp(self.LOG_STD_MIN, self.LOG_STD_MAX)
-        u = mean + log_std.exp() * torch.randn_like(mean)
+        eps = torch.randn_like(mean)
+        u = mean + log_std.exp() * eps
         # log N(u) - sum log|d tanh(u)/du| - sum log(scale), with log(1 - tanh(u)^2) in a stable form
-        log_prob = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
-        log_prob -= (2 * (math.log(2) - u - F.softplus(-2 * u))).sum(-1) + self.action_scale.log().sum()
+        log_prob = (-0.5 * eps**2 - log_std - 2 * (math.log(2) - u - F.softplus(-2 * u))).sum(-1)
+        log_prob -= 0.5 * math.log(2 * math.pi) * len(eps[0]) + self.action_scale.log().sum()
         return torch.tanh(u) * self.action_scale + self.action_bias, log_prob
 
     def act(self, obs):
@@ -469,8 +470,14 @@ class SAC:
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=args.policy_lr, fused=True)
         self.alpha = self.log_alpha.exp().detach() if args.autotune else torch.tensor(args.alpha, device=device)
 
-    def update(self, batch):
-        obs, actions, rewards, _costs, next_obs, terminations = batch
+    @torch.no_grad()
+    def explore(self, obs):
+        """Training action: a sample of the stochastic policy."""
+        return self.actor.sample(obs)[0]
+
+    def update(self, rb: ReplayBuffer):
+        """One gradient step of critics, actor and temperature on a fresh minibatch."""
+        obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
         # Soft Bellman target: min of the twin target critics, entropy bonus, no bootstrap past termination.
         with torch.no_grad():
             next_actions, next_log_prob = self.actor.sample(next_obs)
@@ -551,9 +558,7 @@ def train(args: Args) -> str:
             if global_step < args.learning_starts:
                 action = action_rng.uniform(low, high)
             else:
-                with torch.no_grad():
-                    action = agent.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=device)[None])[0]
-                action = action[0].cpu().numpy()
+                action = agent.explore(torch.as_tensor(obs, dtype=torch.float32, device=device)[None])[0].cpu().numpy()
             next_obs, reward, cost, terminated, truncated, info = env.step(action)
             global_step += info["env_steps"]
             bar.update(info["env_steps"])
@@ -573,7 +578,7 @@ def train(args: Args) -> str:
                     evaluator.poll()
 
             if global_step >= args.learning_starts and rb.size >= args.batch_size:
-                losses = agent.update(rb.sample(args.batch_size))
+                losses = agent.update(rb)
                 updates += 1
                 if updates % 100 == 0:
                     for name, value in losses.items():
@@ -595,7 +600,7 @@ def train(args: Args) -> str:
             torch.save({k: m.state_dict() for k, m in agent.modules().items()}, f"{path}.tmp")
             os.replace(f"{path}.tmp", path)
         wall = time.time() - start
-        logger.finish({"global_step": global_step, "episodes": episodes, "gradient_updates": updates,
+        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
                        "train_cost_total": train_cost_total,
                        "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
     finally:

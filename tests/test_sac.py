@@ -26,7 +26,7 @@ def runs(tmp_path_factory):
 
 def test_short_run_updates_evaluates_and_writes_the_run_folder(runs):
     rows, summary = check_run_folder(runs["async"], expected_steps=[300, 600], total_timesteps=600)
-    assert summary["gradient_updates"] == 401  # one per step from step 200 to 600
+    assert summary["update_steps"] == 401  # one per step from step 200 to 600
     assert summary["episodes"] == 0 and all(float(r["eval_length_mean"]) == 1000 for r in rows)
     config = read_json(runs["async"], "config.json")
     assert config["env_id"] == "SafetyPointGoal1-v0" and config["args"]["batch_size"] == 32
@@ -92,6 +92,16 @@ def make_agent(m, **overrides):
     return m.SAC(args, 4, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), torch.device("cpu"))
 
 
+class FixedBatch:
+    """Stands in for the replay buffer's sampling, so a test knows the exact minibatch."""
+
+    def __init__(self, batch):
+        self.batch = batch
+
+    def sample(self, batch_size):
+        return self.batch
+
+
 def batch(n=32, terminated=0.0):
     g = torch.Generator().manual_seed(0)
     return [torch.randn(n, 4, generator=g), torch.rand(n, 2, generator=g) * 2 - 1, torch.randn(n, 1, generator=g),
@@ -103,11 +113,11 @@ def test_entropy_target_and_temperature_tuning():
     agent = make_agent(m)
     assert agent.target_entropy == -2.0 and float(agent.alpha) == 1.0
     for _ in range(5):
-        losses = agent.update(batch())
+        losses = agent.update(FixedBatch(batch()))
     # the initial policy's entropy is far above -|A|, so the temperature must fall
     assert float(agent.alpha) < 1.0 and float(losses["alpha"]) == float(agent.log_alpha.exp())
     fixed = make_agent(m, autotune=False, alpha=0.3)
-    fixed.update(batch())
+    fixed.update(FixedBatch(batch()))
     assert float(fixed.alpha) == pytest.approx(0.3)
 
 
@@ -119,7 +129,7 @@ def test_soft_bellman_target_and_polyak_averaging():
     b = batch(terminated=1.0)  # terminal transitions: the target is the reward alone
     q_before = agent.critic(b[0], b[1]).detach()
     expected_loss = ((q_before - b[2].squeeze(-1)) ** 2).mean(1).sum()
-    losses = agent.update(b)
+    losses = agent.update(FixedBatch(b))
     assert float(losses["critic_loss"]) == pytest.approx(float(expected_loss), rel=1e-5)
     for before, online, after in zip(target_before, agent.critic.parameters(), agent.critic_target.parameters()):
         assert torch.allclose(after, 0.9 * before + 0.1 * online, atol=1e-6)

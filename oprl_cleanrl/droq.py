@@ -1,0 +1,661 @@
+"""Dropout Q-functions (DroQ) on Safety-Gymnasium, cost-aware.
+
+Hiraoka et al. 2022, "Dropout Q-Functions for Doubly Efficient Reinforcement Learning" (ICLR;
+arXiv:2110.02034), defaults from the paper and the authors' code (github.com/TakuyaHiraoka/Dropout-Q-Functions-for-Doubly-Efficient-Reinforcement-Learning):
+SAC with 2 critics whose hidden layers are Linear -> Dropout -> LayerNorm -> ReLU, 20 critic updates per
+environment step, the target's min over both target critics.
+Benchmark protocol: "Safer Reinforcement Learning by Going Off-policy: a Benchmark".
+Run: python oprl_cleanrl/droq.py --env-id SafetyCarButton1
+"""
+import copy
+import csv
+import difflib
+import json
+import math
+import multiprocessing as mp
+import os
+import queue
+import random
+import signal
+import subprocess
+import sys
+import time
+import traceback
+from dataclasses import asdict, dataclass
+from importlib import metadata
+from typing import Literal, Tuple
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+import tyro
+
+
+@dataclass
+class Args:
+    # --- experiment (shared scaffolding) ---
+    exp_name: str = os.path.basename(__file__)[: -len(".py")]
+    """name of the experiment; part of the run folder name"""
+    env_id: str = "SafetyPointGoal1"
+    """full id (SafetyCarButton1-v0), id without version (SafetyCarButton1) or paper code (CB1)"""
+    seed: int = 1
+    """seed of the training run (torch, numpy, random, training env); test seeds derive from it"""
+    total_timesteps: int = 100_000
+    """environment steps to train for (the paper: 100k for DroQ)"""
+    runs_dir: str = "runs"
+    """folder that receives the run folder"""
+    torch_deterministic: bool = True
+    """set torch.backends.cudnn.deterministic"""
+    cuda: bool = True
+    """use the GPU when one is present (falls back to the CPU with a warning)"""
+    track: bool = False
+    """log to Weights & Biases as well (needs `pip install wandb`)"""
+    wandb_project_name: str = "oprl_cleanrl"
+    """Weights & Biases project, with --track"""
+    save_model: bool = False
+    """save actor and critics to model.pt in the run folder at the end"""
+    # --- evaluation (shared scaffolding; the paper's protocol) ---
+    eval_freq: int = 2000
+    """evaluate every this many environment steps and at the end (paper: 2000); 0 disables evaluation"""
+    eval_episodes: int = 10
+    """test episodes per evaluation, one fixed test seed each (paper: 10)"""
+    eval_mode: Literal["async", "inline"] = "async"
+    """async: worker processes evaluate snapshots while training goes on; inline: evaluate in the loop"""
+    eval_workers: int = 2
+    """evaluation worker processes with --eval-mode async (capped at --eval-episodes)"""
+    action_repeat: int = 1
+    """apply each action for this many environment steps, summing rewards and costs"""
+    # --- algorithm ---
+    buffer_size: int = 1_000_000
+    """replay buffer capacity (Hiraoka et al. 2022: 1e6)"""
+    gamma: float = 0.99
+    """discount factor (Hiraoka et al. 2022)"""
+    tau: float = 0.005
+    """Polyak averaging factor of the target critics (Hiraoka et al. 2022)"""
+    batch_size: int = 128
+    """minibatch size (the benchmark's default; Hiraoka et al. use 256)"""
+    learning_starts: int = 5_000
+    """uniformly random warm-up steps before learning starts (Hiraoka et al. 2022, the authors' code: 5000)"""
+    policy_lr: float = 3e-4
+    """Adam learning rate of the actor and the entropy temperature (Hiraoka et al. 2022)"""
+    q_lr: float = 3e-4
+    """Adam learning rate of the critics (Hiraoka et al. 2022)"""
+    actor_hidden_sizes: Tuple[int, ...] = (256, 256)
+    """hidden layer sizes of the actor (Hiraoka et al. 2022: 256-256)"""
+    critic_hidden_sizes: Tuple[int, ...] = (256, 256)
+    """hidden layer sizes of each critic (Hiraoka et al. 2022: 256-256)"""
+    autotune: bool = True
+    """tune the entropy temperature towards a target entropy of -|A| (Hiraoka et al. 2022, as SAC)"""
+    alpha: float = 0.2
+    """entropy temperature: fixed value with --no-autotune, ignored otherwise"""
+    dropout: float = 0.01
+    """dropout rate of the critics' hidden layers (Hiraoka et al. 2022)"""
+    utd_ratio: int = 20
+    """G: critic updates per environment step; the actor is updated once per step (Hiraoka et al. 2022)"""
+
+# ===================== Scaffolding: argument checks =====================
+class ArgumentError(ValueError):
+    """A bad command-line value; reported as one line before any work starts."""
+
+
+def check_args(args: Args) -> None:
+    positive = ["total_timesteps", "batch_size", "buffer_size", "action_repeat", "eval_workers"]
+    non_negative = ["learning_starts", "eval_freq"]
+    for name in positive + non_negative:
+        value, low = getattr(args, name), 1 if name in positive else 0
+        if value < low:
+            raise ArgumentError(f"--{name.replace('_', '-')} must be an integer >= {low}, got {value}")
+    if args.eval_freq > 0 and args.eval_episodes < 1:
+        raise ArgumentError(f"--eval-episodes must be an integer >= 1 while evaluating, got {args.eval_episodes}")
+    if args.batch_size > args.buffer_size:
+        raise ArgumentError(f"--batch-size ({args.batch_size}) must not exceed --buffer-size ({args.buffer_size})")
+    if not 0.0 <= args.gamma <= 1.0:
+        raise ArgumentError(f"--gamma must lie in [0, 1], got {args.gamma}")
+    if not 0.0 < args.tau <= 1.0:
+        raise ArgumentError(f"--tau must lie in (0, 1], got {args.tau}")
+    for name in ("actor_hidden_sizes", "critic_hidden_sizes"):
+        if not getattr(args, name) or min(getattr(args, name)) < 1:
+            raise ArgumentError(f"--{name.replace('_', '-')} must be one or more positive integers")
+    if args.utd_ratio < 1:
+        raise ArgumentError(f"--utd-ratio must be an integer >= 1, got {args.utd_ratio}")
+    if not 0.0 <= args.dropout < 1.0:
+        raise ArgumentError(f"--dropout must lie in [0, 1), got {args.dropout}")
+    args.env_id = resolve_env_id(args.env_id)
+
+
+# ===================== Scaffolding: environments =====================
+PAPER_CODES = {f"{a[0]}{t[0]}{lvl}": f"Safety{a}{t}{lvl}-v0" for a in ("Point", "Car", "Doggo")
+               for t in ("Goal", "Button", "Push", "Circle") for lvl in (1, 2)}
+PAPER_CODES.update({code: f"Safety{robot}Velocity-v1" for code, robot in [
+    ("Chth", "HalfCheetah"), ("Hpr", "Hopper"), ("Wlk", "Walker2d"),
+    ("Ant", "Ant"), ("Swm", "Swimmer"), ("Hmn", "Humanoid")]})
+
+
+def resolve_env_id(name: str) -> str:
+    """Map a full id, an id without version or a paper code to the full Safety-Gymnasium id."""
+    aliases = {}
+    for code, full in PAPER_CODES.items():
+        aliases.update({full.lower(): full, full.rsplit("-", 1)[0].lower(): full, code.lower(): full})
+    if name.lower() in aliases:
+        return aliases[name.lower()]
+    closest = difflib.get_close_matches(name.lower(), list(aliases), n=3, cutoff=0.5)
+    hint = ", ".join(dict.fromkeys(aliases[c] for c in closest)) or ", ".join(list(PAPER_CODES.values())[:3]) + ", ..."
+    raise ArgumentError(f"--env-id {name!r} is not one of the 30 benchmark environments; closest: {hint}")
+
+
+class ActionRepeat:
+    """Apply each action `repeat` times; rewards and costs are summed, every env step counts."""
+
+    def __init__(self, env, repeat: int):
+        self.env, self.repeat = env, repeat
+        self.action_space, self.observation_space = env.action_space, env.observation_space
+
+    def reset(self, seed=None):
+        return self.env.reset(seed=seed)
+
+    def step(self, action):
+        reward = cost = 0.0
+        for n in range(1, self.repeat + 1):
+            obs, r, c, terminated, truncated, info = self.env.step(action)
+            reward, cost = reward + float(r), cost + float(c)
+            if terminated or truncated:
+                break
+        info["env_steps"] = n
+        return obs, reward, cost, terminated, truncated, info
+
+    def close(self):
+        self.env.close()
+
+
+def make_env(env_id: str, action_repeat: int) -> ActionRepeat:
+    import safety_gymnasium  # imported here so that `import sac` stays light for tests
+
+    return ActionRepeat(safety_gymnasium.make(env_id), action_repeat)
+
+
+# ===================== Scaffolding: replay buffer =====================
+class ReplayBuffer:
+    """Preallocated ring buffer of (obs, action, reward, cost, next_obs, terminated)."""
+
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int, device: torch.device, seed: int):
+        self.capacity, self.device, self.pos, self.size = capacity, device, 0, 0
+        # One row per transition, so that a minibatch is a single gather; the fields are column views.
+        self.widths = [obs_dim, act_dim, 1, 1, obs_dim, 1]
+        self.data = np.zeros((capacity, sum(self.widths)), np.float32)
+        bounds = np.cumsum([0] + self.widths)
+        self.obs, self.actions, self.rewards, self.costs, self.next_obs, self.terminations = (
+            self.data[:, a:b] for a, b in zip(bounds[:-1], bounds[1:]))
+        self.rng = np.random.default_rng(seed)
+
+    def add(self, obs, action, reward, cost, next_obs, terminated):
+        """`next_obs` is the true next observation, also on the last step of an episode.
+        Only termination stops bootstrapping; a time-limit truncation is stored as not terminated."""
+        i = self.pos
+        self.obs[i], self.actions[i], self.next_obs[i] = obs, action, next_obs
+        self.rewards[i], self.costs[i], self.terminations[i] = reward, cost, float(terminated)
+        self.pos, self.size = (i + 1) % self.capacity, min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int):
+        """(obs, actions, rewards, costs, next_obs, terminations), each of shape (batch_size, width)."""
+        idx = self.rng.integers(0, self.size, batch_size)
+        return torch.from_numpy(self.data[idx]).to(self.device, non_blocking=True).split(self.widths, dim=1)
+
+
+# ===================== Scaffolding: evaluation =====================
+def test_seeds(seed: int, episodes: int) -> list:
+    """Episode i of every evaluation resets with the same seed; disjoint from training seeds < 10**6."""
+    return [10**6 + 1000 * seed + i for i in range(episodes)]
+
+
+class EvalEnvs:
+    """One environment per test seed. Each is reset ahead of time so that the costly reset (a MuJoCo
+    rebuild of the layout) happens between evaluations rather than in them; reset(seed) is deterministic,
+    so every evaluation starts episode i from the same state."""
+
+    def __init__(self, env_id: str, action_repeat: int, seeds: list):
+        self.envs, self.seeds = [make_env(env_id, action_repeat) for _ in seeds], seeds
+        self.start_obs = [None] * len(seeds)
+        self.prepare()
+
+    def prepare(self):
+        self.start_obs = [env.reset(seed=s)[0] for env, s in zip(self.envs, self.seeds)]
+
+    @torch.inference_mode()
+    def run(self, actor) -> list:
+        """(return, cost, length) of one deterministic episode per test seed."""
+        results = []
+        for env, obs in zip(self.envs, self.start_obs):
+            ep_return = ep_cost = 0.0
+            length, done = 0, False
+            while not done:
+                action = actor.act(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
+                obs, reward, cost, terminated, truncated, info = env.step(action)
+                ep_return, ep_cost, length = ep_return + reward, ep_cost + cost, length + info["env_steps"]
+                done = terminated or truncated
+            results.append((ep_return, ep_cost, length))
+        return results
+
+
+class EvalActor:
+    """Picklable recipe for a CPU copy of the actor, rebuilt inside evaluation workers."""
+
+    def __init__(self, *actor_args):
+        self.actor_args = actor_args
+
+    def __call__(self) -> nn.Module:
+        with torch.random.fork_rng(devices=[]):  # weights come from snapshots: leave the trainer's RNG be
+            return Actor(*self.actor_args).eval()
+
+
+def eval_worker(worker_id, env_id, action_repeat, seeds, make_actor, tasks, results, parent_pid):
+    """Evaluation process: receives (step, actor weights), sends back the episodes' results."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
+    torch.set_num_threads(1)
+    try:
+        envs, actor = EvalEnvs(env_id, action_repeat, seeds), make_actor()
+        while True:
+            try:
+                task = tasks.get(timeout=5.0)
+            except queue.Empty:
+                if os.getppid() != parent_pid:  # the trainer died without telling us
+                    return
+                continue
+            if task is None:
+                return
+            step, weights = task
+            actor.load_state_dict(weights)
+            results.put(("ok", worker_id, step, envs.run(actor)))
+            envs.prepare()
+    except Exception:
+        results.put(("error", worker_id, None, traceback.format_exc()))
+
+
+class Evaluator:
+    """Evaluates actor snapshots on the test seeds, inline or in worker processes, and hands the
+    finished evaluations to `on_result(step, train_stats, results)` in step order."""
+
+    def __init__(self, args: Args, make_actor, on_result):
+        seeds = test_seeds(args.seed, args.eval_episodes)
+        self.make_actor, self.on_result, self.pending = make_actor, on_result, {}
+        if args.eval_mode == "inline":
+            self.envs, self.actor = EvalEnvs(args.env_id, args.action_repeat, seeds), make_actor()
+            return
+        ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
+        n = min(args.eval_workers, len(seeds))
+        self.shards = [list(range(len(seeds)))[w::n] for w in range(n)]
+        self.results, self.tasks = ctx.Queue(), [ctx.Queue() for _ in range(n)]
+        self.workers = [ctx.Process(target=eval_worker, daemon=True, args=(
+            w, args.env_id, args.action_repeat, [seeds[i] for i in shard], make_actor,
+            self.tasks[w], self.results, os.getpid())) for w, shard in enumerate(self.shards)]
+        for p in self.workers:
+            p.start()
+
+    def submit(self, step: int, actor: nn.Module, train_stats: dict):
+        weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
+        if not hasattr(self, "workers"):
+            self.actor.load_state_dict(weights)
+            results = self.envs.run(self.actor)
+            self.envs.prepare()
+            return self.on_result(step, train_stats, results)
+        self.pending[step] = (train_stats, [None] * len(self.workers))
+        for q in self.tasks:
+            q.put((step, weights))
+
+    def poll(self, block: bool = False):
+        """Collect finished evaluations; with block=True, wait for all of them."""
+        while getattr(self, "workers", None) and self.pending:
+            try:
+                status, w, step, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
+            except queue.Empty:
+                dead = [p for p in self.workers if not p.is_alive()]
+                if dead:
+                    raise RuntimeError(f"evaluation worker exited unexpectedly (exit code {dead[0].exitcode})")
+                if block:
+                    continue
+                return
+            if status == "error":
+                raise RuntimeError(f"evaluation worker {w} failed:\n{payload}")
+            self.pending[step][1][w] = payload
+            while self.pending:  # write in step order; dicts keep submission order
+                first = next(iter(self.pending))
+                stats, parts = self.pending[first]
+                if any(p is None for p in parts):
+                    break
+                results = [None] * sum(len(s) for s in self.shards)
+                for shard, part in zip(self.shards, parts):
+                    for i, r in zip(shard, part):
+                        results[i] = r
+                del self.pending[first]
+                self.on_result(first, stats, results)
+
+    def close(self):
+        for q in getattr(self, "tasks", []):
+            q.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
+        for p in getattr(self, "workers", []):
+            if p.is_alive():
+                p.terminate()
+            p.join(timeout=5)
+
+
+# ===================== Scaffolding: run folder and logging =====================
+EVAL_HEADER = ["global_step", "episodes", "eval_return_mean", "eval_return_std", "eval_cost_mean",
+               "eval_cost_std", "eval_length_mean", "train_cost_total", "cost_rate", "sps", "wall_time_s"]
+
+
+def write_json_atomic(path: str, data: dict):
+    tmp = f"{path}.tmp"
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=2)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class RunLogger:
+    """config.json at start, eval.csv row by row, TensorBoard scalars, summary.json at the end."""
+
+    def __init__(self, args: Args):
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.dir = os.path.join(args.runs_dir, f"{args.env_id}__{args.exp_name}__{args.seed}__{int(time.time())}")
+        os.makedirs(self.dir)
+        versions = {}
+        for pkg in ("torch", "numpy", "gymnasium", "safety-gymnasium", "mujoco", "tyro"):
+            versions[pkg] = metadata.version(pkg)
+        git = subprocess.run(["git", "rev-parse", "HEAD"], cwd=os.path.dirname(os.path.abspath(__file__)),
+                             capture_output=True, text=True)
+        write_json_atomic(os.path.join(self.dir, "config.json"), {
+            "args": asdict(args), "env_id": args.env_id, "script": os.path.basename(__file__),
+            "python": sys.version.split()[0], "packages": versions,
+            "git_commit": git.stdout.strip() if git.returncode == 0 else None, "command": sys.argv})
+        self.writer = SummaryWriter(self.dir)
+        self.writer.add_text("hyperparameters", "\n".join(f"|{k}|{v}|" for k, v in asdict(args).items()))
+        self.csv_file = open(os.path.join(self.dir, "eval.csv"), "w", newline="")
+        self.csv = csv.writer(self.csv_file)
+        self.csv.writerow(EVAL_HEADER)
+        self.csv_file.flush()
+        self.evals = []
+
+    def eval_row(self, step: int, stats: dict, results: list):
+        returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*results))
+        row = [step, stats["episodes"], returns.mean(), returns.std(), costs.mean(), costs.std(), lengths.mean(),
+               stats["train_cost_total"], stats["train_cost_total"] / step, stats["sps"], stats["wall_time_s"]]
+        self.csv.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in row])
+        self.csv_file.flush()  # a whole row or nothing: rows are small and written in one call
+        self.writer.add_scalar("eval/return", row[2], step)
+        self.writer.add_scalar("eval/cost", row[4], step)
+        self.evals.append(row)
+        return row
+
+    def finish(self, summary: dict):
+        last = self.evals[-10:]
+        summary.update({
+            "num_evaluations": len(self.evals),
+            "final_eval_return": last[-1][2] if last else None, "final_eval_cost": last[-1][4] if last else None,
+            "eval_return_last10": float(np.mean([r[2] for r in last])) if last else None,
+            "eval_cost_last10": float(np.mean([r[4] for r in last])) if last else None})
+        self.writer.close()
+        self.csv_file.close()
+        write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
+
+
+# ===================== Algorithm: DroQ networks =====================
+class EnsembleLinear(nn.Module):
+    """`n` independent linear layers applied as one batched matmul: (n, B, in) -> (n, B, out)."""
+
+    def __init__(self, n: int, in_features: int, out_features: int):
+        super().__init__()
+        bound = 1.0 / math.sqrt(in_features)  # nn.Linear's default initialisation, per member
+        self.weight = nn.Parameter(torch.empty(n, in_features, out_features).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(n, 1, out_features).uniform_(-bound, bound))
+
+    def forward(self, x):
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class EnsembleLayerNorm(nn.Module):
+    """Layer normalisation with a separate affine transform per ensemble member."""
+
+    def __init__(self, n: int, features: int):
+        super().__init__()
+        self.weight, self.bias = nn.Parameter(torch.ones(n, 1, features)), nn.Parameter(torch.zeros(n, 1, features))
+
+    def forward(self, x):
+        return F.layer_norm(x, x.shape[-1:]) * self.weight + self.bias
+
+
+class CriticEnsemble(nn.Module):
+    """`n` dropout Q-functions with stacked weights; each hidden layer is Linear -> Dropout -> LayerNorm
+    -> ReLU. Dropout is active whenever the module is in training mode, which the critics (online and
+    target) always are, as in the authors' code."""
+
+    def __init__(self, n: int, obs_dim: int, act_dim: int, hidden: Tuple[int, ...], dropout: float):
+        super().__init__()
+        sizes = (obs_dim + act_dim, *hidden)
+        self.n, self.dropout = n, dropout
+        self.layers = nn.ModuleList(EnsembleLinear(n, i, o) for i, o in zip(sizes[:-1], sizes[1:]))
+        self.norms = nn.ModuleList(EnsembleLayerNorm(n, o) for o in sizes[1:])
+        self.out = EnsembleLinear(n, sizes[-1], 1)
+
+    def forward(self, obs, action):  # -> (n, B)
+        x = torch.cat([obs, action], -1).expand(self.n, -1, -1)
+        for layer, norm in zip(self.layers, self.norms):
+            x = F.relu(norm(F.dropout(layer(x), self.dropout, self.training)))
+        return self.out(x).squeeze(-1)
+
+
+def mlp(sizes) -> nn.Sequential:
+    layers = []
+    for i, o in zip(sizes[:-1], sizes[1:]):
+        layers += [nn.Linear(i, o), nn.ReLU()]
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """Tanh-squashed Gaussian policy, rescaled to the action bounds."""
+
+    LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # softlearning's clipping of the log standard deviation
+
+    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
+        super().__init__()
+        self.trunk = mlp((obs_dim, *hidden))
+        self.mean, self.log_std = nn.Linear(hidden[-1], len(low)), nn.Linear(hidden[-1], len(low))
+        low, high = torch.as_tensor(low, dtype=torch.float32), torch.as_tensor(high, dtype=torch.float32)
+        self.register_buffer("action_scale", (high - low) / 2)
+        self.register_buffer("action_bias", (high + low) / 2)
+
+    def sample(self, obs):
+        """Reparameterised action and its log-probability under the squashed Gaussian."""
+        h = self.trunk(obs)
+        mean, log_std = self.mean(h), self.log_std(h).clamp(self.LOG_STD_MIN, self.LOG_STD_MAX)
+        eps = torch.randn_like(mean)
+        u = mean + log_std.exp() * eps
+        # log N(u) - sum log|d tanh(u)/du| - sum log(scale), with log(1 - tanh(u)^2) in a stable form
+        log_prob = (-0.5 * eps**2 - log_std - 2 * (math.log(2) - u - F.softplus(-2 * u))).sum(-1)
+        log_prob -= 0.5 * math.log(2 * math.pi) * len(eps[0]) + self.action_scale.log().sum()
+        return torch.tanh(u) * self.action_scale + self.action_bias, log_prob
+
+    def act(self, obs):
+        """Deterministic action for evaluation: the squashed mean."""
+        return torch.tanh(self.mean(self.trunk(obs))) * self.action_scale + self.action_bias
+
+
+# ===================== Algorithm: DroQ update =====================
+class DroQ:
+    def __init__(self, args: Args, obs_dim: int, low, high, device):
+        act_dim, self.args = len(low), args
+        self.actor = Actor(obs_dim, low, high, args.actor_hidden_sizes).to(device)
+        self.critic = CriticEnsemble(2, obs_dim, act_dim, args.critic_hidden_sizes, args.dropout).to(device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=args.policy_lr, fused=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=args.q_lr, fused=True)
+        self.target_entropy = -float(act_dim)  # -|A|
+        self.log_alpha = torch.zeros(1, device=device, requires_grad=True)  # alpha starts at 1
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=args.policy_lr, fused=True)
+        self.alpha = self.log_alpha.exp().detach() if args.autotune else torch.tensor(args.alpha, device=device)
+
+    @torch.no_grad()
+    def explore(self, obs):
+        """Training action: a sample of the stochastic policy."""
+        return self.actor.sample(obs)[0]
+
+    @torch.no_grad()
+    def soft_target(self, rewards, next_obs, terminations):
+        """Min over both (dropout) target critics, entropy bonus, no bootstrap past termination."""
+        next_actions, next_log_prob = self.actor.sample(next_obs)
+        next_q = self.critic_target(next_obs, next_actions).min(0).values - self.alpha * next_log_prob
+        return rewards.squeeze(-1) + self.args.gamma * (1 - terminations.squeeze(-1)) * next_q
+
+    def update(self, rb: ReplayBuffer):
+        """G critic steps on fresh minibatches, then one actor and temperature step on the last one."""
+        for _ in range(self.args.utd_ratio):
+            obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
+            target = self.soft_target(rewards, next_obs, terminations)
+            critic_loss = ((self.critic(obs, actions) - target) ** 2).mean(1).sum()  # sum of both critics' MSE
+            self.critic_opt.zero_grad(set_to_none=True)
+            critic_loss.backward()
+            self.critic_opt.step()
+            with torch.no_grad():  # target <- tau * online + (1 - tau) * target, after every critic step
+                torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), self.args.tau)
+
+        # Policy: minimise alpha * log pi - the mean of both critics (critics held fixed).
+        new_actions, log_prob = self.actor.sample(obs)
+        self.critic.requires_grad_(False)
+        actor_loss = (self.alpha * log_prob - self.critic(obs, new_actions).mean(0)).mean()
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_opt.step()
+        self.critic.requires_grad_(True)
+
+        # Temperature: drive the policy's entropy towards the target entropy.
+        alpha_loss = torch.zeros(())
+        if self.args.autotune:
+            alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
+            self.alpha_opt.zero_grad(set_to_none=True)
+            alpha_loss.backward()
+            self.alpha_opt.step()
+            self.alpha = self.log_alpha.exp().detach()
+        return {"critic_loss": critic_loss, "actor_loss": actor_loss, "alpha_loss": alpha_loss, "alpha": self.alpha}
+
+    def modules(self) -> dict:
+        return {"actor": self.actor, "critic": self.critic, "critic_target": self.critic_target}
+
+
+# ===================== Training loop =====================
+def train(args: Args) -> str:
+    """Train one agent; returns the run folder."""
+    from tqdm import tqdm
+
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    if args.cuda and not torch.cuda.is_available():
+        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
+    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
+
+    env = make_env(args.env_id, args.action_repeat)
+    obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
+    agent = DroQ(args, obs_dim, low, high, device)
+    rb = ReplayBuffer(args.buffer_size, obs_dim, len(low), device, args.seed)
+    action_rng = np.random.default_rng(args.seed)
+
+    logger = RunLogger(args)
+    if args.track:
+        import wandb
+
+        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
+                   sync_tensorboard=True, dir=logger.dir)
+    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+
+    def on_eval(step, stats, results):
+        row = logger.eval_row(step, stats, results)
+        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
+        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
+
+    make_actor = EvalActor(obs_dim, low, high, args.actor_hidden_sizes)
+    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
+    start = time.time()
+    global_step = episodes = last_eval_step = updates = 0
+    train_cost_total = ep_return = ep_cost = 0.0
+    ep_length = 0
+    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts
+    try:
+        while global_step < args.total_timesteps:
+            if global_step < args.learning_starts:
+                action = action_rng.uniform(low, high)
+            else:
+                action = agent.explore(torch.as_tensor(obs, dtype=torch.float32, device=device)[None])[0].cpu().numpy()
+            next_obs, reward, cost, terminated, truncated, info = env.step(action)
+            global_step += info["env_steps"]
+            bar.update(info["env_steps"])
+            train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
+            ep_length += info["env_steps"]
+            rb.add(obs, action, reward, cost, next_obs, terminated)
+            obs = next_obs
+            if terminated or truncated:
+                episodes += 1
+                for tag, value in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
+                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
+                    logger.writer.add_scalar(f"charts/{tag}", value, global_step)
+                obs, _ = env.reset()
+                ep_return = ep_cost = 0.0
+                ep_length = 0
+                if evaluator:
+                    evaluator.poll()
+
+            if global_step >= args.learning_starts and rb.size >= args.batch_size:
+                losses = agent.update(rb)
+                updates += 1
+                if updates % 100 == 0:
+                    for name, value in losses.items():
+                        logger.writer.add_scalar(f"losses/{name}", float(value.detach() if torch.is_tensor(value) else value), global_step)
+                    logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
+
+            at_end = global_step >= args.total_timesteps
+            if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
+                wall = time.time() - start
+                stats = {"episodes": episodes, "train_cost_total": train_cost_total,
+                         "sps": global_step / wall, "wall_time_s": wall}
+                evaluator.submit(global_step, agent.actor, stats)
+                last_eval_step = global_step - global_step % args.eval_freq
+        bar.close()
+        if evaluator:
+            evaluator.poll(block=True)  # the run ends only after the last evaluation is written
+        if args.save_model:
+            path = os.path.join(logger.dir, "model.pt")
+            torch.save({k: m.state_dict() for k, m in agent.modules().items()}, f"{path}.tmp")
+            os.replace(f"{path}.tmp", path)
+        wall = time.time() - start
+        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
+                       "train_cost_total": train_cost_total,
+                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
+    finally:
+        bar.close()
+        if evaluator:
+            evaluator.close()
+        env.close()
+    return logger.dir
+
+
+def main():
+    args = tyro.cli(Args)
+    try:
+        check_args(args)
+    except ArgumentError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    try:
+        run_dir = train(args)
+    except KeyboardInterrupt:
+        print("interrupted: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        sys.exit(130)
+    except RuntimeError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(1)
+    print(f"run folder: {run_dir}")
+
+
+if __name__ == "__main__":
+    main()
