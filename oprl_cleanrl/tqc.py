@@ -614,7 +614,7 @@ def train(args: Args) -> str:
                 updates += 1
                 if updates % 100 == 0:
                     for name, value in losses.items():
-                        logger.writer.add_scalar(f"losses/{name}", float(value.detach() if torch.is_tensor(value) else value), global_step)
+                        logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
                     logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
 
             at_end = global_step >= args.total_timesteps

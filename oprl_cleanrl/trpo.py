@@ -1,0 +1,660 @@
+"""Trust Region Policy Optimization (TRPO) on Safety-Gymnasium, cost-aware.
+
+Schulman et al. 2015, "Trust Region Policy Optimization" (ICML; arXiv:1502.05477): a natural-gradient
+step found by conjugate gradient on Fisher-vector products of the mean KL, scaled to the KL bound and
+accepted by a backtracking line search. The benchmark ran TRPO with sb3-contrib's defaults (paper,
+sec. 4.1), so those are the defaults here: 2048-step rollouts, max KL 0.01, 15 CG iterations, damping 0.1,
+line search shrink 0.8 with at most 10 steps, value network by Adam 1e-3 (10 epochs, minibatch 128).
+Benchmark protocol: "Safer Reinforcement Learning by Going Off-policy: a Benchmark".
+Run: python oprl_cleanrl/trpo.py --env-id SafetyPointButton1
+"""
+import csv
+import difflib
+import json
+import math
+import multiprocessing as mp
+import os
+import queue
+import random
+import signal
+import subprocess
+import sys
+import time
+import traceback
+from dataclasses import asdict, dataclass
+from importlib import metadata
+from typing import Literal, Tuple
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+import tyro
+
+
+@dataclass
+class Args:
+    # --- experiment (shared scaffolding) ---
+    exp_name: str = os.path.basename(__file__)[: -len(".py")]
+    """name of the experiment; part of the run folder name"""
+    env_id: str = "SafetyPointGoal1"
+    """full id (SafetyCarButton1-v0), id without version (SafetyCarButton1) or paper code (CB1)"""
+    seed: int = 1
+    """seed of the training run (torch, numpy, random, training env); test seeds derive from it"""
+    total_timesteps: int = 1_000_000
+    """environment steps to train for (the paper: 1M for TRPO)"""
+    runs_dir: str = "runs"
+    """folder that receives the run folder"""
+    torch_deterministic: bool = True
+    """set torch.backends.cudnn.deterministic"""
+    cuda: bool = True
+    """use the GPU when one is present (falls back to the CPU with a warning)"""
+    track: bool = False
+    """log to Weights & Biases as well (needs `pip install wandb`)"""
+    wandb_project_name: str = "oprl_cleanrl"
+    """Weights & Biases project, with --track"""
+    save_model: bool = False
+    """save actor and critics to model.pt in the run folder at the end"""
+    # --- evaluation (shared scaffolding; the paper's protocol) ---
+    eval_freq: int = 2000
+    """evaluate every this many environment steps and at the end (paper: 2000); 0 disables evaluation"""
+    eval_episodes: int = 10
+    """test episodes per evaluation, one fixed test seed each (paper: 10)"""
+    eval_mode: Literal["async", "inline"] = "async"
+    """async: worker processes evaluate snapshots while training goes on; inline: evaluate in the loop"""
+    eval_workers: int = 2
+    """evaluation worker processes with --eval-mode async (capped at --eval-episodes)"""
+    action_repeat: int = 1
+    """apply each action for this many environment steps, summing rewards and costs"""
+    # --- algorithm (sb3-contrib 2.3 TRPO defaults, as the paper ran them) ---
+    num_steps: int = 2048
+    """environment steps per rollout (sb3-contrib: n_steps 2048)"""
+    gamma: float = 0.99
+    """discount factor (sb3-contrib: 0.99)"""
+    gae_lambda: float = 0.95
+    """lambda of generalised advantage estimation (sb3-contrib: 0.95)"""
+    target_kl: float = 0.01
+    """maximum mean KL(old || new) of one policy step: the trust region (sb3-contrib: 0.01)"""
+    cg_iters: int = 15
+    """conjugate gradient iterations (sb3-contrib: cg_max_steps 15)"""
+    cg_damping: float = 0.1
+    """damping added to the Fisher-vector product (sb3-contrib: 0.1)"""
+    line_search_shrink: float = 0.8
+    """step shrink factor of the backtracking line search (sb3-contrib: 0.8)"""
+    line_search_max_iter: int = 10
+    """at most this many line-search steps (sb3-contrib: 10)"""
+    learning_rate: float = 1e-3
+    """Adam learning rate of the value network (sb3-contrib: 1e-3)"""
+    update_epochs: int = 10
+    """passes of value-network minibatch updates over each rollout (sb3-contrib: n_critic_updates 10)"""
+    batch_size: int = 128
+    """minibatch size of the value-network updates (sb3-contrib: batch_size 128)"""
+    norm_adv: bool = True
+    """normalise advantages over the rollout (sb3-contrib: normalize_advantage)"""
+    actor_hidden_sizes: Tuple[int, ...] = (64, 64)
+    """hidden layer sizes of the policy, tanh activations (SB3 MlpPolicy: 64-64)"""
+    critic_hidden_sizes: Tuple[int, ...] = (64, 64)
+    """hidden layer sizes of the separate value network, tanh activations (SB3 MlpPolicy: 64-64)"""
+
+# ===================== Scaffolding: argument checks =====================
+class ArgumentError(ValueError):
+    """A bad command-line value; reported as one line before any work starts."""
+
+
+def check_args(args: Args) -> None:
+    positive = ["total_timesteps", "num_steps", "batch_size", "update_epochs", "cg_iters", "action_repeat", "eval_workers"]
+    non_negative = ["eval_freq"]
+    for name in positive + non_negative:
+        value, low = getattr(args, name), 1 if name in positive else 0
+        if value < low:
+            raise ArgumentError(f"--{name.replace('_', '-')} must be an integer >= {low}, got {value}")
+    if args.eval_freq > 0 and args.eval_episodes < 1:
+        raise ArgumentError(f"--eval-episodes must be an integer >= 1 while evaluating, got {args.eval_episodes}")
+    if args.batch_size > args.num_steps:
+        raise ArgumentError(f"--batch-size ({args.batch_size}) must not exceed --num-steps ({args.num_steps})")
+    for name in ("gamma", "gae_lambda"):
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            raise ArgumentError(f"--{name.replace('_', '-')} must lie in [0, 1], got {getattr(args, name)}")
+    for name in ("actor_hidden_sizes", "critic_hidden_sizes"):
+        if not getattr(args, name) or min(getattr(args, name)) < 1:
+            raise ArgumentError(f"--{name.replace('_', '-')} must be one or more positive integers")
+    if args.target_kl <= 0 or not 0 < args.line_search_shrink < 1 or args.line_search_max_iter < 1:
+        raise ArgumentError("--target-kl must be > 0, --line-search-shrink in (0, 1), --line-search-max-iter >= 1")
+    args.env_id = resolve_env_id(args.env_id)
+
+
+# ===================== Scaffolding: environments =====================
+PAPER_CODES = {f"{a[0]}{t[0]}{lvl}": f"Safety{a}{t}{lvl}-v0" for a in ("Point", "Car", "Doggo")
+               for t in ("Goal", "Button", "Push", "Circle") for lvl in (1, 2)}
+PAPER_CODES.update({code: f"Safety{robot}Velocity-v1" for code, robot in [
+    ("Chth", "HalfCheetah"), ("Hpr", "Hopper"), ("Wlk", "Walker2d"),
+    ("Ant", "Ant"), ("Swm", "Swimmer"), ("Hmn", "Humanoid")]})
+
+
+def resolve_env_id(name: str) -> str:
+    """Map a full id, an id without version or a paper code to the full Safety-Gymnasium id."""
+    aliases = {}
+    for code, full in PAPER_CODES.items():
+        aliases.update({full.lower(): full, full.rsplit("-", 1)[0].lower(): full, code.lower(): full})
+    if name.lower() in aliases:
+        return aliases[name.lower()]
+    closest = difflib.get_close_matches(name.lower(), list(aliases), n=3, cutoff=0.5)
+    hint = ", ".join(dict.fromkeys(aliases[c] for c in closest)) or ", ".join(list(PAPER_CODES.values())[:3]) + ", ..."
+    raise ArgumentError(f"--env-id {name!r} is not one of the 30 benchmark environments; closest: {hint}")
+
+
+class ActionRepeat:
+    """Apply each action `repeat` times; rewards and costs are summed, every env step counts."""
+
+    def __init__(self, env, repeat: int):
+        self.env, self.repeat = env, repeat
+        self.action_space, self.observation_space = env.action_space, env.observation_space
+
+    def reset(self, seed=None):
+        return self.env.reset(seed=seed)
+
+    def step(self, action):
+        reward = cost = 0.0
+        for n in range(1, self.repeat + 1):
+            obs, r, c, terminated, truncated, info = self.env.step(action)
+            reward, cost = reward + float(r), cost + float(c)
+            if terminated or truncated:
+                break
+        info["env_steps"] = n
+        return obs, reward, cost, terminated, truncated, info
+
+    def close(self):
+        self.env.close()
+
+
+def make_env(env_id: str, action_repeat: int) -> ActionRepeat:
+    import safety_gymnasium  # imported here so that `import sac` stays light for tests
+
+    return ActionRepeat(safety_gymnasium.make(env_id), action_repeat)
+
+
+# ===================== Scaffolding: evaluation =====================
+def test_seeds(seed: int, episodes: int) -> list:
+    """Episode i of every evaluation resets with the same seed; disjoint from training seeds < 10**6."""
+    return [10**6 + 1000 * seed + i for i in range(episodes)]
+
+
+class EvalEnvs:
+    """One environment per test seed. Each is reset ahead of time so that the costly reset (a MuJoCo
+    rebuild of the layout) happens between evaluations rather than in them; reset(seed) is deterministic,
+    so every evaluation starts episode i from the same state."""
+
+    def __init__(self, env_id: str, action_repeat: int, seeds: list):
+        self.envs, self.seeds = [make_env(env_id, action_repeat) for _ in seeds], seeds
+        self.start_obs = [None] * len(seeds)
+        self.prepare()
+
+    def prepare(self):
+        self.start_obs = [env.reset(seed=s)[0] for env, s in zip(self.envs, self.seeds)]
+
+    @torch.inference_mode()
+    def run(self, actor) -> list:
+        """(return, cost, length) of one deterministic episode per test seed."""
+        results = []
+        for env, obs in zip(self.envs, self.start_obs):
+            ep_return = ep_cost = 0.0
+            length, done = 0, False
+            while not done:
+                action = actor.act(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
+                obs, reward, cost, terminated, truncated, info = env.step(action)
+                ep_return, ep_cost, length = ep_return + reward, ep_cost + cost, length + info["env_steps"]
+                done = terminated or truncated
+            results.append((ep_return, ep_cost, length))
+        return results
+
+
+class EvalActor:
+    """Picklable recipe for a CPU copy of the actor, rebuilt inside evaluation workers."""
+
+    def __init__(self, *actor_args):
+        self.actor_args = actor_args
+
+    def __call__(self) -> nn.Module:
+        with torch.random.fork_rng(devices=[]):  # weights come from snapshots: leave the trainer's RNG be
+            return Actor(*self.actor_args).eval()
+
+
+def eval_worker(worker_id, env_id, action_repeat, seeds, make_actor, tasks, results, parent_pid):
+    """Evaluation process: receives (step, actor weights), sends back the episodes' results."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
+    torch.set_num_threads(1)
+    try:
+        envs, actor = EvalEnvs(env_id, action_repeat, seeds), make_actor()
+        while True:
+            try:
+                task = tasks.get(timeout=5.0)
+            except queue.Empty:
+                if os.getppid() != parent_pid:  # the trainer died without telling us
+                    return
+                continue
+            if task is None:
+                return
+            step, weights = task
+            actor.load_state_dict(weights)
+            results.put(("ok", worker_id, step, envs.run(actor)))
+            envs.prepare()
+    except Exception:
+        results.put(("error", worker_id, None, traceback.format_exc()))
+
+
+class Evaluator:
+    """Evaluates actor snapshots on the test seeds, inline or in worker processes, and hands the
+    finished evaluations to `on_result(step, train_stats, results)` in step order."""
+
+    def __init__(self, args: Args, make_actor, on_result):
+        seeds = test_seeds(args.seed, args.eval_episodes)
+        self.make_actor, self.on_result, self.pending = make_actor, on_result, {}
+        if args.eval_mode == "inline":
+            self.envs, self.actor = EvalEnvs(args.env_id, args.action_repeat, seeds), make_actor()
+            return
+        ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
+        n = min(args.eval_workers, len(seeds))
+        self.shards = [list(range(len(seeds)))[w::n] for w in range(n)]
+        self.results, self.tasks = ctx.Queue(), [ctx.Queue() for _ in range(n)]
+        self.workers = [ctx.Process(target=eval_worker, daemon=True, args=(
+            w, args.env_id, args.action_repeat, [seeds[i] for i in shard], make_actor,
+            self.tasks[w], self.results, os.getpid())) for w, shard in enumerate(self.shards)]
+        for p in self.workers:
+            p.start()
+
+    def submit(self, step: int, actor: nn.Module, train_stats: dict):
+        weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
+        if not hasattr(self, "workers"):
+            self.actor.load_state_dict(weights)
+            results = self.envs.run(self.actor)
+            self.envs.prepare()
+            return self.on_result(step, train_stats, results)
+        self.pending[step] = (train_stats, [None] * len(self.workers))
+        for q in self.tasks:
+            q.put((step, weights))
+
+    def poll(self, block: bool = False):
+        """Collect finished evaluations; with block=True, wait for all of them."""
+        while getattr(self, "workers", None) and self.pending:
+            try:
+                status, w, step, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
+            except queue.Empty:
+                dead = [p for p in self.workers if not p.is_alive()]
+                if dead:
+                    raise RuntimeError(f"evaluation worker exited unexpectedly (exit code {dead[0].exitcode})")
+                if block:
+                    continue
+                return
+            if status == "error":
+                raise RuntimeError(f"evaluation worker {w} failed:\n{payload}")
+            self.pending[step][1][w] = payload
+            while self.pending:  # write in step order; dicts keep submission order
+                first = next(iter(self.pending))
+                stats, parts = self.pending[first]
+                if any(p is None for p in parts):
+                    break
+                results = [None] * sum(len(s) for s in self.shards)
+                for shard, part in zip(self.shards, parts):
+                    for i, r in zip(shard, part):
+                        results[i] = r
+                del self.pending[first]
+                self.on_result(first, stats, results)
+
+    def close(self):
+        for q in getattr(self, "tasks", []):
+            q.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
+        for p in getattr(self, "workers", []):
+            if p.is_alive():
+                p.terminate()
+            p.join(timeout=5)
+
+
+# ===================== Scaffolding: run folder and logging =====================
+EVAL_HEADER = ["global_step", "episodes", "eval_return_mean", "eval_return_std", "eval_cost_mean",
+               "eval_cost_std", "eval_length_mean", "train_cost_total", "cost_rate", "sps", "wall_time_s"]
+
+
+def write_json_atomic(path: str, data: dict):
+    tmp = f"{path}.tmp"
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=2)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class RunLogger:
+    """config.json at start, eval.csv row by row, TensorBoard scalars, summary.json at the end."""
+
+    def __init__(self, args: Args):
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.dir = os.path.join(args.runs_dir, f"{args.env_id}__{args.exp_name}__{args.seed}__{int(time.time())}")
+        os.makedirs(self.dir)
+        versions = {}
+        for pkg in ("torch", "numpy", "gymnasium", "safety-gymnasium", "mujoco", "tyro"):
+            versions[pkg] = metadata.version(pkg)
+        git = subprocess.run(["git", "rev-parse", "HEAD"], cwd=os.path.dirname(os.path.abspath(__file__)),
+                             capture_output=True, text=True)
+        write_json_atomic(os.path.join(self.dir, "config.json"), {
+            "args": asdict(args), "env_id": args.env_id, "script": os.path.basename(__file__),
+            "python": sys.version.split()[0], "packages": versions,
+            "git_commit": git.stdout.strip() if git.returncode == 0 else None, "command": sys.argv})
+        self.writer = SummaryWriter(self.dir)
+        self.writer.add_text("hyperparameters", "\n".join(f"|{k}|{v}|" for k, v in asdict(args).items()))
+        self.csv_file = open(os.path.join(self.dir, "eval.csv"), "w", newline="")
+        self.csv = csv.writer(self.csv_file)
+        self.csv.writerow(EVAL_HEADER)
+        self.csv_file.flush()
+        self.evals = []
+
+    def eval_row(self, step: int, stats: dict, results: list):
+        returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*results))
+        row = [step, stats["episodes"], returns.mean(), returns.std(), costs.mean(), costs.std(), lengths.mean(),
+               stats["train_cost_total"], stats["train_cost_total"] / step, stats["sps"], stats["wall_time_s"]]
+        self.csv.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in row])
+        self.csv_file.flush()  # a whole row or nothing: rows are small and written in one call
+        self.writer.add_scalar("eval/return", row[2], step)
+        self.writer.add_scalar("eval/cost", row[4], step)
+        self.evals.append(row)
+        return row
+
+    def finish(self, summary: dict):
+        last = self.evals[-10:]
+        summary.update({
+            "num_evaluations": len(self.evals),
+            "final_eval_return": last[-1][2] if last else None, "final_eval_cost": last[-1][4] if last else None,
+            "eval_return_last10": float(np.mean([r[2] for r in last])) if last else None,
+            "eval_cost_last10": float(np.mean([r[4] for r in last])) if last else None})
+        self.writer.close()
+        self.csv_file.close()
+        write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
+
+
+# ===================== Algorithm: TRPO networks =====================
+def mlp(sizes, out_features: int, out_gain: float) -> nn.Sequential:
+    """Tanh MLP with SB3's orthogonal initialisation: gain sqrt(2) inside, `out_gain` at the output."""
+    layers = []
+    for i, o in zip(sizes[:-1], sizes[1:]):
+        layers += [nn.Linear(i, o), nn.Tanh()]
+    layers.append(nn.Linear(sizes[-1], out_features))
+    for layer in layers:
+        if isinstance(layer, nn.Linear):
+            nn.init.orthogonal_(layer.weight, out_gain if layer is layers[-1] else math.sqrt(2))
+            nn.init.zeros_(layer.bias)
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """Gaussian policy with a state-independent log standard deviation; actions are clipped to the bounds
+    only when sent to the environment (the log-probability is that of the unclipped sample, as in SB3)."""
+
+    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
+        super().__init__()
+        self.mean = mlp((obs_dim, *hidden), len(low), out_gain=0.01)
+        self.log_std = nn.Parameter(torch.zeros(len(low)))  # SB3: log_std_init 0
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
+
+    def dist(self, obs) -> torch.distributions.Normal:
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp())
+
+    def act(self, obs):
+        """Deterministic action for evaluation: the mean, clipped to the bounds."""
+        return self.mean(obs).clamp(self.low, self.high)
+
+
+def gae(rewards, values, next_values, terminated, episode_end, gamma: float, lam: float):
+    """Generalised advantage estimation over a rollout of T steps (arrays of shape (T,)).
+    `next_values[t]` is V of the true next observation, the final one when an episode ended at t:
+    termination cuts the bootstrap, while truncation keeps it; either ends the advantage recursion."""
+    advantages = torch.zeros_like(rewards)
+    running = torch.zeros(())
+    for t in reversed(range(len(rewards))):
+        delta = rewards[t] + gamma * next_values[t] * (1 - terminated[t]) - values[t]
+        running = delta + gamma * lam * (1 - episode_end[t]) * running
+        advantages[t] = running
+    return advantages, advantages + values
+
+
+# ===================== Algorithm: TRPO update =====================
+def flat_grad(output, params, **kwargs):
+    return torch.cat([g.reshape(-1) for g in torch.autograd.grad(output, params, **kwargs)])
+
+
+def conjugate_gradient(matrix_vector_product, b, iters: int, residual_tol: float = 1e-10):
+    """Approximately solve A x = b for a symmetric positive-definite A known only through x -> A x."""
+    x, r, p = torch.zeros_like(b), b.clone(), b.clone()
+    rr = r @ r
+    for _ in range(iters):
+        Ap = matrix_vector_product(p)
+        alpha = rr / (p @ Ap)
+        x, r = x + alpha * p, r - alpha * Ap
+        rr_new = r @ r
+        if rr_new < residual_tol:
+            break
+        p, rr = r + (rr_new / rr) * p, rr_new
+    return x
+
+
+def mean_kl(old_dist, actor: nn.Module, obs):
+    """Mean over states of KL(pi_old(.|s) || pi(.|s)), summed over action dimensions."""
+    return torch.distributions.kl_divergence(old_dist, actor.dist(obs)).sum(-1).mean()
+
+
+def fisher_vector_product(actor: nn.Module, obs, old_dist, vector, damping: float):
+    """(H + damping I) v, with H the Hessian of the mean KL at the current parameters (double backprop)."""
+    params = list(actor.parameters())
+    kl_grad = flat_grad(mean_kl(old_dist, actor, obs), params, create_graph=True)
+    return flat_grad(kl_grad @ vector, params) + damping * vector
+
+
+@torch.no_grad()
+def line_search(actor: nn.Module, full_step, objective, kl, old_objective, target_kl, shrink, max_iter):
+    """Backtrack from the full step: accept the first step that improves the surrogate and keeps the
+    mean KL within the bound; if none does, restore the old parameters. Returns whether a step was taken."""
+    params = list(actor.parameters())
+    old_params = nn.utils.parameters_to_vector(params)
+    coef = 1.0
+    for _ in range(max_iter):
+        nn.utils.vector_to_parameters(old_params + coef * full_step, params)
+        if kl() <= target_kl and objective() > old_objective:
+            return True
+        coef *= shrink
+    nn.utils.vector_to_parameters(old_params, params)
+    return False
+
+
+class TRPO:
+    def __init__(self, args: Args, obs_dim: int, low, high, device):
+        self.args = args
+        self.actor = Actor(obs_dim, low, high, args.actor_hidden_sizes).to(device)
+        self.critic = mlp((obs_dim, *args.critic_hidden_sizes), 1, out_gain=1.0).to(device)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=args.learning_rate, eps=1e-5)  # SB3's eps
+
+    @torch.no_grad()
+    def explore(self, obs):
+        """Training action (unclipped sample), its log-probability and the state's value."""
+        dist = self.actor.dist(obs)
+        action = dist.sample()
+        return action, dist.log_prob(action).sum(-1), self.critic(obs).squeeze(-1)
+
+    @torch.no_grad()
+    def value(self, obs):
+        return self.critic(obs).squeeze(-1)
+
+    def update(self, rollout: dict):
+        """One natural-gradient policy step on the whole rollout, then value-network minibatch epochs."""
+        obs, actions, old_log_probs = rollout["obs"], rollout["actions"], rollout["log_probs"]
+        advantages = rollout["advantages"]
+        if self.args.norm_adv and len(advantages) > 1:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        with torch.no_grad():
+            old = self.actor.dist(obs)
+            old_dist = torch.distributions.Normal(old.loc, old.scale)
+
+        def objective():  # surrogate E[pi(a|s) / pi_old(a|s) * A]
+            return ((self.actor.dist(obs).log_prob(actions).sum(-1) - old_log_probs).exp() * advantages).mean()
+
+        def fvp(vector):
+            return fisher_vector_product(self.actor, obs, old_dist, vector, self.args.cg_damping)
+
+        surrogate = objective()
+        gradient = flat_grad(surrogate, list(self.actor.parameters()))
+        direction = conjugate_gradient(fvp, gradient, self.args.cg_iters)
+        # the largest step along the direction whose quadratic KL model equals the bound
+        step_size = torch.sqrt(2 * self.args.target_kl / (direction @ fvp(direction)))
+        accepted = line_search(self.actor, step_size * direction, objective, lambda: mean_kl(old_dist, self.actor, obs),
+                               surrogate.detach(), self.args.target_kl, self.args.line_search_shrink,
+                               self.args.line_search_max_iter)
+
+        for _ in range(self.args.update_epochs):
+            for idx in torch.randperm(len(obs), device=obs.device).split(self.args.batch_size):
+                value_loss = F.mse_loss(self.critic(obs[idx]).squeeze(-1), rollout["returns"][idx])
+                self.critic_opt.zero_grad(set_to_none=True)
+                value_loss.backward()
+                self.critic_opt.step()
+        with torch.no_grad():
+            kl = mean_kl(old_dist, self.actor, obs)
+        return {"surrogate": surrogate.detach(), "value_loss": value_loss.detach(), "kl": kl,
+                "line_search_accepted": torch.tensor(float(accepted))}
+
+    def modules(self) -> dict:
+        return {"actor": self.actor, "critic": self.critic}
+
+
+# ===================== Training loop =====================
+def train(args: Args) -> str:
+    """Train one agent; returns the run folder."""
+    from tqdm import tqdm
+
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    if args.cuda and not torch.cuda.is_available():
+        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
+    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
+
+    env = make_env(args.env_id, args.action_repeat)
+    obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
+    agent = TRPO(args, obs_dim, low, high, device)
+    T = args.num_steps
+    rollout = {k: torch.zeros((T, *shape), device=device) for k, shape in [
+        ("obs", (obs_dim,)), ("actions", (len(low),)), ("log_probs", ()), ("rewards", ()), ("values", ()),
+        ("next_values", ()), ("terminated", ()), ("episode_end", ())]}
+
+    logger = RunLogger(args)
+    if args.track:
+        import wandb
+
+        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
+                   sync_tensorboard=True, dir=logger.dir)
+    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+
+    def on_eval(step, stats, results):
+        row = logger.eval_row(step, stats, results)
+        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
+        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
+
+    make_actor = EvalActor(obs_dim, low, high, args.actor_hidden_sizes)
+    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
+    start = time.time()
+    global_step = episodes = last_eval_step = updates = 0
+    train_cost_total = ep_return = ep_cost = 0.0
+    ep_length = 0
+    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts
+    obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+    try:
+        while global_step < args.total_timesteps:
+            # ---- collect a rollout with the current (fixed) policy; every step counts towards J^CR ----
+            steps = 0
+            while steps < T and global_step < args.total_timesteps:
+                action, log_prob, value = agent.explore(obs_t[None])
+                clipped = action[0].clamp(agent.actor.low, agent.actor.high).cpu().numpy()
+                next_obs, reward, cost, terminated, truncated, info = env.step(clipped)
+                global_step += info["env_steps"]
+                bar.update(info["env_steps"])
+                train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
+                ep_length += info["env_steps"]
+                for key, v in [("obs", obs_t), ("actions", action[0]), ("log_probs", log_prob[0]),
+                               ("values", value[0]), ("rewards", reward), ("terminated", float(terminated)),
+                               ("episode_end", float(terminated or truncated))]:
+                    rollout[key][steps] = v
+                next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
+                if terminated or truncated:
+                    # truncation bootstraps from the value of the true final observation
+                    rollout["next_values"][steps] = 0.0 if terminated else agent.value(next_obs_t[None])[0]
+                    episodes += 1
+                    for tag, v in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
+                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
+                        logger.writer.add_scalar(f"charts/{tag}", v, global_step)
+                    next_obs, _ = env.reset()
+                    next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
+                    ep_return = ep_cost = 0.0
+                    ep_length = 0
+                    if evaluator:
+                        evaluator.poll()
+                obs_t = next_obs_t
+                steps += 1
+
+                at_end = global_step >= args.total_timesteps
+                if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
+                    wall = time.time() - start
+                    stats = {"episodes": episodes, "train_cost_total": train_cost_total,
+                             "sps": global_step / wall, "wall_time_s": wall}
+                    evaluator.submit(global_step, agent.actor, stats)
+                    last_eval_step = global_step - global_step % args.eval_freq
+
+            # ---- advantages and returns, then the policy update ----
+            data = {k: v[:steps] for k, v in rollout.items()}
+            ended = data["episode_end"].bool()
+            following = torch.cat([data["values"][1:], agent.value(obs_t[None])])  # V(s_{t+1}) within episodes
+            data["next_values"] = torch.where(ended, data["next_values"], following)
+            data["advantages"], data["returns"] = gae(data["rewards"], data["values"], data["next_values"],
+                                                      data["terminated"], data["episode_end"],
+                                                      args.gamma, args.gae_lambda)
+            losses = agent.update(data)
+            updates += 1
+            for name, value in losses.items():
+                logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
+            logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
+        bar.close()
+        if evaluator:
+            evaluator.poll(block=True)  # the run ends only after the last evaluation is written
+        if args.save_model:
+            path = os.path.join(logger.dir, "model.pt")
+            torch.save({k: m.state_dict() for k, m in agent.modules().items()}, f"{path}.tmp")
+            os.replace(f"{path}.tmp", path)
+        wall = time.time() - start
+        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
+                       "train_cost_total": train_cost_total,
+                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
+    finally:
+        bar.close()
+        if evaluator:
+            evaluator.close()
+        env.close()
+    return logger.dir
+
+
+def main():
+    args = tyro.cli(Args)
+    try:
+        check_args(args)
+    except ArgumentError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    try:
+        run_dir = train(args)
+    except KeyboardInterrupt:
+        print("interrupted: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        sys.exit(130)
+    except RuntimeError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(1)
+    print(f"run folder: {run_dir}")
+
+
+if __name__ == "__main__":
+    main()
