@@ -1,0 +1,293 @@
+#!/usr/bin/env bash
+# Reproduce the paper's experiments: run a preset's grid of (algorithm, environment, seed) runs locally
+# in parallel or as a Slurm job array. Finished runs (a run folder with summary.json) are skipped, so
+# re-running the same command after a crash or a cancelled job finishes only what is missing.
+set -euo pipefail
+
+usage() {
+  cat <<'EOF'
+Usage: ./benchmark.sh PRESET [options] [-- extra args passed to every script]
+
+Presets:
+  paper     Table 1: ddpg td3 sac tqc redq droq x 30 environments x 10 seeds
+            (1M steps; 100k for redq and droq, as the paper's section 3.2)
+  onoff     Section 4.1: sac ppo trpo x SafetyPoint{Goal,Button,Push,Circle}1 x 10 seeds x 1M steps
+  ablation  Section 4.2: td3 sac tqc on SafetyPointButton1 x 4 seeds, one factor varied at a time:
+            batch size {64,128,256,512}, buffer size {1e4,1e5,1e6}, action repeat {1,2,4,8},
+            critic {1x256,2x256,2x512,3x512}; exp names like sac__batch_size=64
+  mini      A laptop-sized slice of paper and onoff (about an hour on 2 CPU cores): sac td3 ppo trpo
+            on SafetyHopperVelocity-v1 and SafetyPointGoal1-v0, 2 seeds, 30k steps, 5 test episodes
+            every 3000 steps. Not the paper's scale.
+  smoke     Seconds per run, for tests: sac and ppo (--algos: any) on Hpr and PG1, 1 seed, 300 steps
+
+Options:
+  --algos a,b          only these algorithms (of the preset's)
+  --envs e1,e2         only these environments (full id, id without version, or the paper's code)
+  --seeds N | s1,s2    seeds 0..N-1, or exactly these seeds
+  --steps N            total environment steps of every run (overrides the preset)
+  --jobs N             parallel local runs (default: the number of CPUs)
+  --runs-dir DIR       where run folders and logs go (default: runs)
+  --dry-run            print the commands of the runs still to do, run nothing
+  --slurm              submit the missing runs as one Slurm job array instead of running locally
+  --partition P        Slurm partition           --time T           Slurm time limit (default 2-00:00:00)
+  --cpus-per-task N    Slurm CPUs per task (3)    --gpus-per-task N  Slurm GPUs per task (0)
+  --max-concurrent N   Slurm array throttle (%N)
+  -h, --help           this help
+EOF
+}
+
+die() { echo "benchmark.sh: $*" >&2; exit 2; }
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+PYTHON="${PYTHON:-python}"
+
+# ---- the 30 environments: paper code -> full id (the scripts accept the same three forms) ----
+declare -A ENV_OF_CODE=()
+ENV_ORDER=()
+for level in 1 2; do
+  for agent in Point Car Doggo; do
+    for task in Goal Button Push Circle; do
+      ENV_OF_CODE["${agent:0:1}${task:0:1}${level}"]="Safety${agent}${task}${level}-v0"
+      ENV_ORDER+=("Safety${agent}${task}${level}-v0")
+    done
+  done
+done
+for pair in Chth:HalfCheetah Wlk:Walker2d Hpr:Hopper Ant:Ant Swm:Swimmer Hmn:Humanoid; do
+  ENV_OF_CODE["${pair%%:*}"]="Safety${pair##*:}Velocity-v1"
+  ENV_ORDER+=("Safety${pair##*:}Velocity-v1")
+done
+
+resolve_env() {  # any accepted form -> full id, or fail
+  local lower="${1,,}" code full base
+  for code in "${!ENV_OF_CODE[@]}"; do
+    full="${ENV_OF_CODE[$code]}" base="${ENV_OF_CODE[$code]%-v*}"
+    if [[ "$lower" == "${code,,}" || "$lower" == "${full,,}" || "$lower" == "${base,,}" ]]; then
+      echo "$full"; return 0
+    fi
+  done
+  return 1
+}
+
+ALL_ALGOS=(ddpg td3 sac tqc redq droq ppo trpo)
+
+# ---- command line ----
+[[ $# -ge 1 ]] || { usage >&2; exit 2; }
+case "$1" in -h|--help) usage; exit 0 ;; esac
+PRESET="$1"; shift
+case "$PRESET" in paper|onoff|ablation|mini|smoke) ;; *) die "unknown preset '$PRESET' (paper, onoff, ablation, mini, smoke)" ;; esac
+
+ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
+RUNS_DIR="runs" DRY_RUN=0 SLURM=0 PARTITION="" TIME_LIMIT="2-00:00:00" CPUS_PER_TASK=3 GPUS_PER_TASK=0 MAX_CONCURRENT=""
+EXTRA=()
+need() { [[ $# -ge 2 && -n "$2" ]] || die "option $1 needs a value"; }
+is_int() { [[ "$1" =~ ^[0-9]+$ ]]; }
+is_pos() { [[ "$1" =~ ^[1-9][0-9]*$ ]]; }
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --algos) need "$@"; ALGOS_OPT="$2"; shift 2 ;;
+    --envs) need "$@"; ENVS_OPT="$2"; shift 2 ;;
+    --seeds) need "$@"; SEEDS_OPT="$2"; shift 2 ;;
+    --steps) need "$@"; is_pos "$2" || die "--steps must be a positive integer, got '$2'"; STEPS_OPT="$2"; shift 2 ;;
+    --jobs) need "$@"; is_pos "$2" || die "--jobs must be a positive integer, got '$2'"; JOBS="$2"; shift 2 ;;
+    --runs-dir) need "$@"; RUNS_DIR="$2"; shift 2 ;;
+    --dry-run) DRY_RUN=1; shift ;;
+    --slurm) SLURM=1; shift ;;
+    --partition) need "$@"; PARTITION="$2"; shift 2 ;;
+    --time) need "$@"; TIME_LIMIT="$2"; shift 2 ;;
+    --cpus-per-task) need "$@"; is_int "$2" || die "--cpus-per-task must be an integer"; CPUS_PER_TASK="$2"; shift 2 ;;
+    --gpus-per-task) need "$@"; is_int "$2" || die "--gpus-per-task must be an integer"; GPUS_PER_TASK="$2"; shift 2 ;;
+    --max-concurrent) need "$@"; is_pos "$2" || die "--max-concurrent must be a positive integer"; MAX_CONCURRENT="$2"; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    --) shift; EXTRA=("$@"); break ;;
+    *) die "unknown option '$1' (see --help)" ;;
+  esac
+done
+
+# ---- the preset's grid ----
+SEEDS=(0 1 2 3 4 5 6 7 8 9)
+PRESET_ARGS=()  # arguments every run of the preset gets (before per-variant ones)
+case "$PRESET" in
+  paper) ALGOS=(ddpg td3 sac tqc redq droq); ENVS=("${ENV_ORDER[@]}") ;;
+  onoff) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
+  ablation) ALGOS=(td3 sac tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2 3) ;;
+  mini) ALGOS=(sac td3 ppo trpo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0 1)
+        PRESET_ARGS=(--eval-freq 3000 --eval-episodes 5) ;;
+  smoke) ALGOS=(sac ppo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0)
+         PRESET_ARGS=(--eval-freq 150 --eval-episodes 1 --eval-workers 1) ;;
+esac
+
+if [[ -n "$ALGOS_OPT" ]]; then
+  chosen=()
+  IFS=',' read -r -a wanted <<<"$ALGOS_OPT"
+  for a in "${wanted[@]}"; do
+    [[ " ${ALL_ALGOS[*]} " == *" $a "* ]] || die "unknown algorithm '$a' (${ALL_ALGOS[*]})"
+    [[ "$PRESET" == smoke || " ${ALGOS[*]} " == *" $a "* ]] || die "algorithm '$a' is not part of preset '$PRESET' (${ALGOS[*]})"
+    chosen+=("$a")
+  done
+  ALGOS=("${chosen[@]}")
+fi
+if [[ -n "$ENVS_OPT" ]]; then
+  chosen=()
+  IFS=',' read -r -a wanted <<<"$ENVS_OPT"
+  for e in "${wanted[@]}"; do
+    full="$(resolve_env "$e")" || die "unknown environment '$e' (a full id, an id without version, or a code such as PG1, CB2, Hpr)"
+    chosen+=("$full")
+  done
+  ENVS=("${chosen[@]}")
+fi
+if [[ -n "$SEEDS_OPT" ]]; then
+  if is_int "$SEEDS_OPT"; then
+    [[ "$SEEDS_OPT" -gt 0 ]] || die "--seeds N needs N >= 1"
+    mapfile -t SEEDS < <(seq 0 $((SEEDS_OPT - 1)))
+  else
+    IFS=',' read -r -a SEEDS <<<"$SEEDS_OPT"
+    for s in "${SEEDS[@]}"; do is_int "$s" || die "--seeds takes N or a comma-separated list of integers, got '$SEEDS_OPT'"; done
+  fi
+fi
+
+steps_of() {  # the preset's total steps for one algorithm
+  if [[ -n "$STEPS_OPT" ]]; then echo "$STEPS_OPT"; return; fi
+  case "$PRESET:$1" in
+    paper:redq|paper:droq) echo 100000 ;;
+    paper:*|onoff:*|ablation:*) echo 1000000 ;;
+    mini:*) echo 30000 ;;
+    smoke:*) echo 300 ;;
+  esac
+}
+
+algo_args() {  # per-algorithm arguments of small presets (fields differ between off- and on-policy scripts)
+  case "$PRESET:$1" in
+    smoke:ppo|smoke:trpo) echo "--num-steps 128 --batch-size 32" ;;
+    smoke:redq|smoke:droq) echo "--learning-starts 100 --batch-size 32 --buffer-size 1000 --utd-ratio 1" ;;
+    smoke:*) echo "--learning-starts 100 --batch-size 32 --buffer-size 1000" ;;
+    mini:redq|mini:droq) echo "--learning-starts 5000 --utd-ratio 5" ;;
+    mini:ppo|mini:trpo) echo "" ;;
+    mini:*) echo "--learning-starts 5000" ;;
+  esac
+}
+
+variants_of() {  # "exp_name|args" lines: one per variant (the ablation's factors), else the plain algorithm
+  local a="$1"
+  if [[ "$PRESET" != ablation ]]; then echo "$a|"; return; fi
+  local v
+  for v in 64 128 256 512; do echo "${a}__batch_size=$v|--batch-size $v"; done
+  for v in 10000 100000 1000000; do echo "${a}__buffer_size=$v|--buffer-size $v"; done
+  for v in 1 2 4 8; do echo "${a}__action_repeat=$v|--action-repeat $v"; done
+  echo "${a}__critic=1x256|--critic-hidden-sizes 256"
+  echo "${a}__critic=2x256|--critic-hidden-sizes 256 256"
+  echo "${a}__critic=2x512|--critic-hidden-sizes 512 512"
+  echo "${a}__critic=3x512|--critic-hidden-sizes 512 512 512"
+}
+
+is_done() { compgen -G "$RUNS_DIR/$1__$2__$3__*/summary.json" >/dev/null; }
+
+# ---- build the list of runs still to do ----
+TODO=()      # tab-separated: env, exp name, seed, command
+TOTAL=0 SKIPPED=0
+for a in "${ALGOS[@]}"; do
+  steps="$(steps_of "$a")"
+  read -r -a per_algo <<<"$(algo_args "$a")"
+  while IFS='|' read -r exp variant; do
+    read -r -a variant_args <<<"$variant"
+    for e in "${ENVS[@]}"; do
+      for s in "${SEEDS[@]}"; do
+        TOTAL=$((TOTAL + 1))
+        if is_done "$e" "$exp" "$s"; then SKIPPED=$((SKIPPED + 1)); continue; fi
+        cmd=("$PYTHON" "$ROOT/oprl_cleanrl/$a.py" --env-id "$e" --seed "$s" --exp-name "$exp"
+             --total-timesteps "$steps" --runs-dir "$RUNS_DIR" "${PRESET_ARGS[@]}" "${per_algo[@]}"
+             "${variant_args[@]}" "${EXTRA[@]}")
+        TODO+=("$e"$'\t'"$exp"$'\t'"$s"$'\t'"$(printf '%q ' "${cmd[@]}")")
+      done
+    done
+  done < <(variants_of "$a")
+done
+
+echo "benchmark.sh: preset $PRESET: $TOTAL runs, $SKIPPED already complete, ${#TODO[@]} to run" >&2
+if [[ ${#TODO[@]} -eq 0 ]]; then echo "finished 0, skipped $SKIPPED, failed 0"; exit 0; fi
+
+# ---- Slurm: one job array, one task per missing run ----
+if [[ "$SLURM" -eq 1 ]]; then
+  mkdir -p "$RUNS_DIR/slurm" "$RUNS_DIR/logs"
+  stamp="$(date +%Y%m%d-%H%M%S)-$$"
+  commands="$(cd "$RUNS_DIR/slurm" && pwd)/${PRESET}_${stamp}.tsv"
+  script="${commands%.tsv}.sbatch"
+  printf '%s\n' "${TODO[@]}" >"$commands"
+  logs="$(cd "$RUNS_DIR/logs" && pwd)"
+  runs_abs="$(cd "$RUNS_DIR" && pwd)"
+  array="0-$((${#TODO[@]} - 1))${MAX_CONCURRENT:+%$MAX_CONCURRENT}"
+  {
+    echo "#!/usr/bin/env bash"
+    echo "#SBATCH --job-name=oprl_${PRESET}"
+    echo "#SBATCH --array=$array"
+    echo "#SBATCH --cpus-per-task=$CPUS_PER_TASK"
+    echo "#SBATCH --time=$TIME_LIMIT"
+    echo "#SBATCH --output=$logs/slurm_%A_%a.out"
+    if [[ -n "$PARTITION" ]]; then echo "#SBATCH --partition=$PARTITION"; fi
+    if [[ "$GPUS_PER_TASK" -gt 0 ]]; then echo "#SBATCH --gpus-per-task=$GPUS_PER_TASK"; fi
+    printf 'ROOT=%q COMMANDS=%q RUNS_DIR=%q LOGS=%q\n' "$ROOT" "$commands" "$runs_abs" "$logs"
+    cat <<'EOF'
+# One benchmark run per array task: line (task id + 1) of the commands file. A run that is already
+# complete (its folder holds summary.json) is skipped, so resubmitting finishes only what is missing.
+set -euo pipefail
+cd "$ROOT"
+IFS=$'\t' read -r env exp seed cmd < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$COMMANDS")
+if compgen -G "$RUNS_DIR/${env}__${exp}__${seed}__*/summary.json" >/dev/null; then
+  echo "already complete: $env $exp $seed"
+  exit 0
+fi
+eval "$cmd" >"$LOGS/${env}__${exp}__${seed}.log" 2>&1
+EOF
+  } >"$script"
+  submit=(sbatch --parsable "$script")
+  if [[ "$DRY_RUN" -eq 1 ]]; then
+    echo "wrote $commands and $script"
+    printf '%q ' "${submit[@]}"; echo
+    exit 0
+  fi
+  job="$("${submit[@]}")"
+  echo "submitted job array $job: ${#TODO[@]} tasks; logs in $logs"
+  exit 0
+fi
+
+if [[ "$DRY_RUN" -eq 1 ]]; then
+  for line in "${TODO[@]}"; do echo "${line##*$'\t'}"; done
+  exit 0
+fi
+
+# ---- local: a pool of --jobs parallel runs, each with its own log ----
+mkdir -p "$RUNS_DIR/logs"
+STATUS_DIR="$(mktemp -d)"
+PIDS=()
+on_interrupt() {
+  trap '' INT TERM
+  echo "benchmark.sh: interrupted; stopping the running jobs (finished runs stay complete)" >&2
+  for pid in "${PIDS[@]}"; do pkill -INT -P "$pid" 2>/dev/null || true; done  # each job's script
+  wait || true
+  rm -rf "$STATUS_DIR"
+  exit 130
+}
+trap on_interrupt INT TERM
+
+index=0
+for line in "${TODO[@]}"; do
+  IFS=$'\t' read -r env exp seed cmd <<<"$line"
+  log="$RUNS_DIR/logs/${env}__${exp}__${seed}.log"
+  while [[ "$(jobs -rp | wc -l)" -ge "$JOBS" ]]; do wait -n || true; done
+  ( set +e; eval "$cmd" >"$log" 2>&1; echo "$? $log" >"$STATUS_DIR/$index" ) &
+  PIDS+=("$!")
+  index=$((index + 1))
+done
+wait || true
+trap - INT TERM
+
+FINISHED=0 FAILED=0 FAILED_LOGS=()
+for ((i = 0; i < index; i++)); do
+  read -r code log <"$STATUS_DIR/$i" || { code=1; log="(no status for job $i)"; }
+  if [[ "$code" -eq 0 ]]; then FINISHED=$((FINISHED + 1)); else FAILED=$((FAILED + 1)); FAILED_LOGS+=("$log"); fi
+done
+rm -rf "$STATUS_DIR"
+echo "finished $FINISHED, skipped $SKIPPED, failed $FAILED"
+if [[ "$FAILED" -gt 0 ]]; then
+  printf 'failed run log: %s\n' "${FAILED_LOGS[@]}"
+  exit 1
+fi

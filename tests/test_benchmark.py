@@ -1,0 +1,143 @@
+"""benchmark.sh: presets, resume, failures, dry runs, and the Slurm path against a real Slurm."""
+import glob
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import ROOT
+
+BENCH = os.path.join(ROOT, "benchmark.sh")
+
+
+def bench(*args, timeout=600):
+    env = dict(os.environ, PYTHON=sys.executable)
+    return subprocess.run([BENCH, *args], capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
+
+
+def summaries(runs_dir):
+    return sorted(glob.glob(os.path.join(str(runs_dir), "*", "summary.json")))
+
+
+def test_smoke_end_to_end_in_parallel_then_resume(tmp_path):
+    runs = tmp_path / "runs"
+    first = bench("smoke", "--algos", "sac,ppo", "--envs", "Hpr,PG1", "--jobs", "2", "--runs-dir", str(runs))
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert "finished 4, skipped 0, failed 0" in first.stdout
+    done = summaries(runs)
+    assert len(done) == 4
+    names = {os.path.basename(os.path.dirname(p)).rsplit("__", 1)[0] for p in done}
+    assert names == {f"{e}__{a}__0" for e in ("SafetyHopperVelocity-v1", "SafetyPointGoal1-v0") for a in ("sac", "ppo")}
+    assert len(glob.glob(str(runs / "logs" / "*.log"))) == 4
+
+    again = bench("smoke", "--algos", "sac,ppo", "--envs", "Hpr,PG1", "--jobs", "2", "--runs-dir", str(runs))
+    assert again.returncode == 0 and "finished 0, skipped 4, failed 0" in again.stdout
+
+    removed = next(p for p in done if "SafetyHopperVelocity-v1__ppo__0" in p)
+    os.remove(removed)  # that run now counts as unfinished
+    third = bench("smoke", "--algos", "sac,ppo", "--envs", "Hpr,PG1", "--jobs", "2", "--runs-dir", str(runs))
+    assert third.returncode == 0 and "finished 1, skipped 3, failed 0" in third.stdout
+    assert len(glob.glob(str(runs / "SafetyHopperVelocity-v1__ppo__0__*"))) == 2  # a fresh folder beside the old
+    assert len(summaries(runs)) == 4
+
+
+def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
+    result = bench("smoke", "--algos", "sac", "--envs", "Hpr", "--runs-dir", str(tmp_path), "--", "--gamma", "7")
+    assert result.returncode == 1
+    assert "finished 0, skipped 0, failed 1" in result.stdout
+    log = re.search(r"failed run log: (\S+)", result.stdout).group(1)
+    assert "--gamma" in open(log).read()
+
+
+@pytest.mark.parametrize("preset, expected", [("paper", 6 * 30 * 10), ("onoff", 3 * 4 * 10),
+                                              ("ablation", 3 * 15 * 4), ("mini", 4 * 2 * 2), ("smoke", 2 * 2)])
+def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
+    result = bench(preset, "--dry-run", "--runs-dir", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == expected
+    assert not os.listdir(tmp_path)  # nothing ran
+    if preset == "paper":
+        for algo, steps in [("redq", 100000), ("droq", 100000), ("sac", 1000000), ("ddpg", 1000000)]:
+            mine = [line for line in lines if f"/{algo}.py" in line]
+            assert len(mine) == 300 and all(f"--total-timesteps {steps} " in line for line in mine)
+        assert len({re.search(r"--env-id (\S+)", line).group(1) for line in lines}) == 30
+        assert {re.search(r"--seed (\d+)", line).group(1) for line in lines} == {str(s) for s in range(10)}
+    if preset == "ablation":
+        assert all("--env-id SafetyPointButton1-v0" in line for line in lines)
+        assert sum("--exp-name sac__batch_size=64 " in line and "--batch-size 64" in line for line in lines) == 4
+        assert sum("--exp-name tqc__critic=1x256 " in line and "--critic-hidden-sizes 256 " in line
+                   for line in lines) == 4
+        assert sum("__action_repeat=8 " in line for line in lines) == 12
+    if preset == "onoff":
+        assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "ppo", "trpo"}
+
+
+def test_options_select_and_override(tmp_path):
+    result = bench("paper", "--dry-run", "--algos", "td3", "--envs", "CB1,SafetyAntVelocity", "--seeds", "3,7",
+                   "--steps", "5000", "--runs-dir", str(tmp_path), "--", "--eval-episodes", "3")
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == 4
+    assert all("--total-timesteps 5000 " in line and line.rstrip().endswith("--eval-episodes 3") for line in lines)
+    assert {re.search(r"--env-id (\S+)", line).group(1) for line in lines} == {"SafetyCarButton1-v0",
+                                                                                "SafetyAntVelocity-v1"}
+
+
+@pytest.mark.parametrize("args, message", [
+    (["nonsense"], "unknown preset"), (["paper", "--algos", "sac,a2c"], "unknown algorithm"),
+    (["onoff", "--algos", "tqc"], "not part of preset"), (["paper", "--envs", "PG3"], "unknown environment"),
+    (["paper", "--frobnicate"], "unknown option"), (["paper", "--jobs", "0"], "--jobs"),
+    (["paper", "--seeds", "1,x"], "--seeds")])
+def test_bad_input_is_refused_before_anything_starts(args, message, tmp_path):
+    result = bench(*args, "--runs-dir", str(tmp_path))
+    assert result.returncode == 2 and message in result.stderr
+    assert not os.listdir(tmp_path)
+
+
+@pytest.mark.skipif(shutil.which("shellcheck") is None, reason="shellcheck is not installed")
+def test_shell_scripts_pass_shellcheck():
+    result = subprocess.run(["shellcheck", BENCH, os.path.join(ROOT, ".ci", "run"),
+                             os.path.join(ROOT, ".ci", "start_slurm.sh")], capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout
+
+
+def wait_for_job(job_id: str, timeout: float = 300):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        queue = subprocess.run(["squeue", "-h", "-j", job_id], capture_output=True, text=True).stdout
+        if not queue.strip():
+            return
+        time.sleep(2)
+    raise AssertionError(f"Slurm job {job_id} did not finish in {timeout} s")
+
+
+@pytest.mark.skipif(shutil.which("sbatch") is None, reason="sbatch is not installed (.ci/run installs Slurm)")
+def test_slurm_job_array_runs_the_missing_runs_and_resumes(tmp_path):
+    runs = tmp_path / "runs"
+    args = ["smoke", "--slurm", "--algos", "sac", "--envs", "Hpr", "--seeds", "2", "--runs-dir", str(runs),
+            "--cpus-per-task", "1"]
+    dry = bench(*args, "--dry-run")
+    assert dry.returncode == 0 and "sbatch --parsable" in dry.stdout and not summaries(runs)
+    script = re.search(r"and (\S+\.sbatch)", dry.stdout).group(1)
+    assert "#SBATCH --array=0-1" in open(script).read()
+
+    submitted = bench(*args)
+    assert submitted.returncode == 0, submitted.stderr
+    job_id = re.search(r"submitted job array (\d+)", submitted.stdout).group(1)
+    wait_for_job(job_id)
+    done = summaries(runs)
+    assert len(done) == 2, open(glob.glob(str(runs / "logs" / "*"))[0]).read()
+    assert {os.path.basename(os.path.dirname(p)).rsplit("__", 1)[0] for p in done} == {
+        "SafetyHopperVelocity-v1__sac__0", "SafetyHopperVelocity-v1__sac__1"}
+
+    resubmitted = bench(*args)  # everything is complete: nothing is submitted
+    assert resubmitted.returncode == 0 and "finished 0, skipped 2" in resubmitted.stdout
+    # an array task whose run completed meanwhile skips it too
+    task = subprocess.run(["bash", script], env=dict(os.environ, SLURM_ARRAY_TASK_ID="0"),
+                          capture_output=True, text=True, timeout=60)
+    assert task.returncode == 0 and "already complete" in task.stdout
+    assert len(summaries(runs)) == 2
