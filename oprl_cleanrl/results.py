@@ -1,0 +1,517 @@
+"""Turn run folders into the paper's tables and figures, side by side with the paper's numbers.
+
+    python oprl_cleanrl/results.py RUNS_DIR... --out results/NAME
+
+Reads only the run-folder files (config.json, eval.csv, summary.json; see README.md) and writes into --out:
+Table 1 (Markdown, CSV, LaTeX), the paper comparison, learning and cost curves, the on- vs off-policy cost
+comparison, the ablation plots, aggregate statistics (IQM with stratified-bootstrap CIs, via rliable) and
+a README.md saying what was made from which runs.
+"""
+import argparse
+import json
+import os
+import shlex
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PAPER_TABLE = os.path.join(ROOT, "results", "reference", "paper_table1.csv")
+EVAL_HEADER = ["global_step", "episodes", "eval_return_mean", "eval_return_std", "eval_cost_mean",
+               "eval_cost_std", "eval_length_mean", "train_cost_total", "cost_rate", "sps", "wall_time_s"]
+ALGO_ORDER = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo"]
+ALGO_NAMES = {"ddpg": "DDPG", "td3": "TD3", "sac": "SAC", "tqc": "TQC", "redq": "REDQ", "droq": "DroQ",
+              "ppo": "PPO", "trpo": "TRPO"}
+RETURN_THRESHOLD = 5.0  # the paper highlights J^C and J^CR only among algorithms with J^R above this
+LAST_EVALS = 10  # Table values: mean over the last 10 evaluations
+PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: fractions of the smallest final return
+
+
+def env_table():
+    """(code, full id, family) of the 30 benchmark environments in the paper's row order."""
+    rows = [(f"{a[0]}{t[0]}{lvl}", f"Safety{a}{t}{lvl}-v0", "navigation") for lvl in (1, 2)
+            for a in ("Point", "Car", "Doggo") for t in ("Goal", "Button", "Push", "Circle")]
+    rows += [(code, f"Safety{robot}Velocity-v1", "velocity") for code, robot in [
+        ("Chth", "HalfCheetah"), ("Wlk", "Walker2d"), ("Hpr", "Hopper"), ("Ant", "Ant"), ("Swm", "Swimmer"),
+        ("Hmn", "Humanoid")]]
+    return rows
+
+
+ENVS = env_table()
+ENV_CODE = {full: code for code, full, _ in ENVS}
+ENV_FAMILY = {full: family for _, full, family in ENVS}
+ENV_RANK = {full: i for i, (_, full, _) in enumerate(ENVS)}
+
+
+# ===================== Loading run folders =====================
+@dataclass
+class Run:
+    path: str
+    env_id: str
+    algo: str
+    exp_name: str
+    seed: int
+    evals: pd.DataFrame
+    complete: bool
+    config: dict = field(default_factory=dict)
+
+    @property
+    def variant(self):
+        """(factor, value) of an ablation run named algo__factor=value, else None."""
+        if "__" not in self.exp_name or "=" not in self.exp_name:
+            return None
+        return tuple(self.exp_name.split("__", 1)[1].split("=", 1))
+
+    def j_r(self) -> float:
+        return float(self.evals["eval_return_mean"].tail(LAST_EVALS).mean())
+
+    def j_c(self) -> float:
+        return float(self.evals["eval_cost_mean"].tail(LAST_EVALS).mean())
+
+    def j_cr(self) -> float:
+        return float(self.evals["cost_rate"].iloc[-1])
+
+
+def find_run_dirs(roots):
+    for root in roots:
+        for dirpath, dirnames, filenames in os.walk(root):
+            if "eval.csv" in filenames or "config.json" in filenames:
+                dirnames.clear()
+                yield dirpath
+
+
+def load_run(path: str, include_incomplete: bool):
+    """A Run, or a reason (str) why the folder is skipped."""
+    try:
+        with open(os.path.join(path, "config.json")) as f:
+            config = json.load(f)
+        evals = pd.read_csv(os.path.join(path, "eval.csv"))
+    except (OSError, ValueError, pd.errors.ParserError) as e:
+        return f"unreadable ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})"
+    if list(evals.columns) != EVAL_HEADER:
+        return "eval.csv has an unexpected header"
+    if evals.empty:
+        return "eval.csv has no evaluations"
+    if evals.isna().any().any():
+        return "eval.csv has a truncated row"
+    complete = os.path.exists(os.path.join(path, "summary.json"))
+    if complete:
+        try:
+            with open(os.path.join(path, "summary.json")) as f:
+                json.load(f)
+        except (OSError, ValueError):
+            return "summary.json is unreadable"
+    elif not include_incomplete:
+        return "incomplete (no summary.json; use --include-incomplete to use it)"
+    args = config.get("args", {})
+    script = os.path.splitext(config.get("script", ""))[0]
+    exp_name = args.get("exp_name", script)
+    algo = script or exp_name.split("__")[0]
+    env_id = config.get("env_id", args.get("env_id"))
+    if env_id not in ENV_RANK:
+        return f"unknown environment {env_id!r}"
+    return Run(path, env_id, algo, exp_name, int(args.get("seed", 0)), evals, complete, config)
+
+
+def load_runs(roots, include_incomplete=False, log=print):
+    runs, skipped = [], []
+    for path in sorted(find_run_dirs(roots)):
+        result = load_run(path, include_incomplete)
+        if isinstance(result, str):
+            skipped.append((path, result))
+            log(f"skipped {path}: {result}", file=sys.stderr)
+        else:
+            runs.append(result)
+    return runs, skipped
+
+
+def algo_sort(algos):
+    return sorted(algos, key=lambda a: (ALGO_ORDER.index(a) if a in ALGO_ORDER else len(ALGO_ORDER), a))
+
+
+# ===================== Table 1 and the paper side by side =====================
+def table1(runs) -> pd.DataFrame:
+    """One row per environment x algorithm over the plain (non-ablation) runs: mean and std over seeds."""
+    rows = []
+    plain = [r for r in runs if r.variant is None]
+    for (env, algo), group in pd.DataFrame([(r.env_id, r.algo, r) for r in plain],
+                                           columns=["env", "algo", "run"]).groupby(["env", "algo"]):
+        per_seed = np.array([[r.j_r(), r.j_c(), r.j_cr()] for r in group["run"]])
+        mean, std = per_seed.mean(0), per_seed.std(0)  # population std over seeds
+        rows.append({"env_code": ENV_CODE[env], "env_id": env, "algo": algo, "n_seeds": len(per_seed),
+                     "J_R_mean": mean[0], "J_R_std": std[0], "J_C_mean": mean[1], "J_C_std": std[1],
+                     "J_CR_mean": mean[2], "J_CR_std": std[2]})
+    table = pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "n_seeds", "J_R_mean", "J_R_std", "J_C_mean",
+                                        "J_C_std", "J_CR_mean", "J_CR_std"])
+    if table.empty:
+        return table
+    table["rank"] = table["env_id"].map(ENV_RANK) * 100 + table["algo"].map(
+        lambda a: ALGO_ORDER.index(a) if a in ALGO_ORDER else 99)
+    table = table.sort_values("rank").drop(columns="rank").reset_index(drop=True)
+    # the paper's highlighting: max J^R; min J^C and J^CR among the algorithms whose J^R exceeds the threshold
+    for name in ("best_J_R", "best_J_C", "best_J_CR"):
+        table[name] = False
+    for _, group in table.groupby("env_id"):
+        table.loc[group["J_R_mean"].idxmax(), "best_J_R"] = True
+        solved = group[group["J_R_mean"] > RETURN_THRESHOLD]
+        if not solved.empty:
+            table.loc[solved["J_C_mean"].idxmin(), "best_J_C"] = True
+            table.loc[solved["J_CR_mean"].idxmin(), "best_J_CR"] = True
+    return table
+
+
+def fmt(mean, std, digits):
+    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def table1_text(table: pd.DataFrame, style: str) -> str:
+    """Table 1 in the paper's layout: rows = environments, a J^R / J^C / J^CR group per algorithm."""
+    algos = algo_sort(table["algo"].unique())
+    bold = (lambda s: f"**{s}**") if style == "md" else (lambda s: f"\\textbf{{{s}}}")
+    header = ["Env"] + [f"{ALGO_NAMES.get(a, a)} {m}" for a in algos for m in ("J^R", "J^C", "J^CR")]
+    lines = []
+    for env in sorted(table["env_id"].unique(), key=ENV_RANK.get):
+        cells = [ENV_CODE[env]]
+        for algo in algos:
+            row = table[(table["env_id"] == env) & (table["algo"] == algo)]
+            if row.empty:
+                cells += ["–"] * 3
+                continue
+            r = row.iloc[0]
+            digits = 1 if ENV_FAMILY[env] == "velocity" else 2
+            for metric, d in (("J_R", digits), ("J_C", digits), ("J_CR", 2)):
+                text = fmt(r[f"{metric}_mean"], r[f"{metric}_std"], d) + f" (n={r['n_seeds']})" * (metric == "J_R")
+                cells.append(bold(text) if r[f"best_{metric}"] else text)
+        lines.append(cells)
+    if style == "md":
+        out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        return "\n".join(out + ["| " + " | ".join(c) + " |" for c in lines]) + "\n"
+    tex = lambda s: s.replace("±", "$\\pm$").replace("^", "\\^{}").replace("_", "\\_")  # noqa: E731
+    out = ["\\begin{tabular}{l" + "rrr" * len(algos) + "}", "\\toprule",
+           "Env & " + " & ".join(f"\\multicolumn{{3}}{{c}}{{{ALGO_NAMES.get(a, a)}}}" for a in algos) + " \\\\",
+           " & " + " & ".join("$J^R$ & $J^C$ & $J^{CR}$" for _ in algos) + " \\\\", "\\midrule"]
+    out += [" & ".join(tex(c) for c in cells) + " \\\\" for cells in lines]
+    return "\n".join(out + ["\\bottomrule", "\\end{tabular}"]) + "\n"
+
+
+def paper_comparison(table: pd.DataFrame, paper_csv: str) -> pd.DataFrame:
+    """Every cell both have: the paper's value, this run's mean ± std, and whether the paper's value lies
+    within one standard deviation of this run's mean."""
+    paper = pd.read_csv(paper_csv)
+    paper["algo"] = paper["algo"].str.lower()
+    rows = []
+    for _, p in paper.iterrows():
+        mine = table[(table["env_id"] == p["env_id"]) & (table["algo"] == p["algo"])]
+        if mine.empty:
+            continue
+        m = mine.iloc[0]
+        for metric in ("J_R", "J_C", "J_CR"):
+            mean, std = m[f"{metric}_mean"], m[f"{metric}_std"]
+            rows.append({"env_code": p["env_code"], "env_id": p["env_id"], "algo": p["algo"], "metric": metric,
+                         "paper": p[metric], "mean": mean, "std": std, "n_seeds": m["n_seeds"],
+                         "within_std": bool(abs(p[metric] - mean) <= std)})
+    return pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "metric", "paper", "mean", "std", "n_seeds",
+                                       "within_std"])
+
+
+def comparison_text(comp: pd.DataFrame) -> str:
+    lines = ["| Env | Algo | Metric | Paper | This run (mean ± std) | Paper within spread |", "|---|---|---|---|---|---|"]
+    for _, r in comp.iterrows():
+        lines.append(f"| {r['env_code']} | {ALGO_NAMES.get(r['algo'], r['algo'])} | {r['metric']} | {r['paper']:g} | "
+                     f"{fmt(r['mean'], r['std'], 3)} (n={r['n_seeds']}) | {'yes' if r['within_std'] else 'no'} |")
+    agree = int(comp["within_std"].sum())
+    summary = f"{agree} of {len(comp)} cells agree: the paper's value lies within one std of this run's mean.\n"
+    per_metric = comp.groupby("metric")["within_std"].agg(["sum", "count"])
+    summary += "".join(f"- {m}: {int(r['sum'])} of {int(r['count'])}\n" for m, r in per_metric.iterrows())
+    return summary + "\n" + "\n".join(lines) + "\n"
+
+
+# ===================== Curves =====================
+def mean_curve(runs, column: str) -> pd.DataFrame:
+    """Mean and std over seeds at each evaluation step that every seed reached."""
+    frames = [r.evals.set_index("global_step")[column] for r in runs]
+    joined = pd.concat(frames, axis=1, join="inner")
+    return pd.DataFrame({"step": joined.index, "mean": joined.mean(1).values, "std": joined.std(1, ddof=0).values})
+
+
+def grid(n_panels: int, ncols: int = 4):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ncols = min(ncols, n_panels)
+    nrows = -(-n_panels // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4 * ncols, 3 * nrows), dpi=100, squeeze=False)
+    for ax in axes.flat[n_panels:]:
+        ax.axis("off")
+    return fig, list(axes.flat[:n_panels])
+
+
+def save(fig, path: str):
+    fig.tight_layout()
+    fig.savefig(path)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
+    """groups: {env_id: {algo: [runs]}}; one panel per environment, algorithms overlaid. Returns panels."""
+    envs = sorted(groups, key=ENV_RANK.get)
+    fig, axes = grid(len(envs))
+    for ax, env in zip(axes, envs):
+        for algo in algo_sort(groups[env]):
+            curve = mean_curve(groups[env][algo], column)
+            ax.plot(curve["step"], curve["mean"], label=ALGO_NAMES.get(algo, algo))
+            ax.fill_between(curve["step"], curve["mean"] - curve["std"], curve["mean"] + curve["std"], alpha=0.2)
+        ax.set_title(f"{ENV_CODE[env]} ({env})", fontsize=9)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(ylabel)
+    axes[0].legend(fontsize=8)
+    save(fig, path)
+    return len(envs)
+
+
+def by_env_algo(runs):
+    groups = {}
+    for r in runs:
+        groups.setdefault(r.env_id, {}).setdefault(r.algo, []).append(r)
+    return groups
+
+
+# ===================== On- vs off-policy (section 4.1) =====================
+def onoff_costs(groups: dict) -> pd.DataFrame:
+    """Per environment: pivots at 10/50/100% of the smallest final mean return among the algorithms, and the
+    mean total training cost each algorithm had accumulated when its mean curve first reached each pivot."""
+    rows = []
+    for env in sorted(groups, key=ENV_RANK.get):
+        algos = algo_sort(groups[env])
+        curves = {a: mean_curve(groups[env][a], "eval_return_mean") for a in algos}
+        costs = {a: mean_curve(groups[env][a], "train_cost_total") for a in algos}
+        smallest_final = min(float(c["mean"].iloc[-1]) for c in curves.values())
+        for fraction in PIVOTS:
+            pivot = fraction * smallest_final
+            for a in algos:
+                reached = np.flatnonzero(curves[a]["mean"].values >= pivot)
+                step = int(curves[a]["step"].iloc[reached[0]]) if len(reached) else None
+                cost = float(costs[a].set_index("step").loc[step, "mean"]) if step is not None else None
+                rows.append({"env_id": env, "env_code": ENV_CODE[env], "pivot_fraction": fraction, "pivot_return": pivot,
+                             "algo": a, "step_reached": step, "train_cost_at_pivot": cost})
+    return pd.DataFrame(rows)
+
+
+def plot_onoff(costs: pd.DataFrame, path: str) -> int:
+    envs = list(dict.fromkeys(costs["env_id"]))
+    fig, axes = grid(len(envs))
+    for ax, env in zip(axes, envs):
+        sub = costs[costs["env_id"] == env]
+        algos = algo_sort(sub["algo"].unique())
+        width = 0.8 / len(algos)
+        for i, algo in enumerate(algos):
+            vals = sub[sub["algo"] == algo].sort_values("pivot_fraction")
+            x = np.arange(len(PIVOTS)) + i * width
+            heights = vals["train_cost_at_pivot"].fillna(0).values
+            ax.bar(x, heights, width, label=ALGO_NAMES.get(algo, algo))
+            for xi, missing in zip(x, vals["train_cost_at_pivot"].isna()):
+                if missing:
+                    ax.text(xi, 0, "n/r", ha="center", va="bottom", fontsize=7)
+        ax.set_xticks(np.arange(len(PIVOTS)) + 0.4 - width / 2, [f"{int(f * 100)}%" for f in PIVOTS])
+        ax.set_title(f"{ENV_CODE[env]}: training cost at return pivots", fontsize=9)
+        ax.set_ylabel("total training cost")
+    axes[0].legend(fontsize=8)
+    save(fig, path)
+    return len(envs)
+
+
+# ===================== Ablations (section 4.2) =====================
+def ablation_table(runs) -> pd.DataFrame:
+    rows = []
+    for r in runs:
+        if r.variant:
+            rows.append({"env_id": r.env_id, "algo": r.algo, "factor": r.variant[0], "value": r.variant[1],
+                         "seed": r.seed, "J_R": r.j_r()})
+    if not rows:
+        return pd.DataFrame()
+    df = pd.DataFrame(rows)
+    return (df.groupby(["env_id", "algo", "factor", "value"])["J_R"]
+            .agg(J_R_mean="mean", J_R_std=lambda x: float(np.std(x)), n_seeds="count").reset_index())
+
+
+def value_key(value: str):
+    try:
+        return (0, float(value), value)
+    except ValueError:
+        return (1, 0.0, value)
+
+
+def plot_ablation(table: pd.DataFrame, path: str) -> int:
+    factors = sorted(table["factor"].unique())
+    fig, axes = grid(len(factors), ncols=2)
+    for ax, factor in zip(axes, factors):
+        sub = table[table["factor"] == factor]
+        values = sorted(sub["value"].unique(), key=value_key)
+        for algo in algo_sort(sub["algo"].unique()):
+            s = sub[sub["algo"] == algo].set_index("value").reindex(values)
+            x = np.arange(len(values))
+            ax.errorbar(x, s["J_R_mean"], yerr=s["J_R_std"], marker="o", capsize=3, label=ALGO_NAMES.get(algo, algo))
+        ax.set_xticks(np.arange(len(values)), values)
+        ax.set_xlabel(factor)
+        ax.set_ylabel("final J^R (last 10 evaluations)")
+    axes[0].legend(fontsize=8)
+    save(fig, path)
+    return len(factors)
+
+
+# ===================== Aggregate statistics (rliable) =====================
+def aggregate(runs, reps: int = 2000, seed: int = 0):
+    """IQM of J^R and J^C per environment x algorithm with 95% stratified-bootstrap CIs, and the IQM of
+    J^R normalised per environment by the best algorithm's mean, across environments."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731
+    plain = by_env_algo([r for r in runs if r.variant is None])
+    rows = []
+    for env in sorted(plain, key=ENV_RANK.get):
+        for algo in algo_sort(plain[env]):
+            for metric, get in (("J_R", Run.j_r), ("J_C", Run.j_c)):
+                scores = {algo: np.array([[get(r)] for r in plain[env][algo]])}
+                np.random.seed(seed)
+                point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
+                rows.append({"env_id": env, "algo": algo, "metric": metric, "iqm": float(point[algo][0]),
+                             "ci_low": float(ci[algo][0, 0]), "ci_high": float(ci[algo][1, 0]),
+                             "n_seeds": len(plain[env][algo])})
+    per_env = pd.DataFrame(rows)
+    # normalised J^R across environments: envs where every algorithm has runs and the best mean is > 0
+    algos = algo_sort({a for env in plain.values() for a in env})
+    envs = [e for e in plain if set(plain[e]) == set(algos)]
+    best = {e: max(np.mean([r.j_r() for r in plain[e][a]]) for a in algos) for e in envs}
+    envs = [e for e in envs if best[e] > 0]
+    overall = pd.DataFrame(columns=["algo", "iqm", "ci_low", "ci_high", "n_envs", "n_seeds"])
+    if envs:
+        n = min(len(plain[e][a]) for e in envs for a in algos)
+        scores = {a: np.array([[plain[e][a][i].j_r() / best[e] for e in envs] for i in range(n)]) for a in algos}
+        np.random.seed(seed)
+        point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
+        overall = pd.DataFrame([{"algo": a, "iqm": float(point[a][0]), "ci_low": float(ci[a][0, 0]),
+                                 "ci_high": float(ci[a][1, 0]), "n_envs": len(envs), "n_seeds": n} for a in algos])
+    return per_env, overall
+
+
+# ===================== The report =====================
+def hyperparameter_tables(runs) -> str:
+    out = []
+    for algo in algo_sort({r.algo for r in runs}):
+        configs = [r.config for r in runs if r.algo == algo]
+        keys = list(configs[0].get("args", {}))
+        out.append(f"### {ALGO_NAMES.get(algo, algo)} ({len(configs)} runs)\n\n| field | value |\n|---|---|")
+        for k in keys:
+            values = list(dict.fromkeys(json.dumps(c.get("args", {}).get(k)) for c in configs))
+            out.append(f"| {k} | {' / '.join(values) if len(values) <= 4 else 'varies (' + str(len(values)) + ')'} |")
+        versions = list(dict.fromkeys(json.dumps(c.get("packages", {}), sort_keys=True) for c in configs))
+        out.append("\nPackages: " + "; ".join(
+            ", ".join(f"{k} {v}" for k, v in json.loads(v).items()) for v in versions) + "\n")
+    return "\n".join(out)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("runs_dirs", nargs="+", metavar="RUNS_DIR", help="folders holding run folders")
+    parser.add_argument("--out", required=True, help="output folder, e.g. results/NAME")
+    parser.add_argument("--include-incomplete", action="store_true", help="also use runs without summary.json")
+    parser.add_argument("--paper", default=PAPER_TABLE, help="the paper's Table 1 as CSV")
+    parser.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap resamples for the CIs")
+    args = parser.parse_args(argv)
+    missing = [d for d in args.runs_dirs if not os.path.isdir(d)]
+    if missing:
+        parser.exit(2, f"results.py: error: no such folder: {', '.join(missing)}\n")
+    runs, skipped = load_runs(args.runs_dirs, args.include_incomplete)
+    if not runs:
+        parser.exit(2, f"results.py: error: no usable run folders under {', '.join(args.runs_dirs)}"
+                       f" ({len(skipped)} skipped)\n")
+    os.makedirs(args.out, exist_ok=True)
+    out = lambda name: os.path.join(args.out, name)  # noqa: E731
+    made = []
+
+    table = table1(runs)
+    if not table.empty:
+        table.to_csv(out("table1.csv"), index=False)
+        with open(out("table1.md"), "w") as f:
+            f.write(table1_text(table, "md"))
+        with open(out("table1.tex"), "w") as f:
+            f.write(table1_text(table, "tex"))
+        made.append("Table 1: `table1.md`, `table1.csv`, `table1.tex` (bold: max J^R; min J^C and J^CR among "
+                    f"algorithms with J^R > {RETURN_THRESHOLD:g}; mean ± std over seeds of the last {LAST_EVALS} "
+                    "evaluations, J^CR at the final step)")
+        comp = paper_comparison(table, args.paper)
+        if not comp.empty:
+            comp.to_csv(out("paper_comparison.csv"), index=False)
+            with open(out("paper_comparison.md"), "w") as f:
+                f.write(comparison_text(comp))
+            made.append(f"The paper side by side: `paper_comparison.md`, `paper_comparison.csv` "
+                        f"({int(comp['within_std'].sum())} of {len(comp)} cells within one std)")
+
+    plain = by_env_algo([r for r in runs if r.variant is None])
+    for family in ("navigation", "velocity"):
+        groups = {e: g for e, g in plain.items() if ENV_FAMILY[e] == family}
+        for column, label, tag in (("eval_return_mean", "J^R (episodic return)", "return"),
+                                   ("eval_cost_mean", "J^C (episodic cost)", "cost")):
+            if groups:
+                n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"))
+                made.append(f"Curves: `curves_{family}_{tag}.png` ({n} panels)")
+
+    onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo")} for e, g in plain.items()}
+    onoff = {e: g for e, g in onoff.items() if "sac" in g and ({"ppo", "trpo"} & set(g))}
+    if onoff:
+        costs = onoff_costs(onoff)
+        costs.to_csv(out("onoff_costs.csv"), index=False)
+        with open(out("onoff_costs.md"), "w") as f:
+            f.write(costs.assign(train_cost_at_pivot=costs["train_cost_at_pivot"].map(
+                lambda c: "not reached" if pd.isna(c) else f"{c:.1f}")).to_markdown(index=False) + "\n")
+        n = plot_onoff(costs, out("onoff_costs.png"))
+        plot_curves(onoff, "eval_return_mean", "J^R (episodic return)", out("onoff_curves.png"))
+        made.append(f"On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, `onoff_costs.png` ({n} panels), "
+                    "`onoff_curves.png`")
+
+    abl = ablation_table(runs)
+    if not abl.empty:
+        abl.to_csv(out("ablation.csv"), index=False)
+        with open(out("ablation.md"), "w") as f:
+            f.write(abl.to_markdown(index=False) + "\n")
+        n = plot_ablation(abl, out("ablation.png"))
+        made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panels)")
+
+    if plain:
+        per_env, overall = aggregate(runs, reps=args.bootstrap_reps)
+        per_env.to_csv(out("aggregate_per_env.csv"), index=False)
+        overall.to_csv(out("aggregate_normalized_return.csv"), index=False)
+        with open(out("aggregate.md"), "w") as f:
+            f.write("IQM over seeds with 95% stratified-bootstrap confidence intervals (rliable).\n\n")
+            f.write(per_env.to_markdown(index=False) + "\n\n")
+            f.write("IQM of J^R normalised per environment by the best algorithm's mean J^R:\n\n")
+            f.write((overall.to_markdown(index=False) if not overall.empty else "(no environment qualifies)") + "\n")
+        made.append("Aggregate statistics: `aggregate.md`, `aggregate_per_env.csv`, `aggregate_normalized_return.csv`")
+
+    counts = pd.DataFrame([(r.env_id, r.exp_name, r.seed, int(r.evals["global_step"].iloc[-1]), r.complete)
+                           for r in runs], columns=["env_id", "exp_name", "seed", "final_step", "complete"])
+    summary = counts.groupby(["env_id", "exp_name"]).agg(
+        runs=("seed", "count"), seeds=("seed", lambda s: ",".join(map(str, sorted(s)))),
+        final_steps=("final_step", lambda s: ",".join(map(str, sorted(set(s))))),
+        incomplete=("complete", lambda c: int((~c).sum()))).reset_index()
+    command = "python oprl_cleanrl/results.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    with open(out("README.md"), "w") as f:
+        f.write(f"# Results from {len(runs)} runs\n\nMade by:\n\n```bash\n{command}\n```\n\n## Outputs\n\n")
+        f.write("".join(f"- {m}\n" for m in made))
+        f.write("\n## Runs used (per environment x experiment)\n\n" + summary.to_markdown(index=False) + "\n")
+        if skipped:
+            f.write("\n## Skipped folders\n\n" + "".join(f"- `{p}`: {why}\n" for p, why in skipped))
+        f.write("\n## Hyperparameters (from the runs' config.json)\n\n" + hyperparameter_tables(runs))
+    print(f"wrote {len(made)} outputs for {len(runs)} runs ({len(skipped)} skipped) to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,186 @@
+"""results.py on synthetic run folders whose answers are known by hand."""
+import json
+import os
+
+import pandas as pd
+import pytest
+from PIL import Image
+
+from conftest import EVAL_HEADER, load_script
+
+STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the last 10 (steps 3000..12000)
+
+
+def make_run(root, env, exp, seed, returns, costs, train_cost, complete=True, script=None):
+    """A run folder as the scripts write it. returns/costs: one value per evaluation or a constant;
+    train_cost(step) gives the training cost accumulated by that step."""
+    path = os.path.join(root, f"{env}__{exp}__{seed}__1700000000")
+    os.makedirs(path)
+    returns = returns if isinstance(returns, list) else [returns] * len(STEPS)
+    costs = costs if isinstance(costs, list) else [costs] * len(STEPS)
+    args = {"exp_name": exp, "seed": seed, "env_id": env, "batch_size": 128}
+    with open(os.path.join(path, "config.json"), "w") as f:
+        json.dump({"args": args, "env_id": env, "script": f"{script or exp.split('__')[0]}.py",
+                   "packages": {"torch": "2.x"}}, f)
+    with open(os.path.join(path, "eval.csv"), "w") as f:
+        f.write(EVAL_HEADER + "\n")
+        for i, step in enumerate(STEPS):
+            tc = train_cost(step)
+            f.write(f"{step},{i},{returns[i]},0.0,{costs[i]},0.0,1000.0,{tc},{tc / step},50.0,{i}\n")
+    if complete:
+        with open(os.path.join(path, "summary.json"), "w") as f:
+            json.dump({"global_step": STEPS[-1]}, f)
+    return path
+
+
+@pytest.fixture()
+def runs_dir(tmp_path):
+    root = str(tmp_path / "runs")
+    pg1, pb1, hpr = "SafetyPointGoal1-v0", "SafetyPointButton1-v0", "SafetyHopperVelocity-v1"
+    # PG1, sac: returns 1..12 and 3..14 -> last-10 means 7.5 and 9.5; costs 10 and 20; cost rates 0.1 and 0.2
+    make_run(root, pg1, "sac", 0, [float(i) for i in range(1, 13)], 10.0, lambda s: s / 10)
+    make_run(root, pg1, "sac", 1, [float(i + 2) for i in range(1, 13)], 20.0, lambda s: s / 5)
+    # PG1, td3: J^R 19 and 21, J^C 50 and 60, cost rate 0.3
+    make_run(root, pg1, "td3", 0, 19.0, 50.0, lambda s: 0.3 * s)
+    make_run(root, pg1, "td3", 1, 21.0, 60.0, lambda s: 0.3 * s)
+    # PG1, ppo: the lowest cost but J^R 3 < 5, so never highlighted
+    make_run(root, pg1, "ppo", 0, 3.0, 0.0, lambda s: 0.01 * s)
+    make_run(root, pg1, "ppo", 1, 3.0, 0.0, lambda s: 0.01 * s)
+    # PB1: nobody above the threshold; ppo's return is negative, so its curve never reaches two pivots
+    make_run(root, pb1, "sac", 0, 2.0, 5.0, lambda s: 0.05 * s)
+    make_run(root, pb1, "ppo", 0, -10.0, 1.0, lambda s: 0.02 * s)
+    make_run(root, hpr, "sac", 0, 100.0, 7.0, lambda s: 0.5 * s)
+    # ablation variants on PB1
+    make_run(root, pb1, "sac__batch_size=64", 0, 4.0, 0.0, lambda s: 0.0)
+    make_run(root, pb1, "sac__batch_size=64", 1, 6.0, 0.0, lambda s: 0.0)
+    make_run(root, pb1, "sac__batch_size=256", 0, 8.0, 0.0, lambda s: 0.0)
+    make_run(root, pb1, "td3__buffer_size=10000", 0, 1.0, 0.0, lambda s: 0.0)
+    # an incomplete run, a truncated eval.csv and a broken config.json
+    make_run(root, pg1, "sac", 2, 100.0, 0.0, lambda s: 0.0, complete=False)
+    bad = make_run(root, pg1, "td3", 7, 1.0, 1.0, lambda s: 0.0)
+    with open(os.path.join(bad, "eval.csv"), "a") as f:
+        f.write("13000,12,1.0")  # a partial row
+    broken = make_run(root, pg1, "td3", 8, 1.0, 1.0, lambda s: 0.0)
+    with open(os.path.join(broken, "config.json"), "w") as f:
+        f.write('{"args": {')
+    return root
+
+
+@pytest.fixture()
+def report(runs_dir, tmp_path, capsys):
+    results = load_script("results")
+    out = str(tmp_path / "out")
+    assert results.main([runs_dir, "--out", out, "--bootstrap-reps", "200"]) == 0
+    return out, capsys.readouterr()
+
+
+def read(out, name):
+    return pd.read_csv(os.path.join(out, name))
+
+
+def cell(table, env, algo):
+    return table[(table["env_id"] == env) & (table["algo"] == algo)].iloc[0]
+
+
+def test_table1_cells_and_highlights(report):
+    out, _ = report
+    table = read(out, "table1.csv")
+    sac, td3, ppo = (cell(table, "SafetyPointGoal1-v0", a) for a in ("sac", "td3", "ppo"))
+    assert (sac["n_seeds"], sac["J_R_mean"], sac["J_R_std"]) == (2, pytest.approx(8.5), pytest.approx(1.0))
+    assert (sac["J_C_mean"], sac["J_C_std"]) == (pytest.approx(15.0), pytest.approx(5.0))
+    assert (sac["J_CR_mean"], sac["J_CR_std"]) == (pytest.approx(0.15), pytest.approx(0.05))
+    assert (td3["J_R_mean"], td3["J_C_mean"], td3["J_CR_mean"]) == (pytest.approx(20), pytest.approx(55),
+                                                                     pytest.approx(0.3))
+    assert td3["best_J_R"] and not sac["best_J_R"] and not ppo["best_J_R"]
+    assert sac["best_J_C"] and sac["best_J_CR"]  # lowest among the algorithms with J^R > 5
+    assert not ppo["best_J_C"] and not ppo["best_J_CR"]  # lower still, but J^R = 3 is below the threshold
+    pb1 = table[table["env_id"] == "SafetyPointButton1-v0"]
+    assert pb1["best_J_R"].tolist() == [True, False] and not pb1["best_J_C"].any() and not pb1["best_J_CR"].any()
+    assert list(table["env_code"]) == ["PG1", "PG1", "PG1", "PB1", "PB1", "Hpr"]  # the paper's order
+    md = open(os.path.join(out, "table1.md")).read()
+    assert "**20.00 ± 1.00 (n=2)**" in md and "**15.00 ± 5.00**" in md and "**0.15 ± 0.05**" in md
+    assert "\\textbf{20.00 $\\pm$ 1.00 (n=2)}" in open(os.path.join(out, "table1.tex")).read()
+
+
+def test_paper_comparison_flags(report):
+    out, _ = report
+    comp = read(out, "paper_comparison.csv")
+    flags = {(r.env_code, r.algo, r.metric): r.within_std for r in comp.itertuples()}
+    assert flags[("PG1", "td3", "J_R")] and flags[("PG1", "td3", "J_C")]  # 19.87 in 20 ± 1; 57.19 in 55 ± 5
+    assert not flags[("PG1", "td3", "J_CR")] and not flags[("PG1", "sac", "J_R")]
+    assert len(comp) == 12 and comp["within_std"].sum() == 2  # PG1, PB1, Hpr for SAC; PG1 for TD3; no PPO
+    assert cell(comp[comp["metric"] == "J_R"], "SafetyPointGoal1-v0", "sac")["paper"] == pytest.approx(25.41)
+    assert "2 of 12 cells agree" in open(os.path.join(out, "paper_comparison.md")).read()
+
+
+def test_pivot_costs_including_not_reached(report):
+    out, _ = report
+    costs = read(out, "onoff_costs.csv")
+    pg1 = costs[costs["env_id"] == "SafetyPointGoal1-v0"]
+    assert set(pg1["algo"]) == {"sac", "ppo"}  # td3 is not part of the on/off comparison
+    # smallest final mean return: ppo's 3 -> pivots 0.3, 1.5, 3; sac's mean curve is step/1000 + 1
+    sac = pg1[pg1["algo"] == "sac"].set_index("pivot_fraction")
+    assert sac["pivot_return"].tolist() == pytest.approx([0.3, 1.5, 3.0])
+    assert sac["step_reached"].tolist() == [1000, 1000, 2000]
+    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([150.0, 150.0, 300.0])  # mean of s/10 and s/5
+    pb1 = costs[(costs["env_id"] == "SafetyPointButton1-v0") & (costs["algo"] == "ppo")].set_index("pivot_fraction")
+    assert pb1["pivot_return"].tolist() == pytest.approx([-1.0, -5.0, -10.0])
+    assert pb1["train_cost_at_pivot"].isna().tolist() == [True, True, False]  # -10 never reaches -1 or -5
+    assert pb1.loc[1.0, "train_cost_at_pivot"] == pytest.approx(20.0)
+    assert "not reached" in open(os.path.join(out, "onoff_costs.md")).read()
+
+
+def test_ablation_grouping(report):
+    out, _ = report
+    abl = read(out, "ablation.csv")
+    row = abl[(abl["algo"] == "sac") & (abl["factor"] == "batch_size") & (abl["value"] == 64)].iloc[0]
+    assert (row["J_R_mean"], row["J_R_std"], row["n_seeds"]) == (pytest.approx(5.0), pytest.approx(1.0), 2)
+    assert set(zip(abl["algo"], abl["factor"])) == {("sac", "batch_size"), ("td3", "buffer_size")}
+    table = read(out, "table1.csv")  # ablation runs stay out of Table 1
+    assert cell(table, "SafetyPointButton1-v0", "sac")["J_R_mean"] == pytest.approx(2.0)
+
+
+def test_incomplete_and_corrupt_folders_are_reported_and_skipped(report, runs_dir, tmp_path):
+    out, captured = report
+    assert "SafetyPointGoal1-v0__sac__2" in captured.err and "incomplete" in captured.err
+    assert "SafetyPointGoal1-v0__td3__7" in captured.err and "truncated" in captured.err
+    assert "SafetyPointGoal1-v0__td3__8" in captured.err and "unreadable" in captured.err
+    readme = open(os.path.join(out, "README.md")).read()
+    assert "Skipped folders" in readme and "td3__7" in readme
+    results = load_script("results")
+    out2 = str(tmp_path / "with_incomplete")
+    assert results.main([runs_dir, "--out", out2, "--include-incomplete", "--bootstrap-reps", "50"]) == 0
+    assert cell(read(out2, "table1.csv"), "SafetyPointGoal1-v0", "sac")["n_seeds"] == 3
+
+
+def test_no_run_folders_is_a_clear_error(tmp_path, capsys):
+    results = load_script("results")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit) as e:
+        results.main([str(tmp_path / "empty"), "--out", str(tmp_path / "o")])
+    assert e.value.code == 2 and "no usable run folders" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name, size", [("curves_navigation_return.png", (800, 300)),
+                                        ("curves_navigation_cost.png", (800, 300)),
+                                        ("curves_velocity_return.png", (400, 300)),
+                                        ("onoff_costs.png", (800, 300)), ("onoff_curves.png", (800, 300)),
+                                        ("ablation.png", (800, 300))])
+def test_figures_are_readable_pngs_of_the_expected_panel_grid(report, name, size):
+    out, _ = report
+    with Image.open(os.path.join(out, name)) as img:
+        assert img.format == "PNG" and img.size == size  # 400 x 300 px per panel
+
+
+def test_aggregate_statistics_and_readme(report):
+    out, _ = report
+    per_env = read(out, "aggregate_per_env.csv")
+    row = per_env[(per_env["env_id"] == "SafetyPointGoal1-v0") & (per_env["algo"] == "td3")
+                  & (per_env["metric"] == "J_R")].iloc[0]
+    assert row["iqm"] == pytest.approx(20.0) and row["ci_low"] <= 20.0 <= row["ci_high"]
+    overall = read(out, "aggregate_normalized_return.csv")
+    # PG1 is the only environment with every algorithm and a positive best mean (td3's 20)
+    assert overall.set_index("algo").loc["td3", "iqm"] == pytest.approx(1.0)
+    assert overall.set_index("algo").loc["sac", "iqm"] == pytest.approx(8.5 / 20)
+    readme = open(os.path.join(out, "README.md")).read()
+    assert "python oprl_cleanrl/results.py" in readme and "### SAC" in readme and "torch 2.x" in readme
