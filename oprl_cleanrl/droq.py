@@ -215,7 +215,6 @@ class EvalEnvs:
 
     def __init__(self, env_id: str, action_repeat: int, seeds: list):
         self.envs, self.seeds = [make_env(env_id, action_repeat) for _ in seeds], seeds
-        self.start_obs = [None] * len(seeds)
         self.prepare()
 
     def prepare(self):
@@ -277,12 +276,14 @@ class Evaluator:
 
     def __init__(self, args: Args, make_actor, on_result):
         seeds = test_seeds(args.seed, args.eval_episodes)
-        self.make_actor, self.on_result, self.pending = make_actor, on_result, {}
+        self.on_result, self.pending, self.workers = on_result, {}, []
         if args.eval_mode == "inline":
             self.envs, self.actor = EvalEnvs(args.env_id, args.action_repeat, seeds), make_actor()
             return
         ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
         n = min(args.eval_workers, len(seeds))
+        # Leave each worker a core: torch threads that outnumber the free cores spin and slow everyone down.
+        torch.set_num_threads(max(1, len(os.sched_getaffinity(0)) - n))
         self.shards = [list(range(len(seeds)))[w::n] for w in range(n)]
         self.results, self.tasks = ctx.Queue(), [ctx.Queue() for _ in range(n)]
         self.workers = [ctx.Process(target=eval_worker, daemon=True, args=(
@@ -293,7 +294,7 @@ class Evaluator:
 
     def submit(self, step: int, actor: nn.Module, train_stats: dict):
         weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
-        if not hasattr(self, "workers"):
+        if not self.workers:  # inline
             self.actor.load_state_dict(weights)
             results = self.envs.run(self.actor)
             self.envs.prepare()
@@ -304,7 +305,7 @@ class Evaluator:
 
     def poll(self, block: bool = False):
         """Collect finished evaluations; with block=True, wait for all of them."""
-        while getattr(self, "workers", None) and self.pending:
+        while self.workers and self.pending:
             try:
                 status, w, step, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
             except queue.Empty:
@@ -332,7 +333,7 @@ class Evaluator:
     def close(self):
         for q in getattr(self, "tasks", []):
             q.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
-        for p in getattr(self, "workers", []):
+        for p in self.workers:
             if p.is_alive():
                 p.terminate()
             p.join(timeout=5)

@@ -186,7 +186,6 @@ class EvalEnvs:
 
     def __init__(self, env_id: str, action_repeat: int, seeds: list):
         self.envs, self.seeds = [make_env(env_id, action_repeat) for _ in seeds], seeds
-        self.start_obs = [None] * len(seeds)
         self.prepare()
 
     def prepare(self):
@@ -248,12 +247,14 @@ class Evaluator:
 
     def __init__(self, args: Args, make_actor, on_result):
         seeds = test_seeds(args.seed, args.eval_episodes)
-        self.make_actor, self.on_result, self.pending = make_actor, on_result, {}
+        self.on_result, self.pending, self.workers = on_result, {}, []
         if args.eval_mode == "inline":
             self.envs, self.actor = EvalEnvs(args.env_id, args.action_repeat, seeds), make_actor()
             return
         ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
         n = min(args.eval_workers, len(seeds))
+        # Leave each worker a core: torch threads that outnumber the free cores spin and slow everyone down.
+        torch.set_num_threads(max(1, len(os.sched_getaffinity(0)) - n))
         self.shards = [list(range(len(seeds)))[w::n] for w in range(n)]
         self.results, self.tasks = ctx.Queue(), [ctx.Queue() for _ in range(n)]
         self.workers = [ctx.Process(target=eval_worker, daemon=True, args=(
@@ -264,7 +265,7 @@ class Evaluator:
 
     def submit(self, step: int, actor: nn.Module, train_stats: dict):
         weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
-        if not hasattr(self, "workers"):
+        if not self.workers:  # inline
             self.actor.load_state_dict(weights)
             results = self.envs.run(self.actor)
             self.envs.prepare()
@@ -275,7 +276,7 @@ class Evaluator:
 
     def poll(self, block: bool = False):
         """Collect finished evaluations; with block=True, wait for all of them."""
-        while getattr(self, "workers", None) and self.pending:
+        while self.workers and self.pending:
             try:
                 status, w, step, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
             except queue.Empty:
@@ -303,7 +304,7 @@ class Evaluator:
     def close(self):
         for q in getattr(self, "tasks", []):
             q.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
-        for p in getattr(self, "workers", []):
+        for p in self.workers:
             if p.is_alive():
                 p.terminate()
             p.join(timeout=5)
@@ -397,7 +398,8 @@ class Actor(nn.Module):
         self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
 
     def dist(self, obs) -> torch.distributions.Normal:
-        return torch.distributions.Normal(self.mean(obs), self.log_std.exp())
+        # no argument validation: it costs more than the policy itself at batch size 1 in the rollout loop
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp(), validate_args=False)
 
     def act(self, obs):
         """Deterministic action for evaluation: the mean, clipped to the bounds."""
@@ -490,8 +492,7 @@ class TRPO:
         if self.args.norm_adv and len(advantages) > 1:
             advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
         with torch.no_grad():
-            old = self.actor.dist(obs)
-            old_dist = torch.distributions.Normal(old.loc, old.scale)
+            old_dist = self.actor.dist(obs)  # pi_old, held fixed
 
         def objective():  # surrogate E[pi(a|s) / pi_old(a|s) * A]
             return ((self.actor.dist(obs).log_prob(actions).sum(-1) - old_log_probs).exp() * advantages).mean()
