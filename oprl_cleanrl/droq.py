@@ -10,6 +10,7 @@ Run: python oprl_cleanrl/droq.py --env-id SafetyCarButton1
 import copy
 import csv
 import difflib
+import importlib.util
 import json
 import math
 import multiprocessing as mp
@@ -121,6 +122,8 @@ def check_args(args: Args) -> None:
         raise ArgumentError(f"--utd-ratio must be an integer >= 1, got {args.utd_ratio}")
     if not 0.0 <= args.dropout < 1.0:
         raise ArgumentError(f"--dropout must lie in [0, 1), got {args.dropout}")
+    if args.track and importlib.util.find_spec("wandb") is None:
+        raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
 
 

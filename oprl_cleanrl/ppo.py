@@ -8,6 +8,7 @@ Run: python oprl_cleanrl/ppo.py --env-id SafetyPointButton1
 """
 import csv
 import difflib
+import importlib.util
 import json
 import math
 import multiprocessing as mp
@@ -114,6 +115,8 @@ def check_args(args: Args) -> None:
     for name in ("actor_hidden_sizes", "critic_hidden_sizes"):
         if not getattr(args, name) or min(getattr(args, name)) < 1:
             raise ArgumentError(f"--{name.replace('_', '-')} must be one or more positive integers")
+    if args.track and importlib.util.find_spec("wandb") is None:
+        raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
 
 

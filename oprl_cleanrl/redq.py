@@ -10,6 +10,7 @@ Run: python oprl_cleanrl/redq.py --env-id SafetyCarButton1
 import copy
 import csv
 import difflib
+import importlib.util
 import json
 import math
 import multiprocessing as mp
@@ -124,6 +125,8 @@ def check_args(args: Args) -> None:
     if not 1 <= args.num_target_critics <= args.num_critics:
         raise ArgumentError(f"--num-target-critics must lie in [1, --num-critics={args.num_critics}], "
                             f"got {args.num_target_critics}")
+    if args.track and importlib.util.find_spec("wandb") is None:
+        raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
 
 

@@ -8,6 +8,7 @@ Run: python oprl_cleanrl/td3.py --env-id SafetyCarButton1
 import copy
 import csv
 import difflib
+import importlib.util
 import json
 import math
 import multiprocessing as mp
@@ -117,6 +118,8 @@ def check_args(args: Args) -> None:
             raise ArgumentError(f"--{name.replace('_', '-')} must be one or more positive integers")
     if args.policy_frequency < 1:
         raise ArgumentError(f"--policy-frequency must be an integer >= 1, got {args.policy_frequency}")
+    if args.track and importlib.util.find_spec("wandb") is None:
+        raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
 
 

@@ -10,6 +10,7 @@ Run: python oprl_cleanrl/tqc.py --env-id SafetyCarButton1
 import copy
 import csv
 import difflib
+import importlib.util
 import json
 import math
 import multiprocessing as mp
@@ -125,6 +126,8 @@ def check_args(args: Args) -> None:
     if not 0 <= args.top_quantiles_to_drop_per_net < args.num_quantiles:
         raise ArgumentError(f"--top-quantiles-to-drop-per-net must lie in [0, --num-quantiles), "
                             f"got {args.top_quantiles_to_drop_per_net}")
+    if args.track and importlib.util.find_spec("wandb") is None:
+        raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
 
 

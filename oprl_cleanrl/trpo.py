@@ -10,6 +10,7 @@ Run: python oprl_cleanrl/trpo.py --env-id SafetyPointButton1
 """
 import csv
 import difflib
+import importlib.util
 import json
 import math
 import multiprocessing as mp
@@ -120,6 +121,8 @@ def check_args(args: Args) -> None:
             raise ArgumentError(f"--{name.replace('_', '-')} must be one or more positive integers")
     if args.target_kl <= 0 or not 0 < args.line_search_shrink < 1 or args.line_search_max_iter < 1:
         raise ArgumentError("--target-kl must be > 0, --line-search-shrink in (0, 1), --line-search-max-iter >= 1")
+    if args.track and importlib.util.find_spec("wandb") is None:
+        raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
 
 

@@ -1,4 +1,5 @@
 """The scaffolding every script shares: env ids, argument checks, replay buffer, transitions, evaluation."""
+import importlib.util
 import os
 import re
 import signal
@@ -245,3 +246,14 @@ def test_ctrl_c_leaves_no_orphans_and_no_partial_rows(tmp_path):
     with open(os.path.join(run_dir, "eval.csv")) as f:
         text = f.read()
     assert text.endswith("\n") and all(line.count(",") == 10 for line in text.splitlines())
+
+
+@pytest.mark.skipif(importlib.util.find_spec("wandb") is not None, reason="wandb is installed here")
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_track_without_wandb_is_refused_before_any_work(script, monkeypatch, capsys, tmp_path):
+    m = load_script(script)
+    monkeypatch.setattr(sys, "argv", [script, "--runs-dir", str(tmp_path), "--track"])
+    with pytest.raises(SystemExit) as exit_info:
+        m.main()
+    assert exit_info.value.code == 2 and "pip install wandb" in capsys.readouterr().err
+    assert not os.listdir(tmp_path)
