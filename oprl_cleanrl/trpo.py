@@ -643,6 +643,8 @@ def train(args: Args) -> str:
 
 
 def main():
+    # Ctrl-C stops the run cleanly even where a shell started it in the background with SIGINT ignored
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     args = tyro.cli(Args)
     try:
         check_args(args)

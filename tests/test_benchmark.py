@@ -3,6 +3,7 @@ import glob
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -141,3 +142,23 @@ def test_slurm_job_array_runs_the_missing_runs_and_resumes(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert task.returncode == 0 and "already complete" in task.stdout
     assert len(summaries(runs)) == 2
+
+
+def test_ctrl_c_stops_the_running_jobs(tmp_path):
+    runs = tmp_path / "runs"
+    env = dict(os.environ, PYTHON=sys.executable)
+    proc = subprocess.Popen([BENCH, "smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "2", "--jobs", "2",
+                             "--steps", "1000000", "--runs-dir", str(runs)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 120
+    while time.time() < deadline and len(glob.glob(str(runs / "*" / "eval.csv"))) < 2:
+        time.sleep(0.5)
+    assert len(glob.glob(str(runs / "*" / "eval.csv"))) == 2, "the runs did not start"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=90)
+    assert proc.returncode == 130 and "interrupted" in err
+    time.sleep(1)
+    still = subprocess.run(["pgrep", "-f", str(runs)], capture_output=True, text=True).stdout.split()
+    assert not still, f"runs still alive: {still}"
+    assert not summaries(runs)  # interrupted runs stay incomplete

@@ -229,7 +229,9 @@ def test_ctrl_c_leaves_no_orphans_and_no_partial_rows(tmp_path):
     cmd = [sys.executable, os.path.join(SCRIPTS_DIR, "sac.py"), "--no-cuda", "--runs-dir", str(tmp_path),
            "--total-timesteps", "100000", "--learning-starts", "200", "--batch-size", "32",
            "--eval-freq", "200", "--eval-episodes", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # a shell starts background jobs with SIGINT ignored; give the run the default disposition a terminal gives
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline, workers = time.time() + 120, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.5)
