@@ -1,4 +1,5 @@
-"""ddpg.py, td3.py, tqc.py, redq.py, droq.py: real short runs, and what makes each one that algorithm."""
+"""ddpg.py, td3.py, tqc.py, redq.py, droq.py: real short runs, and what makes each one that algorithm
+(and the stacked critic ensembles of every off-policy script, sac.py's included)."""
 import numpy as np
 import pytest
 import torch
@@ -43,7 +44,7 @@ def adam_steps(opt) -> int:
 
 
 # ----------------------------- stacked ensembles -----------------------------
-@pytest.mark.parametrize("script", ["td3", "ddpg", "redq"])
+@pytest.mark.parametrize("script", ["sac", "td3", "ddpg", "redq"])
 def test_stacked_critics_equal_their_members_computed_one_by_one(script):
     m = load_script(script)
     critic = m.CriticEnsemble(3, 4, 2, (8, 8))
@@ -55,6 +56,7 @@ def test_stacked_critics_equal_their_members_computed_one_by_one(script):
         for layer in critic.layers:
             x = torch.relu(x @ layer.weight[k] + layer.bias[k])
         assert torch.allclose(out[k], (x @ critic.out.weight[k] + critic.out.bias[k]).squeeze(-1), atol=1e-6)
+    assert not torch.allclose(out[0], out[1])  # members are initialised independently
 
 
 def test_tqc_quantile_critics_equal_their_members():

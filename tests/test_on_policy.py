@@ -71,12 +71,16 @@ def tiny_actor(m):
     return m.Actor(3, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (4,)).double()
 
 
+def frozen_dist(actor, obs):
+    """pi_old: the policy's distribution at its current parameters, without a graph."""
+    with torch.no_grad():
+        return actor.dist(obs)
+
+
 def test_fisher_vector_product_equals_the_explicit_kl_hessian():
     m = load_script("trpo")
     actor, obs = tiny_actor(m), torch.randn(10, 3, dtype=torch.float64)
-    with torch.no_grad():
-        old = actor.dist(obs)
-        old_dist = torch.distributions.Normal(old.loc, old.scale)
+    old_dist = frozen_dist(actor, obs)
     params = list(actor.parameters())
     flat = torch.nn.utils.parameters_to_vector(params).detach()
 
@@ -100,9 +104,7 @@ def test_fisher_vector_product_equals_the_explicit_kl_hessian():
 def test_line_search_rejects_a_step_that_breaks_the_kl_bound():
     m = load_script("trpo")
     actor, obs = tiny_actor(m), torch.randn(10, 3, dtype=torch.float64)
-    with torch.no_grad():
-        old = actor.dist(obs)
-        old_dist = torch.distributions.Normal(old.loc, old.scale)
+    old_dist = frozen_dist(actor, obs)
     before = torch.nn.utils.parameters_to_vector(actor.parameters()).clone()
     huge = torch.zeros_like(before)
     huge[:2] = 50.0  # log-std (the first parameter) + 50 even after 10 shrinks of 0.8: KL far above 0.01

@@ -73,20 +73,6 @@ def test_squashed_gaussian_log_prob_matches_the_change_of_variables():
     assert torch.allclose(actor.act(obs), torch.tanh(mean) * scale + bias)
 
 
-def test_stacked_critics_equal_their_members_computed_one_by_one():
-    m = load_script("sac")
-    critic = m.CriticEnsemble(2, 4, 2, (8, 8))
-    obs, act = torch.randn(16, 4), torch.randn(16, 2)
-    out = critic(obs, act)
-    assert out.shape == (2, 16)
-    for k in range(2):
-        x = torch.cat([obs, act], -1)
-        for layer in critic.layers:
-            x = torch.relu(x @ layer.weight[k] + layer.bias[k])
-        assert torch.allclose(out[k], (x @ critic.out.weight[k] + critic.out.bias[k]).squeeze(-1), atol=1e-6)
-    assert not torch.allclose(out[0], out[1])  # members are initialised independently
-
-
 def make_agent(m, **overrides):
     args = m.Args(cuda=False, **overrides)
     return m.SAC(args, 4, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), torch.device("cpu"))
