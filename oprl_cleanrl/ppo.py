@@ -244,7 +244,7 @@ class Evaluator:
 
     def __init__(self, args: Args, make_actor, on_result):
         seeds = test_seeds(args.seed, args.eval_episodes)
-        self.on_result, self.pending, self.workers = on_result, {}, []
+        self.on_result, self.pending, self.workers, self.tasks = on_result, {}, [], []
         if args.eval_mode == "inline":
             self.envs, self.actor = EvalEnvs(args.env_id, args.action_repeat, seeds), make_actor()
             return
@@ -299,7 +299,7 @@ class Evaluator:
                 self.on_result(first, stats, results)
 
     def close(self):
-        for q in getattr(self, "tasks", []):
+        for q in self.tasks:
             q.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
         for p in self.workers:
             if p.is_alive():
