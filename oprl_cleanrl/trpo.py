@@ -17,11 +17,13 @@ import multiprocessing as mp
 import os
 import queue
 import random
+import re
 import signal
 import subprocess
 import sys
 import time
 import traceback
+import types
 from dataclasses import asdict, dataclass
 from importlib import metadata
 from typing import Literal, Tuple
@@ -170,9 +172,31 @@ class ActionRepeat:
         self.env.close()
 
 
+class MujocoWithoutSkybox:
+    """The `mujoco` module as Safety-Gymnasium's world builder sees it, minus the skybox texture.
+
+    A navigation env recompiles its world from XML at every reset, and 1.2 of the 1.25 s go into decoding
+    the six HD star-field PNGs of the skybox (190 MB of texels). Nothing observed depends on them: the
+    observations are lidar and body sensors, and these scripts never render. Compiling without the skybox
+    cuts a reset from about 1.25 s to 15 ms; tests/test_scaffolding.py checks that trajectories stay identical."""
+
+    SKYBOX = re.compile(r'<texture[^>]*type="skybox"[^>]*?(?:/>|>\s*</texture>)')
+
+    def __init__(self, mujoco):
+        self.mujoco = mujoco
+        compile_xml = lambda xml, *a, **k: mujoco.MjModel.from_xml_string(self.SKYBOX.sub("", xml), *a, **k)
+        self.MjModel = types.SimpleNamespace(from_xml_string=compile_xml)
+
+    def __getattr__(self, name):
+        return getattr(self.mujoco, name)
+
+
 def make_env(env_id: str, action_repeat: int) -> ActionRepeat:
     import safety_gymnasium  # imported here so that `import sac` stays light for tests
+    import safety_gymnasium.world
 
+    if not isinstance(safety_gymnasium.world.mujoco, MujocoWithoutSkybox):
+        safety_gymnasium.world.mujoco = MujocoWithoutSkybox(safety_gymnasium.world.mujoco)
     return ActionRepeat(safety_gymnasium.make(env_id), action_repeat)
 
 

@@ -179,6 +179,30 @@ def test_action_repeat_sums_rewards_and_costs_and_counts_every_step():
     assert r4 == pytest.approx(reward) and c4 == pytest.approx(cost)
 
 
+@pytest.mark.parametrize("env_id", ["SafetyCarButton2-v0", "SafetyDoggoPush1-v0"])
+def test_dropping_the_skybox_changes_no_observation_reward_or_cost(env_id, monkeypatch):
+    import safety_gymnasium
+    import safety_gymnasium.world
+
+    def trajectory():  # two episodes (so two world rebuilds) of fixed random actions
+        env, rng, rows = safety_gymnasium.make(env_id), np.random.default_rng(0), []
+        for episode in range(2):
+            rows.append(env.reset(seed=5 if episode == 0 else None)[0])
+            for _ in range(150):
+                obs, reward, cost, terminated, truncated, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+                rows.append(np.r_[obs, reward, cost, terminated, truncated])
+        return np.concatenate(rows), env.unwrapped.task.world.engine.model.ntex
+
+    m = load_script("sac")
+    m.make_env(env_id, 1)  # installs the skybox-free compile
+    assert isinstance(safety_gymnasium.world.mujoco, m.MujocoWithoutSkybox)
+    fast, fast_textures = trajectory()
+    monkeypatch.setattr(safety_gymnasium.world, "mujoco", safety_gymnasium.world.mujoco.mujoco)
+    original, original_textures = trajectory()
+    assert (fast_textures, original_textures) == (1, 2)  # only the skybox is gone
+    assert np.array_equal(fast, original)
+
+
 def test_test_seeds_are_fixed_and_disjoint_from_training_seeds():
     m = load_script("sac")
     assert m.test_seeds(3, 10) == m.test_seeds(3, 10)
