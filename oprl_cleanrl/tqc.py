@@ -501,12 +501,40 @@ class Actor(nn.Module):
 # ===================== Algorithm: TQC update =====================
 def quantile_huber_loss(current_quantiles, target_quantiles):
     """Quantile Huber loss (kappa = 1) of every current atom against every target atom, averaged over all
-    pairs as in Kuznetsov et al. 2020. current: (B, N, M), target: (B, K); returns a scalar."""
-    n_quantiles = current_quantiles.shape[-1]
-    tau = (torch.arange(n_quantiles, device=current_quantiles.device, dtype=torch.float32) + 0.5) / n_quantiles
-    delta = target_quantiles[:, None, None, :] - current_quantiles[..., None]  # (B, N, M, K)
-    huber = torch.where(delta.abs() <= 1.0, 0.5 * delta**2, delta.abs() - 0.5)
-    return ((tau[None, None, :, None] - (delta < 0).float()).abs() * huber).mean()
+    pairs as in Kuznetsov et al. 2020. current: (B, N, M), target: (B, K); returns a scalar.
+
+    Written out it is the mean over (b, n, m, k) of |tau_m - 1{delta < 0}| * huber(delta), with
+    delta = target_k - current_m. At the defaults that is a (B, 5, 25, 115) tensor, whose elementwise work
+    costs as much as all the critics' matmuls. Against sorted targets, each atom's sum over k splits into the
+    ranges delta < -1, -1 <= delta < 0, 0 <= delta <= 1 and delta > 1. In each range the summand is a
+    polynomial in t_k and the atom, so prefix sums of t and t^2 give the same loss and gradient exactly
+    (tests compare it with the pairwise form), about 10x faster."""
+    batch, n_critics, n_quantiles = current_quantiles.shape
+    n_targets = target_quantiles.shape[-1]
+    # float64 and centred on the targets' mean, so that the sums of t^2 keep small differences exact
+    centre = target_quantiles.mean(-1, keepdim=True)
+    t = (target_quantiles - centre).double().sort(-1).values  # (B, K)
+    c = (current_quantiles.reshape(batch, -1) - centre).double()  # (B, N * M): atom m of critic n at n * M + m
+    tau = ((torch.arange(n_quantiles, device=c.device, dtype=c.dtype) + 0.5) / n_quantiles).repeat(n_critics)
+    zero = t.new_zeros(batch, 1)
+    sum_t, sum_t2 = torch.cat([zero, t.cumsum(-1)], -1), torch.cat([zero, (t * t).cumsum(-1)], -1)  # of the j smallest
+    # Per atom: t[:lo] < c - 1 <= t[lo:mid] < c <= t[mid:hi] <= c + 1 < t[hi:]
+    key = c.detach().contiguous()
+    lo, mid, hi = torch.searchsorted(t, key - 1), torch.searchsorted(t, key), torch.searchsorted(t, key + 1, right=True)
+    end = torch.full_like(lo, n_targets)
+
+    def sums(a, b):  # count, sum of t and sum of t^2 over the sorted targets a..b-1 of each atom
+        return ((b - a).to(c.dtype), sum_t.gather(1, b) - sum_t.gather(1, a), sum_t2.gather(1, b) - sum_t2.gather(1, a))
+
+    def half_squares(n, t1, t2):  # sum of (t - c)^2 / 2
+        return 0.5 * (t2 - 2 * c * t1 + n * c * c)
+
+    n, t1, _ = sums(torch.zeros_like(lo), lo)
+    below = n * (c - 0.5) - t1 + half_squares(*sums(lo, mid))  # delta < 0, weight 1 - tau
+    n, t1, _ = sums(hi, end)
+    above = half_squares(*sums(mid, hi)) + t1 - n * (c + 0.5)  # delta >= 0, weight tau
+    loss = ((1 - tau) * below + tau * above).sum() / (batch * n_critics * n_quantiles * n_targets)
+    return loss.to(current_quantiles.dtype)
 
 
 class TQC:

@@ -130,6 +130,27 @@ def test_quantile_huber_loss_matches_the_formula_written_out():
     assert float(m.quantile_huber_loss(current, target)) == pytest.approx(total / count, rel=1e-5)
 
 
+@pytest.mark.parametrize("scale, offset", [(1.0, 0.0), (40.0, 500.0), (0.2, -3000.0)])
+def test_quantile_huber_loss_gives_the_pairwise_value_and_gradient(scale, offset):
+    m = load_script("tqc")
+    torch.manual_seed(0)
+    current = (torch.randn(32, 5, 25) * scale + offset).requires_grad_(True)
+    target = torch.randn(32, 115) * scale + offset
+    target[:, :10] = current.detach()[:, 0, :10]  # exact ties (delta = 0) and
+    target[:, 10:15] = current.detach()[:, 1, :5] + 1.0  # the edges of the quadratic range (delta = +-1)
+    target[:, 15:20] = current.detach()[:, 2, :5] - 1.0
+    delta = target[:, None, None, :] - current[..., None]  # (B, N, M, K): every pair, as in the paper
+    tau = (torch.arange(25) + 0.5) / 25
+    huber = torch.where(delta.abs() <= 1, 0.5 * delta**2, delta.abs() - 0.5)
+    pairwise = ((tau[:, None] - (delta < 0).float()).abs() * huber).mean()
+    (expected_grad,) = torch.autograd.grad(pairwise, current)
+    loss = m.quantile_huber_loss(current, target)
+    (grad,) = torch.autograd.grad(loss, current)
+    assert loss.dtype == torch.float32
+    assert float(loss.detach()) == pytest.approx(float(pairwise.detach()), rel=1e-5)
+    assert torch.allclose(grad, expected_grad, rtol=1e-4, atol=1e-6 * float(expected_grad.abs().max()))
+
+
 def test_tqc_drops_the_top_quantiles_of_the_pooled_target():
     m, agent = make_agent("tqc", num_critics=2, num_quantiles=3, top_quantiles_to_drop_per_net=1,
                           critic_hidden_sizes=(8,), gamma=1.0, autotune=False, alpha=0.0)
