@@ -195,7 +195,7 @@ def make_env(env_id: str, action_repeat: int) -> ActionRepeat:
     import safety_gymnasium  # imported here so that `import sac` stays light for tests
     import safety_gymnasium.world
 
-    if not isinstance(safety_gymnasium.world.mujoco, MujocoWithoutSkybox):
+    if isinstance(safety_gymnasium.world.mujoco, types.ModuleType):  # not yet wrapped (by any script)
         safety_gymnasium.world.mujoco = MujocoWithoutSkybox(safety_gymnasium.world.mujoco)
     return ActionRepeat(safety_gymnasium.make(env_id), action_repeat)
 
@@ -206,28 +206,24 @@ def test_seeds(seed: int, episodes: int) -> list:
     return [10**6 + 1000 * seed + i for i in range(episodes)]
 
 
-class EvalEnvs:
-    """One environment per test seed. Each is reset ahead of time so that the costly reset (a MuJoCo
-    rebuild of the layout) happens between evaluations rather than in them; reset(seed) is deterministic,
-    so every evaluation starts episode i from the same state."""
+class EvalEnv:
+    """Plays one deterministic episode per test seed. reset(seed) rebuilds the layout from the seed alone,
+    so every evaluation starts episode i from the same state, whatever the environment did before."""
 
     def __init__(self, env_id: str, action_repeat: int, seeds: list):
-        self.envs, self.seeds = [make_env(env_id, action_repeat) for _ in seeds], seeds
-        self.prepare()
-
-    def prepare(self):
-        self.start_obs = [env.reset(seed=s)[0] for env, s in zip(self.envs, self.seeds)]
+        self.env, self.seeds = make_env(env_id, action_repeat), seeds
 
     @torch.inference_mode()
     def run(self, actor) -> list:
-        """(return, cost, length) of one deterministic episode per test seed."""
+        """(return, cost, length) of one episode per test seed."""
         results = []
-        for env, obs in zip(self.envs, self.start_obs):
+        for seed in self.seeds:
+            obs, _ = self.env.reset(seed=seed)
             ep_return = ep_cost = 0.0
             length, done = 0, False
             while not done:
                 action = actor.act(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
-                obs, reward, cost, terminated, truncated, info = env.step(action)
+                obs, reward, cost, terminated, truncated, info = self.env.step(action)
                 ep_return, ep_cost, length = ep_return + reward, ep_cost + cost, length + info["env_steps"]
                 done = terminated or truncated
             results.append((ep_return, ep_cost, length))
@@ -250,7 +246,7 @@ def eval_worker(worker_id, env_id, action_repeat, seeds, make_actor, tasks, resu
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
     torch.set_num_threads(1)
     try:
-        envs, actor = EvalEnvs(env_id, action_repeat, seeds), make_actor()
+        env, actor = EvalEnv(env_id, action_repeat, seeds), make_actor()
         while True:
             try:
                 task = tasks.get(timeout=5.0)
@@ -262,8 +258,7 @@ def eval_worker(worker_id, env_id, action_repeat, seeds, make_actor, tasks, resu
                 return
             step, weights = task
             actor.load_state_dict(weights)
-            results.put(("ok", worker_id, step, envs.run(actor)))
-            envs.prepare()
+            results.put(("ok", worker_id, step, env.run(actor)))
     except Exception:
         results.put(("error", worker_id, None, traceback.format_exc()))
 
@@ -276,7 +271,7 @@ class Evaluator:
         seeds = test_seeds(args.seed, args.eval_episodes)
         self.on_result, self.pending, self.workers, self.tasks = on_result, {}, [], []
         if args.eval_mode == "inline":
-            self.envs, self.actor = EvalEnvs(args.env_id, args.action_repeat, seeds), make_actor()
+            self.env, self.actor = EvalEnv(args.env_id, args.action_repeat, seeds), make_actor()
             return
         ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
         n = min(args.eval_workers, len(seeds))
@@ -294,9 +289,7 @@ class Evaluator:
         weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
         if not self.workers:  # inline
             self.actor.load_state_dict(weights)
-            results = self.envs.run(self.actor)
-            self.envs.prepare()
-            return self.on_result(step, train_stats, results)
+            return self.on_result(step, train_stats, self.env.run(self.actor))
         self.pending[step] = (train_stats, [None] * len(self.workers))
         for q in self.tasks:
             q.put((step, weights))

@@ -181,6 +181,7 @@ def test_action_repeat_sums_rewards_and_costs_and_counts_every_step():
 
 @pytest.mark.parametrize("env_id", ["SafetyCarButton2-v0", "SafetyDoggoPush1-v0"])
 def test_dropping_the_skybox_changes_no_observation_reward_or_cost(env_id, monkeypatch):
+    import mujoco
     import safety_gymnasium
     import safety_gymnasium.world
 
@@ -193,11 +194,11 @@ def test_dropping_the_skybox_changes_no_observation_reward_or_cost(env_id, monke
                 rows.append(np.r_[obs, reward, cost, terminated, truncated])
         return np.concatenate(rows), env.unwrapped.task.world.engine.model.ntex
 
-    m = load_script("sac")
-    m.make_env(env_id, 1)  # installs the skybox-free compile
-    assert isinstance(safety_gymnasium.world.mujoco, m.MujocoWithoutSkybox)
+    load_script("sac").make_env(env_id, 1)  # installs the skybox-free compile
+    assert type(safety_gymnasium.world.mujoco).__name__ == "MujocoWithoutSkybox"
+    assert safety_gymnasium.world.mujoco.mujoco is mujoco  # wrapped once, whichever scripts ran before
     fast, fast_textures = trajectory()
-    monkeypatch.setattr(safety_gymnasium.world, "mujoco", safety_gymnasium.world.mujoco.mujoco)
+    monkeypatch.setattr(safety_gymnasium.world, "mujoco", mujoco)
     original, original_textures = trajectory()
     assert (fast_textures, original_textures) == (1, 2)  # only the skybox is gone
     assert np.array_equal(fast, original)
@@ -213,10 +214,13 @@ def test_test_seeds_are_fixed_and_disjoint_from_training_seeds():
 
 def test_evaluation_episodes_restart_from_the_same_state():
     m = load_script("sac")
-    envs = m.EvalEnvs("SafetyPointGoal1-v0", 1, m.test_seeds(0, 2))
+    seeds = m.test_seeds(0, 2)
+    env, fresh = m.EvalEnv("SafetyPointGoal1-v0", 1, seeds), m.EvalEnv("SafetyPointGoal1-v0", 1, seeds[1:])
     actor = m.EvalActor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))()
-    first, second = envs.run(actor), (envs.prepare(), envs.run(actor))[1]
+    first, second = env.run(actor), env.run(actor)
     assert first == second  # the same policy on the same test seeds: the same episodes
+    assert first[1] == fresh.run(actor)[0]  # an episode does not depend on the ones played before it
+    assert first[0] != first[1]
 
 
 def test_a_crashed_evaluation_worker_stops_the_run_with_a_message():
