@@ -101,7 +101,7 @@ def test_entropy_target_and_temperature_tuning():
     for _ in range(5):
         losses = agent.update(FixedBatch(batch()))
     # the initial policy's entropy is far above -|A|, so the temperature must fall
-    assert float(agent.alpha) < 1.0 and float(losses["alpha"]) == float(agent.log_alpha.exp())
+    assert float(agent.alpha) < 1.0 and float(losses["alpha"]) == float(agent.log_alpha.detach().exp())
     fixed = make_agent(m, autotune=False, alpha=0.3)
     fixed.update(FixedBatch(batch()))
     assert float(fixed.alpha) == pytest.approx(0.3)
