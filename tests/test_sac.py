@@ -116,7 +116,7 @@ def test_soft_bellman_target_and_polyak_averaging():
     q_before = agent.critic(b[0], b[1]).detach()
     expected_loss = ((q_before - b[2].squeeze(-1)) ** 2).mean(1).sum()
     losses = agent.update(FixedBatch(b))
-    assert float(losses["critic_loss"]) == pytest.approx(float(expected_loss), rel=1e-5)
+    assert float(losses["critic_loss"].detach()) == pytest.approx(float(expected_loss), rel=1e-5)
     for before, online, after in zip(target_before, agent.critic.parameters(), agent.critic_target.parameters()):
         assert torch.allclose(after, 0.9 * before + 0.1 * online, atol=1e-6)
-    assert math.isfinite(float(losses["actor_loss"]))
+    assert math.isfinite(float(losses["actor_loss"].detach()))
