@@ -15,7 +15,7 @@ Presets:
   ablation  Section 4.2: td3 sac tqc on SafetyPointButton1 x 4 seeds, one factor varied at a time:
             batch size {64,128,256,512}, buffer size {1e4,1e5,1e6}, action repeat {1,2,4,8},
             critic {1x256,2x256,2x512,3x512}; exp names like sac__batch_size=64
-  mini      A laptop-sized slice of paper and onoff (about an hour on 2 CPU cores): sac td3 ppo trpo
+  mini      A laptop-sized slice of paper and onoff (under 40 minutes on 2 CPU cores): sac td3 ppo trpo
             on SafetyHopperVelocity-v1 and SafetyPointGoal1-v0, 2 seeds, 30k steps, 5 test episodes
             every 3000 steps. Not the paper's scale.
   smoke     Seconds per run, for tests: sac and ppo (--algos: any) on Hpr and PG1, 1 seed, 300 steps
