@@ -467,9 +467,11 @@ class Actor(nn.Module):
         mean, log_std = self.mean(h), self.log_std(h).clamp(self.LOG_STD_MIN, self.LOG_STD_MAX)
         eps = torch.randn_like(mean)
         u = mean + log_std.exp() * eps
-        # log N(u) - sum log|d tanh(u)/du| - sum log(scale), with log(1 - tanh(u)^2) in a stable form
+        # log-density of tanh(u) in the unit box [-1, 1]^|A|, as SB3, softlearning and the TQC/REDQ authors'
+        # code compute it: log N(u) - sum log(1 - tanh(u)^2), the latter in a stable form. The rescaling to
+        # the env's bounds below is left out of it, so the target entropy -|A| means the same on every env.
         log_prob = (-0.5 * eps**2 - log_std - 2 * (math.log(2) - u - F.softplus(-2 * u))).sum(-1)
-        log_prob -= 0.5 * math.log(2 * math.pi) * len(eps[0]) + self.action_scale.log().sum()
+        log_prob -= 0.5 * math.log(2 * math.pi) * len(eps[0])
         return torch.tanh(u) * self.action_scale + self.action_bias, log_prob
 
     def act(self, obs):

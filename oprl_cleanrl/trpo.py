@@ -77,7 +77,8 @@ class Args:
     gae_lambda: float = 0.95
     """lambda of generalised advantage estimation (sb3-contrib: 0.95)"""
     target_kl: float = 0.01
-    """maximum mean KL(old || new) of one policy step: the trust region (sb3-contrib: 0.01)"""
+    """trust region: bound on KL(new || old) of one policy step, averaged over states and action dimensions
+    (sb3-contrib: 0.01, the same average)"""
     cg_iters: int = 15
     """conjugate gradient iterations (sb3-contrib: cg_max_steps 15)"""
     cg_damping: float = 0.1
@@ -445,13 +446,22 @@ def flat_grad(output, params, **kwargs):
 
 
 def conjugate_gradient(matrix_vector_product, b, iters: int, residual_tol: float = 1e-10):
-    """Approximately solve A x = b for a symmetric positive-definite A known only through x -> A x."""
-    x, r, p = torch.zeros_like(b), b.clone(), b.clone()
+    """Approximately solve A x = b for a symmetric positive-definite A known only through x -> A x.
+    As sb3-contrib 2.3: x starts at small Gaussian noise (1e-4 * N(0, 1)), not at 0, which keeps the first
+    step finite when the gradient is tiny; every iteration updates x, the last returns before the residual."""
+    x = 1e-4 * torch.randn_like(b)
+    r = b - matrix_vector_product(x)
     rr = r @ r
-    for _ in range(iters):
+    if rr < residual_tol:
+        return x
+    p = r.clone()
+    for i in range(iters):
         Ap = matrix_vector_product(p)
         alpha = rr / (p @ Ap)
-        x, r = x + alpha * p, r - alpha * Ap
+        x = x + alpha * p
+        if i == iters - 1:
+            break
+        r = r - alpha * Ap
         rr_new = r @ r
         if rr_new < residual_tol:
             break
@@ -459,32 +469,35 @@ def conjugate_gradient(matrix_vector_product, b, iters: int, residual_tol: float
     return x
 
 
-def mean_kl(old_dist, actor: nn.Module, obs):
-    """Mean over states of KL(pi_old(.|s) || pi(.|s)), summed over action dimensions."""
-    return torch.distributions.kl_divergence(old_dist, actor.dist(obs)).sum(-1).mean()
+def mean_kl(actor: nn.Module, obs, old_dist):
+    """KL(pi(.|s) || pi_old(.|s)) of each action dimension, averaged over states *and* dimensions: what
+    sb3-contrib 2.3 bounds (SB3's diagonal-Gaussian kl_divergence, then .mean()). A KL summed over the
+    |A| dimensions would make the same target_kl a trust region |A| times tighter."""
+    return torch.distributions.kl_divergence(actor.dist(obs), old_dist).mean()
 
 
-def fisher_vector_product(actor: nn.Module, obs, old_dist, vector, damping: float):
-    """(H + damping I) v, with H the Hessian of the mean KL at the current parameters (double backprop)."""
-    params = list(actor.parameters())
-    kl_grad = flat_grad(mean_kl(old_dist, actor, obs), params, create_graph=True)
-    return flat_grad(kl_grad @ vector, params) + damping * vector
+def fisher_vector_product(params, kl_grad, vector, damping: float):
+    """(H + damping I) v with H the Hessian of the mean KL, by differentiating (grad KL) . v once more.
+    `kl_grad` is the KL's gradient at the current parameters, built with create_graph=True."""
+    return flat_grad(kl_grad @ vector, params, retain_graph=True) + damping * vector
 
 
 @torch.no_grad()
 def line_search(actor: nn.Module, full_step, objective, kl, old_objective, target_kl, shrink, max_iter):
-    """Backtrack from the full step: accept the first step that improves the surrogate and keeps the
-    mean KL within the bound; if none does, restore the old parameters. Returns whether a step was taken."""
+    """Backtrack from the full step: accept the first step whose mean KL is strictly below the bound and whose
+    surrogate strictly improves (sb3-contrib's test); if none does, restore the old parameters.
+    Returns (accepted, surrogate, kl) of the step taken; (False, old surrogate, 0) when none was."""
     params = list(actor.parameters())
     old_params = nn.utils.parameters_to_vector(params)
     coef = 1.0
     for _ in range(max_iter):
         nn.utils.vector_to_parameters(old_params + coef * full_step, params)
-        if kl() <= target_kl and objective() > old_objective:
-            return True
+        new_objective, new_kl = objective(), kl()
+        if new_kl < target_kl and new_objective > old_objective:
+            return True, new_objective, new_kl
         coef *= shrink
     nn.utils.vector_to_parameters(old_params, params)
-    return False
+    return False, old_objective, torch.zeros(())
 
 
 class TRPO:
@@ -511,34 +524,36 @@ class TRPO:
         advantages = rollout["advantages"]
         if self.args.norm_adv and len(advantages) > 1:
             advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        params = list(self.actor.parameters())
         with torch.no_grad():
             old_dist = self.actor.dist(obs)  # pi_old, held fixed
 
-        def objective():  # surrogate E[pi(a|s) / pi_old(a|s) * A]
+        def surrogate():  # E[pi(a|s) / pi_old(a|s) * A]
             return ((self.actor.dist(obs).log_prob(actions).sum(-1) - old_log_probs).exp() * advantages).mean()
 
-        def fvp(vector):
-            return fisher_vector_product(self.actor, obs, old_dist, vector, self.args.cg_damping)
-
-        surrogate = objective()
-        gradient = flat_grad(surrogate, list(self.actor.parameters()))
+        # Gradients of the surrogate and of the mean KL at pi_old; the KL's graph is kept for the Hessian.
+        old_surrogate = surrogate()
+        gradient = flat_grad(old_surrogate, params)
+        kl_grad = flat_grad(mean_kl(self.actor, obs, old_dist), params, create_graph=True)
+        fvp = lambda v: fisher_vector_product(params, kl_grad, v, self.args.cg_damping)  # noqa: E731
         direction = conjugate_gradient(fvp, gradient, self.args.cg_iters)
         # the largest step along the direction whose quadratic KL model equals the bound
         step_size = torch.sqrt(2 * self.args.target_kl / (direction @ fvp(direction)))
-        accepted = line_search(self.actor, step_size * direction, objective, lambda: mean_kl(old_dist, self.actor, obs),
-                               surrogate.detach(), self.args.target_kl, self.args.line_search_shrink,
-                               self.args.line_search_max_iter)
+        accepted, new_surrogate, step_kl = line_search(
+            self.actor, step_size.detach() * direction.detach(), surrogate, lambda: mean_kl(self.actor, obs, old_dist),
+            old_surrogate.detach(), self.args.target_kl, self.args.line_search_shrink, self.args.line_search_max_iter)
 
+        value_losses = []
         for _ in range(self.args.update_epochs):
             for idx in torch.randperm(len(obs), device=obs.device).split(self.args.batch_size):
                 value_loss = F.mse_loss(self.critic(obs[idx]).squeeze(-1), rollout["returns"][idx])
                 self.critic_opt.zero_grad(set_to_none=True)
                 value_loss.backward()
                 self.critic_opt.step()
-        with torch.no_grad():
-            kl = mean_kl(old_dist, self.actor, obs)
-        return {"surrogate": surrogate.detach(), "value_loss": value_loss.detach(), "kl": kl,
-                "line_search_accepted": torch.tensor(float(accepted))}
+                value_losses.append(value_loss.detach())
+        # what sb3-contrib logs: the surrogate and the KL of the step taken (0 when the line search failed)
+        return {"policy_objective": new_surrogate, "kl": step_kl, "line_search_accepted": torch.tensor(float(accepted)),
+                "value_loss": torch.stack(value_losses).mean(), "std": self.actor.log_std.detach().exp().mean()}
 
     def modules(self) -> dict:
         return {"actor": self.actor, "critic": self.critic}

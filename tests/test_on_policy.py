@@ -77,6 +77,26 @@ def frozen_dist(actor, obs):
         return actor.dist(obs)
 
 
+def test_mean_kl_is_sb3_contribs_kl_new_old_averaged_over_states_and_dimensions():
+    """Two diagonal Gaussians with |A| = 3, written out by hand. The old form, KL(old || new) summed over the
+    action dimensions, gives a value about |A| times larger and fails this test."""
+    m = load_script("trpo")
+    actor = m.Actor(2, np.full(3, -1.0), np.full(3, 1.0), (4,)).double()
+    obs = torch.randn(5, 2, dtype=torch.float64)
+    with torch.no_grad():
+        new_mean, new_std = actor.mean(obs), actor.log_std.exp().expand(5, 3)
+    old_mean, old_std = new_mean + torch.tensor([0.3, -0.1, 0.2], dtype=torch.float64), torch.tensor(
+        [0.5, 1.5, 1.0], dtype=torch.float64).expand(5, 3)
+    old_dist = torch.distributions.Normal(old_mean, old_std)
+    # KL(N(m1, s1) || N(m2, s2)) = log(s2 / s1) + (s1^2 + (m1 - m2)^2) / (2 s2^2) - 1/2, per dimension
+    per_dim = torch.log(old_std / new_std) + (new_std**2 + (new_mean - old_mean) ** 2) / (2 * old_std**2) - 0.5
+    expected = per_dim.mean()
+    assert float(m.mean_kl(actor, obs, old_dist).detach()) == pytest.approx(float(expected), rel=1e-12)
+    # the old form, KL(old || new) summed over dimensions, is another number altogether here
+    summed_old_new = torch.distributions.kl_divergence(old_dist, actor.dist(obs)).sum(-1).mean()
+    assert float(summed_old_new.detach()) != pytest.approx(float(expected), rel=0.1)
+
+
 def test_fisher_vector_product_equals_the_explicit_kl_hessian():
     m = load_script("trpo")
     actor, obs = tiny_actor(m), torch.randn(10, 3, dtype=torch.float64)
@@ -93,27 +113,59 @@ def test_fisher_vector_product_equals_the_explicit_kl_hessian():
         log_std, w1, b1, w2, b2 = tensors  # a module yields its own parameters before its children's
         mean = torch.tanh(obs @ w1.T + b1) @ w2.T + b2
         new = torch.distributions.Normal(mean, log_std.exp())
-        return torch.distributions.kl_divergence(old_dist, new).sum(-1).mean()
+        return torch.distributions.kl_divergence(new, old_dist).mean()  # over states and dimensions
 
     hessian = torch.autograd.functional.hessian(kl_of, flat)
     v = torch.randn(len(flat), dtype=torch.float64)
-    fvp = m.fisher_vector_product(actor, obs, old_dist, v, damping=0.1)
+    kl_grad = m.flat_grad(m.mean_kl(actor, obs, old_dist), params, create_graph=True)
+    fvp = m.fisher_vector_product(params, kl_grad, v, damping=0.1)
     assert torch.allclose(fvp, hessian @ v + 0.1 * v, atol=1e-8)
+    # the graph is kept: a second product with the same KL gradient works and is linear
+    assert torch.allclose(m.fisher_vector_product(params, kl_grad, 2 * v, damping=0.1), 2 * fvp, atol=1e-8)
 
 
 def test_line_search_rejects_a_step_that_breaks_the_kl_bound():
     m = load_script("trpo")
     actor, obs = tiny_actor(m), torch.randn(10, 3, dtype=torch.float64)
     old_dist = frozen_dist(actor, obs)
+    kl = lambda: m.mean_kl(actor, obs, old_dist)  # noqa: E731
     before = torch.nn.utils.parameters_to_vector(actor.parameters()).clone()
     huge = torch.zeros_like(before)
     huge[:2] = 50.0  # log-std (the first parameter) + 50 even after 10 shrinks of 0.8: KL far above 0.01
-    accepted = m.line_search(actor, huge, objective=lambda: torch.tensor(1.0), kl=lambda: m.mean_kl(old_dist, actor, obs),
-                             old_objective=torch.tensor(0.0), target_kl=0.01, shrink=0.8, max_iter=10)
-    assert not accepted
+    accepted, objective, step_kl = m.line_search(actor, huge, objective=lambda: torch.tensor(1.0), kl=kl,
+                                                 old_objective=torch.tensor(0.0), target_kl=0.01, shrink=0.8,
+                                                 max_iter=10)
+    assert not accepted and float(objective) == 0.0 and float(step_kl) == 0.0
     assert torch.equal(torch.nn.utils.parameters_to_vector(actor.parameters()), before)  # restored
     small = torch.zeros_like(before)
     small[:2] = 0.01  # within the bound and improving: accepted at once
-    assert m.line_search(actor, small, objective=lambda: torch.tensor(1.0), kl=lambda: m.mean_kl(old_dist, actor, obs),
-                         old_objective=torch.tensor(0.0), target_kl=0.01, shrink=0.8, max_iter=10)
+    accepted, objective, step_kl = m.line_search(actor, small, objective=lambda: torch.tensor(1.0), kl=kl,
+                                                 old_objective=torch.tensor(0.0), target_kl=0.01, shrink=0.8,
+                                                 max_iter=10)
+    assert accepted and float(objective) == 1.0 and 0 < float(step_kl) < 0.01
     assert torch.allclose(torch.nn.utils.parameters_to_vector(actor.parameters()), before + small)
+    # the bound is strict, as in sb3-contrib: a step whose KL equals target_kl exactly is refused
+    actor_kl = float(kl())
+    accepted, _, _ = m.line_search(actor, torch.zeros_like(before), objective=lambda: torch.tensor(1.0), kl=kl,
+                                   old_objective=torch.tensor(0.0), target_kl=actor_kl, shrink=0.8, max_iter=1)
+    assert not accepted
+
+
+def test_trpo_update_logs_the_accepted_step():
+    m = load_script("trpo")
+    torch.manual_seed(0)
+    args = m.Args(cuda=False, batch_size=16, update_epochs=1)
+    agent = m.TRPO(args, 4, np.full(3, -1.0), np.full(3, 1.0), torch.device("cpu"))
+    obs = torch.randn(64, 4)
+    with torch.no_grad():
+        dist = agent.actor.dist(obs)
+        actions = dist.sample()
+        log_probs = dist.log_prob(actions).sum(-1)
+    rollout = {"obs": obs, "actions": actions, "log_probs": log_probs, "advantages": torch.randn(64),
+               "returns": torch.randn(64)}
+    losses = agent.update(rollout)
+    assert float(losses["line_search_accepted"]) == 1.0
+    # after the step: a KL inside the bound, measured again here, and a surrogate that went up from about 0
+    with torch.no_grad():
+        assert float(losses["kl"]) == pytest.approx(float(m.mean_kl(agent.actor, obs, dist)), rel=1e-5)
+    assert 0 < float(losses["kl"]) < args.target_kl and float(losses["policy_objective"]) > 1e-4

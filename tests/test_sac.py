@@ -51,8 +51,12 @@ def test_the_policy_learned_something_different_from_its_initialisation(runs):
 
 
 # ----------------------------- the algorithm -----------------------------
-def test_squashed_gaussian_log_prob_matches_the_change_of_variables():
-    m = load_script("sac")
+SQUASHED_GAUSSIAN_SCRIPTS = ["sac", "tqc", "redq", "droq"]
+
+
+@pytest.mark.parametrize("script", SQUASHED_GAUSSIAN_SCRIPTS)
+def test_squashed_gaussian_log_prob_is_the_density_in_the_unit_box(script):
+    m = load_script(script)
     torch.manual_seed(0)
     low, high = np.array([-2.0, 0.0, -1.0]), np.array([2.0, 1.0, 1.0])
     actor = m.Actor(5, low, high, (32, 32))
@@ -64,13 +68,38 @@ def test_squashed_gaussian_log_prob_matches_the_change_of_variables():
     mean, std = actor.mean(h), actor.log_std(h).clamp(-20, 2).exp()
     u = mean + std * torch.randn_like(mean)
     scale, bias = actor.action_scale, actor.action_bias
+    # change of variables u -> tanh(u) only: SB3, softlearning and the TQC/REDQ authors' code leave the
+    # rescaling to the env's bounds out of log pi (the old form subtracted sum log(scale) as well)
     expected = torch.distributions.Normal(mean, std).log_prob(u).sum(-1)
-    expected -= torch.log(scale * (1 - torch.tanh(u) ** 2)).sum(-1)
+    expected -= torch.log(1 - torch.tanh(u) ** 2).sum(-1)
     assert torch.allclose(action, torch.tanh(u) * scale + bias)
     assert torch.allclose(log_prob, expected, atol=1e-4)
     assert (action >= torch.as_tensor(low, dtype=torch.float32)).all()
     assert (action <= torch.as_tensor(high, dtype=torch.float32)).all()
     assert torch.allclose(actor.act(obs), torch.tanh(mean) * scale + bias)
+
+
+@pytest.mark.parametrize("script", SQUASHED_GAUSSIAN_SCRIPTS)
+def test_log_prob_does_not_depend_on_the_action_bounds_of_humanoid(script):
+    """SafetyHumanoidVelocity-v1 has bounds of +-0.4 on 17 dimensions: with the scale term, log pi would be
+    shifted by 17 * log(1 / 0.4) = +15.6 nats, and the target entropy -17 would mean about -1.4."""
+    m = load_script(script)
+    env = m.make_env("SafetyHumanoidVelocity-v1", 1)
+    low, high = env.action_space.low, env.action_space.high
+    obs_dim = env.observation_space.shape[0]
+    env.close()
+    assert len(low) == 17 and np.allclose(high, 0.4) and np.allclose(low, -0.4)
+    torch.manual_seed(0)
+    humanoid = m.Actor(obs_dim, low, high, (64, 64))
+    unit = m.Actor(obs_dim, -np.ones(17), np.ones(17), (64, 64))
+    unit.load_state_dict({k: v for k, v in humanoid.state_dict().items() if not k.startswith("action_")}, strict=False)
+    obs = torch.randn(128, obs_dim)
+    torch.manual_seed(2)
+    action, log_prob = humanoid.sample(obs)
+    torch.manual_seed(2)
+    unit_action, unit_log_prob = unit.sample(obs)
+    assert torch.allclose(action, 0.4 * unit_action, atol=1e-6)
+    assert torch.allclose(log_prob, unit_log_prob)
 
 
 def make_agent(m, **overrides):
