@@ -69,6 +69,9 @@ class Args:
     """evaluation worker processes with --eval-mode async (capped at --eval-episodes)"""
     action_repeat: int = 1
     """apply each action for this many environment steps, summing rewards and costs"""
+    reseed_every_episode: bool = False
+    """reset the training env with --seed at every episode: one layout (or initial state) per seed, as OPRL, the
+    paper's library, did; by default the env is seeded once and later episodes draw fresh layouts"""
     # --- algorithm ---
     buffer_size: int = 1_000_000
     """replay buffer capacity (Chen et al. 2021: 1e6)"""
@@ -88,6 +91,9 @@ class Args:
     """hidden layer sizes of the actor (Chen et al. 2021: 256-256)"""
     critic_hidden_sizes: Tuple[int, ...] = (256, 256)
     """hidden layer sizes of each critic (Chen et al. 2021: 256-256)"""
+    init: Literal["torch", "xavier", "orthogonal"] = "xavier"
+    """initialisation of the linear layers (default xavier: Glorot-uniform, zero biases, as Chen et al.'s code);
+    orthogonal: gain sqrt(2), zero biases, as OPRL (the paper's library) for DDPG, TD3 and SAC"""
     autotune: bool = True
     """tune the entropy temperature towards a target entropy of -|A| (Chen et al. 2021, as SAC)"""
     alpha: float = 0.2
@@ -457,6 +463,25 @@ class CriticEnsemble(nn.Module):
         return self.out(x, members).squeeze(-1)
 
 
+def init_weights_(module: nn.Module, scheme: str) -> nn.Module:
+    """Re-initialise every linear layer in place, stacked ensemble members one by one. torch keeps nn.Linear's
+    default; xavier draws Glorot-uniform weights and zero biases; orthogonal draws orthogonal weights with
+    gain sqrt(2) and zero biases (OPRL, the paper's library, on every layer of DDPG, TD3 and SAC)."""
+    if scheme == "torch":
+        return module
+    for layer in module.modules():
+        if not isinstance(layer, (nn.Linear, EnsembleLinear)):
+            continue
+        members = layer.weight if isinstance(layer, EnsembleLinear) else layer.weight[None]
+        for w in members:  # each (in, out) or (out, in) matrix of one member
+            if scheme == "xavier":
+                nn.init.xavier_uniform_(w)
+            else:
+                nn.init.orthogonal_(w, gain=math.sqrt(2))
+        nn.init.zeros_(layer.bias)
+    return module
+
+
 def mlp(sizes) -> nn.Sequential:
     layers = []
     for i, o in zip(sizes[:-1], sizes[1:]):
@@ -499,8 +524,9 @@ class Actor(nn.Module):
 class REDQ:
     def __init__(self, args: Args, obs_dim: int, low, high, device):
         act_dim, self.args = len(low), args
-        self.actor = Actor(obs_dim, low, high, args.actor_hidden_sizes).to(device)
-        self.critic = CriticEnsemble(args.num_critics, obs_dim, act_dim, args.critic_hidden_sizes).to(device)
+        self.actor = init_weights_(Actor(obs_dim, low, high, args.actor_hidden_sizes), args.init).to(device)
+        critic = CriticEnsemble(args.num_critics, obs_dim, act_dim, args.critic_hidden_sizes)
+        self.critic = init_weights_(critic, args.init).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=args.policy_lr, fused=True)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=args.q_lr, fused=True)
@@ -598,7 +624,7 @@ def train(args: Args) -> str:
     global_step = episodes = last_eval_step = updates = 0
     train_cost_total = ep_return = ep_cost = 0.0
     ep_length = 0
-    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts
+    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     try:
         while global_step < args.total_timesteps:
             if global_step < args.learning_starts:
@@ -617,7 +643,7 @@ def train(args: Args) -> str:
                 for tag, value in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
                                    ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
                     logger.writer.add_scalar(f"charts/{tag}", value, global_step)
-                obs, _ = env.reset()
+                obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
                 ep_return = ep_cost = 0.0
                 ep_length = 0
                 if evaluator:

@@ -26,7 +26,7 @@ import traceback
 import types
 from dataclasses import asdict, dataclass
 from importlib import metadata
-from typing import Literal, Tuple
+from typing import Literal, Optional, Tuple
 
 import numpy as np
 import torch
@@ -69,6 +69,9 @@ class Args:
     """evaluation worker processes with --eval-mode async (capped at --eval-episodes)"""
     action_repeat: int = 1
     """apply each action for this many environment steps, summing rewards and costs"""
+    reseed_every_episode: bool = False
+    """reset the training env with --seed at every episode: one layout (or initial state) per seed, as OPRL, the
+    paper's library, did; by default the env is seeded once and later episodes draw fresh layouts"""
     # --- algorithm ---
     buffer_size: int = 1_000_000
     """replay buffer capacity (Kuznetsov et al. 2020: 1e6)"""
@@ -88,6 +91,9 @@ class Args:
     """hidden layer sizes of the actor (Kuznetsov et al. 2020: 256-256)"""
     critic_hidden_sizes: Tuple[int, ...] = (512, 512, 512)
     """hidden layer sizes of each critic (Kuznetsov et al. 2020: 512-512-512)"""
+    init: Literal["torch", "xavier", "orthogonal"] = "torch"
+    """initialisation of the linear layers (default torch: nn.Linear's own, as Kuznetsov et al.'s code);
+    orthogonal: gain sqrt(2), zero biases, as OPRL (the paper's library) for DDPG, TD3 and SAC"""
     autotune: bool = True
     """tune the entropy temperature towards a target entropy of -|A| (Kuznetsov et al. 2020, as SAC)"""
     alpha: float = 0.2
@@ -99,6 +105,11 @@ class Args:
     """quantiles M per critic (Kuznetsov et al. 2020)"""
     top_quantiles_to_drop_per_net: int = 2
     """d: quantiles dropped per critic from the pooled target, d*N in total (Kuznetsov et al. 2020)"""
+    top_quantiles_to_drop_total: Optional[int] = None
+    """when set, drop this many quantiles in total instead of d*N (OPRL, the paper's library: 2 of 125)"""
+    eval_sample: bool = False
+    """evaluate with actions sampled from the policy instead of tanh(mean), as OPRL's TQC did (its actor never
+    left training mode); the samples come from each evaluation process's own torch generator"""
 
 # ===================== Scaffolding: argument checks =====================
 class ArgumentError(ValueError):
@@ -128,6 +139,9 @@ def check_args(args: Args) -> None:
     if not 0 <= args.top_quantiles_to_drop_per_net < args.num_quantiles:
         raise ArgumentError(f"--top-quantiles-to-drop-per-net must lie in [0, --num-quantiles), "
                             f"got {args.top_quantiles_to_drop_per_net}")
+    total = args.top_quantiles_to_drop_total
+    if total is not None and not 0 <= total < args.num_critics * args.num_quantiles:
+        raise ArgumentError(f"--top-quantiles-to-drop-total must lie in [0, --num-critics * --num-quantiles), got {total}")
     if args.track and importlib.util.find_spec("wandb") is None:
         raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
@@ -455,6 +469,25 @@ class QuantileCriticEnsemble(nn.Module):
         return self.out(x).transpose(0, 1)
 
 
+def init_weights_(module: nn.Module, scheme: str) -> nn.Module:
+    """Re-initialise every linear layer in place, stacked ensemble members one by one. torch keeps nn.Linear's
+    default; xavier draws Glorot-uniform weights and zero biases; orthogonal draws orthogonal weights with
+    gain sqrt(2) and zero biases (OPRL, the paper's library, on every layer of DDPG, TD3 and SAC)."""
+    if scheme == "torch":
+        return module
+    for layer in module.modules():
+        if not isinstance(layer, (nn.Linear, EnsembleLinear)):
+            continue
+        members = layer.weight if isinstance(layer, EnsembleLinear) else layer.weight[None]
+        for w in members:  # each (in, out) or (out, in) matrix of one member
+            if scheme == "xavier":
+                nn.init.xavier_uniform_(w)
+            else:
+                nn.init.orthogonal_(w, gain=math.sqrt(2))
+        nn.init.zeros_(layer.bias)
+    return module
+
+
 def mlp(sizes) -> nn.Sequential:
     layers = []
     for i, o in zip(sizes[:-1], sizes[1:]):
@@ -467,8 +500,9 @@ class Actor(nn.Module):
 
     LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # softlearning's clipping of the log standard deviation
 
-    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
+    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...], eval_sample: bool = False):
         super().__init__()
+        self.eval_sample = eval_sample
         self.trunk = mlp((obs_dim, *hidden))
         self.mean, self.log_std = nn.Linear(hidden[-1], len(low)), nn.Linear(hidden[-1], len(low))
         low, high = torch.as_tensor(low, dtype=torch.float32), torch.as_tensor(high, dtype=torch.float32)
@@ -489,7 +523,9 @@ class Actor(nn.Module):
         return torch.tanh(u) * self.action_scale + self.action_bias, log_prob
 
     def act(self, obs):
-        """Deterministic action for evaluation: the squashed mean."""
+        """Action for evaluation: the squashed mean (a policy sample with --eval-sample)."""
+        if self.eval_sample:
+            return self.sample(obs)[0]
         return torch.tanh(self.mean(self.trunk(obs))) * self.action_scale + self.action_bias
 
 
@@ -535,9 +571,10 @@ def quantile_huber_loss(current_quantiles, target_quantiles):
 class TQC:
     def __init__(self, args: Args, obs_dim: int, low, high, device):
         act_dim, self.args = len(low), args
-        self.actor = Actor(obs_dim, low, high, args.actor_hidden_sizes).to(device)
-        self.critic = QuantileCriticEnsemble(args.num_critics, obs_dim, act_dim, args.critic_hidden_sizes,
-                                             args.num_quantiles).to(device)
+        self.actor = init_weights_(Actor(obs_dim, low, high, args.actor_hidden_sizes), args.init).to(device)
+        critic = QuantileCriticEnsemble(args.num_critics, obs_dim, act_dim, args.critic_hidden_sizes,
+                                        args.num_quantiles)
+        self.critic = init_weights_(critic, args.init).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=args.policy_lr, fused=True)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=args.q_lr, fused=True)
@@ -547,6 +584,8 @@ class TQC:
         self.alpha = self.log_alpha.exp().detach() if args.autotune else torch.tensor(args.alpha, device=device)
         # keep the N*M - d*N smallest of the pooled target atoms
         self.quantiles_kept = (args.num_quantiles - args.top_quantiles_to_drop_per_net) * args.num_critics
+        if args.top_quantiles_to_drop_total is not None:  # OPRL's reading: the count is over all N*M atoms
+            self.quantiles_kept = args.num_critics * args.num_quantiles - args.top_quantiles_to_drop_total
 
     @torch.no_grad()
     def explore(self, obs):
@@ -629,13 +668,13 @@ def train(args: Args) -> str:
         bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
         tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
 
-    make_actor = EvalActor(obs_dim, low, high, args.actor_hidden_sizes)
+    make_actor = EvalActor(obs_dim, low, high, args.actor_hidden_sizes, args.eval_sample)
     evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
     start = time.time()
     global_step = episodes = last_eval_step = updates = 0
     train_cost_total = ep_return = ep_cost = 0.0
     ep_length = 0
-    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts
+    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     try:
         while global_step < args.total_timesteps:
             if global_step < args.learning_starts:
@@ -654,7 +693,7 @@ def train(args: Args) -> str:
                 for tag, value in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
                                    ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
                     logger.writer.add_scalar(f"charts/{tag}", value, global_step)
-                obs, _ = env.reset()
+                obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
                 ep_return = ep_cost = 0.0
                 ep_length = 0
                 if evaluator:

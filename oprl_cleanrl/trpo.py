@@ -69,6 +69,9 @@ class Args:
     """evaluation worker processes with --eval-mode async (capped at --eval-episodes)"""
     action_repeat: int = 1
     """apply each action for this many environment steps, summing rewards and costs"""
+    reseed_every_episode: bool = False
+    """reset the training env with --seed at every episode: one layout (or initial state) per seed, as OPRL, the
+    paper's library, did; by default the env is seeded once and later episodes draw fresh layouts"""
     # --- algorithm (sb3-contrib 2.3 TRPO defaults, as the paper ran them) ---
     num_steps: int = 2048
     """environment steps per rollout (sb3-contrib: n_steps 2048)"""
@@ -599,7 +602,7 @@ def train(args: Args) -> str:
     global_step = episodes = last_eval_step = updates = 0
     train_cost_total = ep_return = ep_cost = 0.0
     ep_length = 0
-    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts
+    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
     try:
         while global_step < args.total_timesteps:
@@ -625,7 +628,7 @@ def train(args: Args) -> str:
                     for tag, v in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
                                    ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
                         logger.writer.add_scalar(f"charts/{tag}", v, global_step)
-                    next_obs, _ = env.reset()
+                    next_obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
                     next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
                     ep_return = ep_cost = 0.0
                     ep_length = 0
