@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Reproduce the paper's experiments: run a preset's grid of (algorithm, environment, seed) runs locally
-# in parallel or as a Slurm job array. Finished runs (a run folder with summary.json) are skipped, so
-# re-running the same command after a crash or a cancelled job finishes only what is missing.
+# in parallel or as a Slurm job array. Runs already complete with the same settings are skipped (the rule is
+# benchmark_resume.py's), so re-running the same command after a crash or a cancelled job finishes only
+# what is missing.
 set -euo pipefail
 
 usage() {
@@ -10,11 +11,24 @@ Usage: ./benchmark.sh PRESET [options] [-- extra args passed to every script]
 
 Presets:
   paper     Table 1: ddpg td3 sac tqc redq droq x 30 environments x 10 seeds
-            (1M steps; 100k for redq and droq, as the paper's section 3.2)
-  onoff     Section 4.1: sac ppo trpo x SafetyPoint{Goal,Button,Push,Circle}1 x 10 seeds x 1M steps
+            (1M steps; 100k for redq and droq, as the paper's section 3.2), each algorithm as its
+            authors wrote it
+  paper-code  The same grid with the switches that reproduce the paper's own library (OPRL at commit
+            6b1bc37, 2024-02-26) where it differs from the authors; exp names like sac_oprl.
+            ddpg, td3, sac, tqc: --reseed-every-episode --update-during-warmup (OPRL's env wrapper
+            and trainer); ddpg, td3, sac: --init orthogonal; sac: --no-autotune --alpha 0.2;
+            tqc: --top-quantiles-to-drop-total 2 --eval-sample. redq and droq are not in OPRL at
+            that commit (the paper took its authors' code): they run with our defaults.
+  onoff     Section 4.1: sac ppo trpo x SafetyPoint{Goal,Button,Push,Circle}1 x 10 seeds x 1M steps.
+            The paper ran all three in Stable-Baselines3, so sac gets SB3 2.3's SAC defaults
+            (--batch-size 256 --learning-starts 100); ppo and trpo default to SB3's already. The
+            paper does not name its four tasks: these are our reading of its Figure 3.
   ablation  Section 4.2: td3 sac tqc on SafetyPointButton1 x 4 seeds, one factor varied at a time:
             batch size {64,128,256,512}, buffer size {1e4,1e5,1e6}, action repeat {1,2,4,8},
-            critic {1x256,2x256,2x512,3x512}; exp names like sac__batch_size=64
+            critic {1x256,2x256,2x512,3x512}; exp names like sac__batch_size=64. Each algorithm's
+            default configuration runs once (exp name sac__ablation=default) and serves every panel:
+            144 runs. The paper names batch 64 and 128, repeat 1 and 2 and the four critic sizes; the
+            other values (batch 256, 512; buffers 1e4, 1e5, 1e6; repeat 4, 8) are our choice.
   mini      A laptop-sized slice of paper and onoff (under 40 minutes on 2 CPU cores): sac td3 ppo trpo
             on SafetyHopperVelocity-v1 and SafetyPointGoal1-v0, 2 seeds, 30k steps, 5 test episodes
             every 3000 steps. Not the paper's scale.
@@ -23,7 +37,7 @@ Presets:
 Options:
   --algos a,b          only these algorithms (of the preset's)
   --envs e1,e2         only these environments (full id, id without version, or the paper's code)
-  --seeds N | s1,s2    seeds 0..N-1, or exactly these seeds
+  --seeds N | s1,s2    seeds 0..N-1, or exactly these seeds (integers: 08 is seed 8)
   --steps N            total environment steps of every run (overrides the preset)
   --jobs N             parallel local runs (default: the number of CPUs)
   --runs-dir DIR       where run folders and logs go (default: runs)
@@ -33,6 +47,12 @@ Options:
   --cpus-per-task N    Slurm CPUs per task (3)    --gpus-per-task N  Slurm GPUs per task (0)
   --max-concurrent N   Slurm array throttle (%N)
   -h, --help           this help
+
+Resume: a run is done when a folder RUNS_DIR/ENV__EXP__SEED__*/ holds summary.json and its config.json
+records the same script and the same value of every field that changes the result as the command would
+run (after the script's own parsing: CB1 and SafetyCarButton1-v0 are one env). --runs-dir, --eval-mode,
+--eval-workers, --track, --save-model and --cuda do not make a different run; anything else does, so a
+300-step smoke run never counts as a paper run. Each attempt's log is kept (RUNS_DIR/logs).
 EOF
 }
 
@@ -74,7 +94,8 @@ ALL_ALGOS=(ddpg td3 sac tqc redq droq ppo trpo)
 [[ $# -ge 1 ]] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 PRESET="$1"; shift
-case "$PRESET" in paper|onoff|ablation|mini|smoke) ;; *) die "unknown preset '$PRESET' (paper, onoff, ablation, mini, smoke)" ;; esac
+case "$PRESET" in paper|paper-code|onoff|ablation|mini|smoke) ;;
+  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, ablation, mini, smoke)" ;; esac
 
 ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
 RUNS_DIR="runs" DRY_RUN=0 SLURM=0 PARTITION="" TIME_LIMIT="2-00:00:00" CPUS_PER_TASK=3 GPUS_PER_TASK=0 MAX_CONCURRENT=""
@@ -107,7 +128,7 @@ done
 SEEDS=(0 1 2 3 4 5 6 7 8 9)
 PRESET_ARGS=()  # arguments every run of the preset gets (before per-variant ones)
 case "$PRESET" in
-  paper) ALGOS=(ddpg td3 sac tqc redq droq); ENVS=("${ENV_ORDER[@]}") ;;
+  paper|paper-code) ALGOS=(ddpg td3 sac tqc redq droq); ENVS=("${ENV_ORDER[@]}") ;;
   onoff) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
   ablation) ALGOS=(td3 sac tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2 3) ;;
   mini) ALGOS=(sac td3 ppo trpo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0 1)
@@ -137,26 +158,38 @@ if [[ -n "$ENVS_OPT" ]]; then
 fi
 if [[ -n "$SEEDS_OPT" ]]; then
   if is_int "$SEEDS_OPT"; then
-    [[ "$SEEDS_OPT" -gt 0 ]] || die "--seeds N needs N >= 1"
-    mapfile -t SEEDS < <(seq 0 $((SEEDS_OPT - 1)))
+    [[ $((10#$SEEDS_OPT)) -gt 0 ]] || die "--seeds N needs N >= 1"
+    mapfile -t SEEDS < <(seq 0 $((10#$SEEDS_OPT - 1)))
   else
-    IFS=',' read -r -a SEEDS <<<"$SEEDS_OPT"
-    for s in "${SEEDS[@]}"; do is_int "$s" || die "--seeds takes N or a comma-separated list of integers, got '$SEEDS_OPT'"; done
+    IFS=',' read -r -a wanted <<<"$SEEDS_OPT"
+    SEEDS=()
+    for s in "${wanted[@]}"; do
+      is_int "$s" || die "--seeds takes N or a comma-separated list of integers, got '$SEEDS_OPT'"
+      s=$((10#$s))  # 08 is seed 8, not an octal error; 00 and 0 are one seed
+      [[ " ${SEEDS[*]} " == *" $s "* ]] || SEEDS+=("$s")
+    done
   fi
 fi
 
 steps_of() {  # the preset's total steps for one algorithm
   if [[ -n "$STEPS_OPT" ]]; then echo "$STEPS_OPT"; return; fi
   case "$PRESET:$1" in
-    paper:redq|paper:droq) echo 100000 ;;
-    paper:*|onoff:*|ablation:*) echo 1000000 ;;
+    paper:redq|paper:droq|paper-code:redq|paper-code:droq) echo 100000 ;;
+    paper:*|paper-code:*|onoff:*|ablation:*) echo 1000000 ;;
     mini:*) echo 30000 ;;
     smoke:*) echo 300 ;;
   esac
 }
 
-algo_args() {  # per-algorithm arguments of small presets (fields differ between off- and on-policy scripts)
+OPRL_ALL="--reseed-every-episode --update-during-warmup"  # OPRL's env wrapper and trainer
+
+algo_args() {  # per-algorithm arguments of a preset (fields differ between off- and on-policy scripts)
   case "$PRESET:$1" in
+    onoff:sac) echo "--batch-size 256 --learning-starts 100" ;;  # SB3 2.3's SAC defaults (paper, sec. 4.1)
+    paper-code:sac) echo "$OPRL_ALL --init orthogonal --no-autotune --alpha 0.2" ;;
+    paper-code:ddpg|paper-code:td3) echo "$OPRL_ALL --init orthogonal" ;;
+    paper-code:tqc) echo "$OPRL_ALL --top-quantiles-to-drop-total 2 --eval-sample" ;;
+    paper-code:*) echo "" ;;  # redq, droq: not in OPRL at that commit; the paper took the authors' code
     smoke:ppo|smoke:trpo) echo "--num-steps 128 --batch-size 32" ;;
     smoke:redq|smoke:droq) echo "--learning-starts 100 --batch-size 32 --buffer-size 1000 --utd-ratio 1" ;;
     smoke:*) echo "--learning-starts 100 --batch-size 32 --buffer-size 1000" ;;
@@ -168,22 +201,23 @@ algo_args() {  # per-algorithm arguments of small presets (fields differ between
 
 variants_of() {  # "exp_name|args" lines: one per variant (the ablation's factors), else the plain algorithm
   local a="$1"
+  if [[ "$PRESET" == paper-code ]]; then echo "${a}_oprl|"; return; fi
   if [[ "$PRESET" != ablation ]]; then echo "$a|"; return; fi
-  local v
-  for v in 64 128 256 512; do echo "${a}__batch_size=$v|--batch-size $v"; done
-  for v in 10000 100000 1000000; do echo "${a}__buffer_size=$v|--buffer-size $v"; done
-  for v in 1 2 4 8; do echo "${a}__action_repeat=$v|--action-repeat $v"; done
-  echo "${a}__critic=1x256|--critic-hidden-sizes 256"
-  echo "${a}__critic=2x256|--critic-hidden-sizes 256 256"
-  echo "${a}__critic=2x512|--critic-hidden-sizes 512 512"
-  echo "${a}__critic=3x512|--critic-hidden-sizes 512 512 512"
+  # the default configuration once, then each factor's other values (the scripts' defaults: batch 128,
+  # buffer 1e6, repeat 1, critic 2x256 for td3 and sac, 3x512 for tqc)
+  local v default_critic="2x256"
+  if [[ "$a" == tqc ]]; then default_critic="3x512"; fi
+  echo "${a}__ablation=default|"
+  for v in 64 256 512; do echo "${a}__batch_size=$v|--batch-size $v"; done
+  for v in 10000 100000; do echo "${a}__buffer_size=$v|--buffer-size $v"; done
+  for v in 2 4 8; do echo "${a}__action_repeat=$v|--action-repeat $v"; done
+  for v in "1x256:256" "2x256:256 256" "2x512:512 512" "3x512:512 512 512"; do
+    if [[ "${v%%:*}" != "$default_critic" ]]; then echo "${a}__critic=${v%%:*}|--critic-hidden-sizes ${v#*:}"; fi
+  done
 }
 
-is_done() { compgen -G "$RUNS_DIR/$1__$2__$3__*/summary.json" >/dev/null; }
-
-# ---- build the list of runs still to do ----
-TODO=()      # tab-separated: env, exp name, seed, command
-TOTAL=0 SKIPPED=0
+# ---- build the grid, then keep the runs not yet complete with the same settings ----
+GRID=()      # tab-separated: env, exp name, seed, command
 for a in "${ALGOS[@]}"; do
   steps="$(steps_of "$a")"
   read -r -a per_algo <<<"$(algo_args "$a")"
@@ -191,15 +225,23 @@ for a in "${ALGOS[@]}"; do
     read -r -a variant_args <<<"$variant"
     for e in "${ENVS[@]}"; do
       for s in "${SEEDS[@]}"; do
-        TOTAL=$((TOTAL + 1))
-        if is_done "$e" "$exp" "$s"; then SKIPPED=$((SKIPPED + 1)); continue; fi
         cmd=("$PYTHON" "$ROOT/oprl_cleanrl/$a.py" --env-id "$e" --seed "$s" --exp-name "$exp"
              --total-timesteps "$steps" --runs-dir "$RUNS_DIR" "${PRESET_ARGS[@]}" "${per_algo[@]}"
              "${variant_args[@]}" "${EXTRA[@]}")
-        TODO+=("$e"$'\t'"$exp"$'\t'"$s"$'\t'"$(printf '%q ' "${cmd[@]}")")
+        GRID+=("$e"$'\t'"$exp"$'\t'"$s"$'\t'"$(printf '%q ' "${cmd[@]}")")
       done
     done
   done < <(variants_of "$a")
+done
+TOTAL=${#GRID[@]} SKIPPED=0 TODO=() DONE=()
+if [[ -d "$RUNS_DIR" ]]; then  # nothing can be complete in a folder that does not exist yet
+  answers="$(printf '%s\n' "${GRID[@]}" | cut -f4 | "$PYTHON" "$ROOT/benchmark_resume.py")" \
+    || die "could not check which runs are complete ($PYTHON $ROOT/benchmark_resume.py failed)"
+  mapfile -t DONE <<<"$answers"
+  [[ ${#DONE[@]} -eq $TOTAL ]] || die "could not check which runs are complete (${#DONE[@]} answers for $TOTAL runs)"
+fi
+for i in "${!GRID[@]}"; do
+  if [[ -n "${DONE[$i]:-}" && "${DONE[$i]}" != "-" ]]; then SKIPPED=$((SKIPPED + 1)); else TODO+=("${GRID[$i]}"); fi
 done
 
 echo "benchmark.sh: preset $PRESET: $TOTAL runs, $SKIPPED already complete, ${#TODO[@]} to run" >&2
@@ -213,7 +255,6 @@ if [[ "$SLURM" -eq 1 ]]; then
   script="${commands%.tsv}.sbatch"
   printf '%s\n' "${TODO[@]}" >"$commands"
   logs="$(cd "$RUNS_DIR/logs" && pwd)"
-  runs_abs="$(cd "$RUNS_DIR" && pwd)"
   array="0-$((${#TODO[@]} - 1))${MAX_CONCURRENT:+%$MAX_CONCURRENT}"
   {
     echo "#!/usr/bin/env bash"
@@ -224,18 +265,22 @@ if [[ "$SLURM" -eq 1 ]]; then
     echo "#SBATCH --output=$logs/slurm_%A_%a.out"
     if [[ -n "$PARTITION" ]]; then echo "#SBATCH --partition=$PARTITION"; fi
     if [[ "$GPUS_PER_TASK" -gt 0 ]]; then echo "#SBATCH --gpus-per-task=$GPUS_PER_TASK"; fi
-    printf 'ROOT=%q COMMANDS=%q RUNS_DIR=%q LOGS=%q\n' "$ROOT" "$commands" "$runs_abs" "$logs"
+    printf 'ROOT=%q WORKDIR=%q COMMANDS=%q LOGS=%q PYTHON=%q\n' "$ROOT" "$PWD" "$commands" "$logs" "$PYTHON"
     cat <<'EOF'
-# One benchmark run per array task: line (task id + 1) of the commands file. A run that is already
-# complete (its folder holds summary.json) is skipped, so resubmitting finishes only what is missing.
+# One benchmark run per array task: line (task id + 1) of the commands file. A run already complete with
+# the same settings (benchmark_resume.py's rule, as for local runs) is skipped, so resubmitting finishes
+# only what is missing. Each attempt keeps its own log.
 set -euo pipefail
-cd "$ROOT"
+cd "$WORKDIR"
 IFS=$'\t' read -r env exp seed cmd < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$COMMANDS")
-if compgen -G "$RUNS_DIR/${env}__${exp}__${seed}__*/summary.json" >/dev/null; then
-  echo "already complete: $env $exp $seed"
+done_folder="$(printf '%s\n' "$cmd" | "$PYTHON" "$ROOT/benchmark_resume.py")"
+if [[ "$done_folder" != "-" ]]; then
+  echo "already complete: $env $exp $seed ($done_folder)"
   exit 0
 fi
-eval "$cmd" >"$LOGS/${env}__${exp}__${seed}.log" 2>&1
+log="$LOGS/${env}__${exp}__${seed}.log"
+if [[ -e "$log" ]]; then mv "$log" "${log%.log}.$(date -r "$log" +%Y%m%d-%H%M%S).log"; fi
+eval "$cmd" >"$log" 2>&1
 EOF
   } >"$script"
   submit=(sbatch --parsable "$script")
@@ -272,6 +317,8 @@ index=0
 for line in "${TODO[@]}"; do
   IFS=$'\t' read -r env exp seed cmd <<<"$line"
   log="$RUNS_DIR/logs/${env}__${exp}__${seed}.log"
+  # a retry keeps the earlier attempt's log beside it, named by that attempt's time
+  if [[ -e "$log" ]]; then mv "$log" "${log%.log}.$(date -r "$log" +%Y%m%d-%H%M%S).log"; fi
   while [[ "$(jobs -rp | wc -l)" -ge "$JOBS" ]]; do wait -n || true; done
   ( set +e; eval "$cmd" >"$log" 2>&1; echo "$? $log" >"$STATUS_DIR/$index" ) &
   PIDS+=("$!")

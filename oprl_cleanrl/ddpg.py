@@ -82,6 +82,9 @@ class Args:
     """minibatch size (the benchmark's default; the authors' code uses 256)"""
     learning_starts: int = 10_000
     """uniformly random warm-up steps before learning starts (Fujimoto et al. 2018, sec. 6.1, for every algorithm: 10,000)"""
+    update_during_warmup: bool = False
+    """take gradient steps during the random warm-up too, from the first full batch on, as OPRL's trainer
+    (the paper's library) did; by default learning starts after --learning-starts steps"""
     policy_lr: float = 3e-4
     """Adam learning rate of the actor (OurDDPG)"""
     q_lr: float = 3e-4
@@ -608,7 +611,7 @@ def train(args: Args) -> str:
                 if evaluator:
                     evaluator.poll()
 
-            if global_step >= args.learning_starts and rb.size >= args.batch_size:
+            if (global_step >= args.learning_starts or args.update_during_warmup) and rb.size >= args.batch_size:
                 losses = agent.update(rb)
                 updates += 1
                 if updates % 100 == 0:

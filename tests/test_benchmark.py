@@ -1,5 +1,6 @@
 """benchmark.sh: presets, resume, failures, dry runs, and the Slurm path against a real Slurm."""
 import glob
+import json
 import os
 import re
 import shutil
@@ -46,6 +47,41 @@ def test_smoke_end_to_end_in_parallel_then_resume(tmp_path):
     assert len(summaries(runs)) == 4
 
 
+def test_resume_counts_a_run_as_done_only_with_the_same_settings(tmp_path):
+    runs = tmp_path / "runs"
+    first = bench("smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--runs-dir", str(runs))
+    assert first.returncode == 0 and "finished 1, skipped 0" in first.stdout, first.stdout + first.stderr
+
+    def todo(*args):
+        result = bench("smoke", "--algos", "sac", "--seeds", "1", "--runs-dir", str(runs), "--dry-run", *args)
+        assert result.returncode == 0, result.stderr
+        return [line for line in result.stdout.splitlines() if ".py " in line]
+
+    assert todo("--envs", "Hpr") == []
+    assert todo("--envs", "SafetyHopperVelocity-v1") == []  # another spelling of the same env
+    assert todo("--envs", "Hpr", "--seeds", "00,0") == []  # seeds are integers: 00 is seed 0, counted once
+    assert todo("--envs", "Hpr", "--", "--eval-workers", "2") == []  # scheduling does not change results
+    assert len(todo("--envs", "Hpr", "--steps", "5000")) == 1  # a 300-step run is not a 5000-step run
+    assert len(todo("--envs", "Hpr", "--", "--gamma", "0.5")) == 1
+    assert len(todo("--envs", "Hpr", "--", "--eval-episodes", "2")) == 1
+    # a recorded configuration that differs (here: edited by hand) is not the same run either
+    config_path = glob.glob(str(runs / "*" / "config.json"))[0]
+    config = json.load(open(config_path))
+    config["args"]["tau"] = 0.5
+    json.dump(config, open(config_path, "w"))
+    assert len(todo("--envs", "Hpr")) == 1
+
+
+def test_a_retry_keeps_the_failed_attempts_log(tmp_path):
+    for _ in range(2):
+        result = bench("smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--runs-dir", str(tmp_path), "--",
+                       "--gamma", "7")
+        assert result.returncode == 1
+        time.sleep(1.1)  # the kept log is named by its attempt's time, to the second
+    logs = sorted(glob.glob(str(tmp_path / "logs" / "*.log")))
+    assert len(logs) == 2 and all("--gamma" in open(log).read() for log in logs)
+
+
 def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
     result = bench("smoke", "--algos", "sac", "--envs", "Hpr", "--runs-dir", str(tmp_path), "--", "--gamma", "7")
     assert result.returncode == 1
@@ -55,7 +91,8 @@ def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
 
 
 @pytest.mark.parametrize("preset, expected", [("paper", 6 * 30 * 10), ("onoff", 3 * 4 * 10),
-                                              ("ablation", 3 * 15 * 4), ("mini", 4 * 2 * 2), ("smoke", 2 * 2)])
+                                              ("ablation", 3 * 12 * 4), ("mini", 4 * 2 * 2), ("smoke", 2 * 2),
+                                              ("paper-code", 6 * 30 * 10)])
 def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
     result = bench(preset, "--dry-run", "--runs-dir", str(tmp_path))
     assert result.returncode == 0, result.stderr
@@ -74,8 +111,30 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
         assert sum("--exp-name tqc__critic=1x256 " in line and "--critic-hidden-sizes 256 " in line
                    for line in lines) == 4
         assert sum("__action_repeat=8 " in line for line in lines) == 12
+        # each algorithm's default configuration runs once per seed, not once per panel
+        assert sum("__ablation=default " in line for line in lines) == 12
+        for line in lines:
+            if "__ablation=default " in line:
+                assert not re.search(r"--(batch-size|buffer-size|action-repeat|critic-hidden-sizes) ", line)
+        assert not any(f"{a}__batch_size=128 " in line or f"{a}__buffer_size=1000000 " in line
+                       or f"{a}__action_repeat=1 " in line for line in lines for a in ("td3", "sac", "tqc"))
+        assert not any("sac__critic=2x256 " in line or "tqc__critic=3x512 " in line for line in lines)
+        assert sum("tqc__critic=2x256 " in line for line in lines) == 4  # not TQC's default (3x512)
     if preset == "onoff":
         assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "ppo", "trpo"}
+        for line in lines:  # section 4.1 ran SAC with SB3 2.3's defaults
+            assert ("--batch-size 256 --learning-starts 100" in line) == ("/sac.py" in line)
+    if preset == "paper-code":
+        flags = {"ddpg": "--reseed-every-episode --update-during-warmup --init orthogonal",
+                 "sac": "--reseed-every-episode --update-during-warmup --init orthogonal --no-autotune --alpha 0.2",
+                 "tqc": "--reseed-every-episode --update-during-warmup --top-quantiles-to-drop-total 2 --eval-sample"}
+        for line in lines:
+            algo = re.search(r"/(\w+)\.py", line).group(1)
+            assert f"--exp-name {algo}_oprl " in line
+            if algo in flags:
+                assert line.rstrip().endswith(flags[algo]), line
+            if algo in ("redq", "droq"):
+                assert "--reseed-every-episode" not in line and "--init" not in line
 
 
 def test_options_select_and_override(tmp_path):

@@ -1,5 +1,8 @@
 """The switches that reproduce what the paper's library (OPRL) did where it differs from the algorithms'
 authors: network initialisation, TQC's dropped atoms and sampled evaluation, and training resets."""
+import json
+import os
+
 import numpy as np
 import pytest
 import torch
@@ -120,3 +123,14 @@ def test_training_resets_are_seeded_once_or_every_episode(script, reseed, monkey
     assert len(seeds) >= 3  # random actions topple the hopper within a few dozen steps
     assert seeds[0] == 7
     assert seeds[1:] == ([7] * (len(seeds) - 1) if reseed else [None] * (len(seeds) - 1))
+
+
+@pytest.mark.parametrize("during_warmup", [False, True])
+def test_updates_start_after_the_warm_up_or_with_the_first_batch(during_warmup, tmp_path):
+    m = load_script("td3")
+    args = m.Args(env_id="PG1", seed=1, total_timesteps=200, learning_starts=150, batch_size=32, buffer_size=500,
+                  eval_freq=0, cuda=False, runs_dir=str(tmp_path), update_during_warmup=during_warmup)
+    m.check_args(args)
+    summary = json.load(open(os.path.join(m.train(args), "summary.json")))
+    # OPRL's trainer steps from the step where the buffer first holds a batch; ours after the warm-up
+    assert summary["update_steps"] == (200 - 32 + 1 if during_warmup else 200 - 150 + 1)

@@ -1,0 +1,91 @@
+"""Which benchmark runs are already complete: the one rule that benchmark.sh applies, to local runs and in
+every Slurm array task.
+
+A command counts as done when a folder {runs_dir}/{env_id}__{exp_name}__{seed}__*/ holds summary.json and its
+config.json records the same script and the same value of every field that changes what is computed as the
+command would run, after the script's own parsing and checks (so `--env-id CB1` and `SafetyCarButton1-v0`,
+or `--seed 08` and `--seed 8`, are the same run). A run recorded before a field existed is not the same run.
+Fields that do not change the numbers are ignored (IGNORED below): where the run is written, how evaluation
+is scheduled, logging, saving the model, and the device request.
+
+Usage: python benchmark_resume.py < commands
+One command a line (`python path/to/algo.py --flag value ...`, shell-quoted); prints one line per command, in
+order: the folder of a matching complete run, or "-" when the command still has to run (also when its
+arguments are invalid: running it then reports the error).
+"""
+import contextlib
+import glob
+import importlib.util
+import io
+import json
+import os
+import shlex
+import sys
+from dataclasses import asdict
+
+IGNORED = {"runs_dir", "eval_mode", "eval_workers", "track", "wandb_project_name", "save_model", "cuda",
+           "torch_deterministic", "threads"}
+
+
+def load_script(path: str):
+    name = os.path.splitext(os.path.basename(path))[0]
+    spec = importlib.util.spec_from_file_location(f"benchmark_resume_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # importing a script has no side effects
+    return module
+
+
+def result_fields(args: dict) -> dict:
+    """The fields that change the result, as JSON would record them (tuples become lists)."""
+    return json.loads(json.dumps({k: v for k, v in args.items() if k not in IGNORED}))
+
+
+def intended_run(command: str, scripts: dict):
+    """(script file name, runs dir, result fields) of the run a command would make, or None if it is invalid."""
+    import tyro
+
+    words = shlex.split(command)
+    script = next((w for w in words if w.endswith(".py")), None)
+    if script is None or not os.path.exists(script):
+        return None
+    if script not in scripts:
+        scripts[script] = load_script(script)
+    m = scripts[script]
+    argv = words[words.index(script) + 1:]
+    try:
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+            args = tyro.cli(m.Args, args=argv)
+            m.check_args(args)
+    except (SystemExit, ValueError):
+        return None
+    return os.path.basename(script), args.runs_dir, result_fields(asdict(args))
+
+
+def matching_run(script: str, runs_dir: str, fields: dict):
+    """The first complete run folder whose recorded configuration is the same run, or None."""
+    pattern = os.path.join(glob.escape(runs_dir), f"{fields['env_id']}__{fields['exp_name']}__{fields['seed']}__*")
+    for folder in sorted(glob.glob(pattern)):
+        try:
+            with open(os.path.join(folder, "config.json")) as f:
+                config = json.load(f)
+            if not os.path.isfile(os.path.join(folder, "summary.json")):
+                continue
+            if config.get("script") == script and result_fields(config.get("args", {})) == fields:
+                return folder
+        except (OSError, ValueError, AttributeError, TypeError):
+            continue  # an unreadable folder is no proof that the run is done
+    return None
+
+
+def main():
+    scripts = {}
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        intended = intended_run(line.strip(), scripts)
+        folder = matching_run(*intended) if intended else None
+        print(folder or "-", flush=True)
+
+
+if __name__ == "__main__":
+    main()
