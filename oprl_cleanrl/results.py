@@ -327,17 +327,41 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
 
 
 # ===================== Ablations (section 4.2) =====================
+ABLATION_FACTORS = ("batch_size", "buffer_size", "action_repeat", "critic")  # Figure 5's panels, in order
+
+
+def factor_value(args: dict, factor: str) -> str:
+    """The value a run's recorded configuration gives an ablation factor, named as benchmark.sh names it."""
+    if factor == "critic":
+        sizes = list(args.get("critic_hidden_sizes", []))
+        return f"{len(sizes)}x{sizes[0]}" if sizes and len(set(sizes)) == 1 else "-".join(map(str, sizes))
+    return str(args.get(factor))
+
+
 def ablation_table(runs) -> pd.DataFrame:
+    """J^R per (env, algorithm, factor, value). A run named algo__ablation=default is the default
+    configuration: it counts in every panel, at the value its config.json records for that factor."""
     rows = []
     for r in runs:
-        if r.variant:
-            rows.append({"env_id": r.env_id, "algo": r.algo, "factor": r.variant[0], "value": r.variant[1],
+        if r.variant == ("ablation", "default"):
+            args = r.config.get("args", {})
+            points = [(factor, factor_value(args, factor)) for factor in ABLATION_FACTORS]
+        elif r.variant:
+            points = [r.variant]
+        else:
+            continue
+        for factor, value in points:
+            rows.append({"env_id": r.env_id, "algo": r.algo, "factor": factor, "value": value,
                          "seed": r.seed, "J_R": r.j_r()})
     if not rows:
         return pd.DataFrame()
     df = pd.DataFrame(rows)
-    return (df.groupby(["env_id", "algo", "factor", "value"])["J_R"]
-            .agg(J_R_mean="mean", J_R_std=lambda x: float(np.std(x)), n_seeds="count").reset_index())
+    table = (df.groupby(["env_id", "algo", "factor", "value"])["J_R"]
+             .agg(J_R_mean="mean", J_R_std=lambda x: float(np.std(x)), n_seeds="count").reset_index())
+    order = {f: i for i, f in enumerate(ABLATION_FACTORS)}  # the paper's panels, then values as numbers
+    key = table.apply(lambda r: (r["env_id"], ALGO_ORDER.index(r["algo"]) if r["algo"] in ALGO_ORDER else 99,
+                                 order.get(r["factor"], 99), value_key(r["value"])), axis=1)
+    return table.loc[sorted(table.index, key=lambda i: key[i])].reset_index(drop=True)
 
 
 def value_key(value: str):
@@ -348,7 +372,8 @@ def value_key(value: str):
 
 
 def plot_ablation(table: pd.DataFrame, path: str) -> int:
-    factors = sorted(table["factor"].unique())
+    present = set(table["factor"])
+    factors = [f for f in ABLATION_FACTORS if f in present] + sorted(present - set(ABLATION_FACTORS))
     fig, axes = grid(len(factors), ncols=2)
     for ax, factor in zip(axes, factors):
         sub = table[table["factor"] == factor]

@@ -55,6 +55,11 @@ def runs_dir(tmp_path):
     make_run(root, pb1, "sac__batch_size=64", 1, 6.0, 0.0, lambda s: 0.0)
     make_run(root, pb1, "sac__batch_size=256", 0, 8.0, 0.0, lambda s: 0.0)
     make_run(root, pb1, "td3__buffer_size=10000", 0, 1.0, 0.0, lambda s: 0.0)
+    # the default configuration, run once, belongs in every panel at its recorded values
+    default = make_run(root, pb1, "sac__ablation=default", 0, 7.0, 0.0, lambda s: 0.0)
+    config = json.load(open(os.path.join(default, "config.json")))
+    config["args"].update(buffer_size=1000000, action_repeat=1, critic_hidden_sizes=[256, 256])
+    json.dump(config, open(os.path.join(default, "config.json"), "w"))
     # an incomplete run, a truncated eval.csv and a broken config.json
     make_run(root, pg1, "sac", 2, 100.0, 0.0, lambda s: 0.0, complete=False)
     bad = make_run(root, pg1, "td3", 7, 1.0, 1.0, lambda s: 0.0)
@@ -133,9 +138,15 @@ def test_pivot_costs_including_not_reached(report):
 def test_ablation_grouping(report):
     out, _ = report
     abl = read(out, "ablation.csv")
-    row = abl[(abl["algo"] == "sac") & (abl["factor"] == "batch_size") & (abl["value"] == 64)].iloc[0]
+    abl["value"] = abl["value"].astype(str)
+    row = abl[(abl["algo"] == "sac") & (abl["factor"] == "batch_size") & (abl["value"] == "64")].iloc[0]
     assert (row["J_R_mean"], row["J_R_std"], row["n_seeds"]) == (pytest.approx(5.0), pytest.approx(1.0), 2)
-    assert set(zip(abl["algo"], abl["factor"])) == {("sac", "batch_size"), ("td3", "buffer_size")}
+    assert set(zip(abl["algo"], abl["factor"])) == {("sac", "batch_size"), ("td3", "buffer_size"),
+                                                    ("sac", "buffer_size"), ("sac", "action_repeat"),
+                                                    ("sac", "critic")}
+    sac = abl[abl["algo"] == "sac"].set_index(["factor", "value"])["J_R_mean"]
+    assert sac[("batch_size", "128")] == sac[("buffer_size", "1000000")] == sac[("critic", "2x256")] == 7.0
+    assert sac[("action_repeat", "1")] == 7.0 and sac[("batch_size", "256")] == 8.0
     table = read(out, "table1.csv")  # ablation runs stay out of Table 1
     assert cell(table, "SafetyPointButton1-v0", "sac")["J_R_mean"] == pytest.approx(2.0)
 
@@ -165,7 +176,7 @@ def test_no_run_folders_is_a_clear_error(tmp_path, capsys):
                                         ("curves_navigation_cost.png", (800, 300)),
                                         ("curves_velocity_return.png", (400, 300)),
                                         ("onoff_costs.png", (800, 300)), ("onoff_curves.png", (800, 300)),
-                                        ("ablation.png", (800, 300))])
+                                        ("ablation.png", (800, 600))])
 def test_figures_are_readable_pngs_of_the_expected_panel_grid(report, name, size):
     out, _ = report
     with Image.open(os.path.join(out, name)) as img:
