@@ -22,7 +22,7 @@ import sys
 import time
 import traceback
 import types
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from importlib import metadata
 from typing import Literal, Tuple
 
@@ -98,28 +98,71 @@ class Args:
     critic_hidden_sizes: Tuple[int, ...] = (64, 64)
     """hidden layer sizes of the separate value network, tanh activations (SB3 MlpPolicy: 64-64)"""
 
+def check_algorithm_args(args: Args) -> None:
+    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    for name in ("num_steps", "update_epochs"):
+        require(args, name, getattr(args, name) >= 1, "an integer >= 1")
+    require(args, "batch_size", args.batch_size <= args.num_steps, f"at most --num-steps ({args.num_steps})")
+    require(args, "gae_lambda", 0.0 <= args.gae_lambda <= 1.0, "in [0, 1]")
+    require(args, "clip_coef", args.clip_coef > 0, "a clipping range > 0")
+    require(args, "max_grad_norm", args.max_grad_norm > 0, "a gradient norm > 0")
+    for name in ("vf_coef", "ent_coef"):
+        require(args, name, getattr(args, name) >= 0, "a loss weight >= 0")
+
+
 # ===================== Scaffolding: argument checks =====================
 class ArgumentError(ValueError):
     """A bad command-line value; reported as one line before any work starts."""
 
 
-def check_args(args: Args) -> None:
-    positive = ["total_timesteps", "num_steps", "batch_size", "update_epochs", "action_repeat", "eval_workers"]
-    non_negative = ["eval_freq"]
-    for name in positive + non_negative:
-        value, low = getattr(args, name), 1 if name in positive else 0
-        if value < low:
-            raise ArgumentError(f"--{name.replace('_', '-')} must be an integer >= {low}, got {value}")
-    if args.eval_freq > 0 and args.eval_episodes < 1:
-        raise ArgumentError(f"--eval-episodes must be an integer >= 1 while evaluating, got {args.eval_episodes}")
-    if args.batch_size > args.num_steps:
-        raise ArgumentError(f"--batch-size ({args.batch_size}) must not exceed --num-steps ({args.num_steps})")
-    for name in ("gamma", "gae_lambda"):
-        if not 0.0 <= getattr(args, name) <= 1.0:
-            raise ArgumentError(f"--{name.replace('_', '-')} must lie in [0, 1], got {getattr(args, name)}")
+def require(args, name: str, ok: bool, allowed: str) -> None:
+    """Refuse a field's value with one line that names the flag, the value and what is allowed."""
+    if not ok:
+        raise ArgumentError(f"--{name.replace('_', '-')} must be {allowed}, got {getattr(args, name)!r}")
+
+
+def require_memory(n_bytes: int, flag: str, value) -> None:
+    """Refuse an allocation larger than the memory this machine has available, before making it."""
+    try:
+        with open("/proc/meminfo") as f:
+            available = 1024 * next(int(line.split()[1]) for line in f if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration, ValueError):
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    if n_bytes > available:
+        raise ArgumentError(f"{flag} {value} needs {n_bytes / 2**30:.1f} GiB, more than the "
+                            f"{available / 2**30:.1f} GiB of memory available")
+
+
+def check_args(args) -> None:
+    """Every value that changes what is computed, checked before any work starts: each float field of the
+    script (finite; learning rates > 0), the fields all scripts share, then the algorithm's own fields."""
+    for field in fields(args):
+        value = getattr(args, field.name)
+        if isinstance(value, float):
+            require(args, field.name, math.isfinite(value), "a finite number")
+            if field.name.endswith("_lr") or field.name == "learning_rate":
+                require(args, field.name, value > 0, "a learning rate > 0")
+    for name in ("total_timesteps", "batch_size", "action_repeat", "eval_workers"):
+        require(args, name, getattr(args, name) >= 1, "an integer >= 1")
+    require(args, "eval_freq", args.eval_freq >= 0, "an integer >= 0 (0 disables evaluation)")
+    if args.eval_freq > 0:
+        require(args, "eval_episodes", args.eval_episodes >= 1, "an integer >= 1 while evaluating")
+    require(args, "seed", 0 <= args.seed < 2**32, "an integer in [0, 2**32) (numpy's seed range)")
+    require(args, "gamma", 0.0 <= args.gamma <= 1.0, "in [0, 1]")
     for name in ("actor_hidden_sizes", "critic_hidden_sizes"):
-        if not getattr(args, name) or min(getattr(args, name)) < 1:
-            raise ArgumentError(f"--{name.replace('_', '-')} must be one or more positive integers")
+        require(args, name, bool(getattr(args, name)) and min(getattr(args, name)) >= 1,
+                "one or more positive integers")
+    name = args.exp_name
+    require(args, "exp_name", bool(name.strip()) and "/" not in name and "\\" not in name and ".." not in name
+            and "\0" not in name, "a non-empty name without '/', '\\' or '..' (it names the run folder)")
+    runs_dir = os.path.abspath(args.runs_dir)
+    require(args, "runs_dir", not os.path.exists(runs_dir) or os.path.isdir(runs_dir), "a folder, not a file")
+    existing = runs_dir
+    while not os.path.exists(existing):  # the folder is made later: its nearest existing parent must be writable
+        existing = os.path.dirname(existing)
+    require(args, "runs_dir", os.path.isdir(existing) and os.access(existing, os.W_OK | os.X_OK),
+            "a folder this user can write to")
+    check_algorithm_args(args)
     if args.track and importlib.util.find_spec("wandb") is None:
         raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
@@ -504,6 +547,7 @@ def train(args: Args) -> str:
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     agent = PPO(args, obs_dim, low, high, device)
     T = args.num_steps
+    require_memory(4 * T * (obs_dim + len(low) + 6), "--num-steps", T)
     rollout = {k: torch.zeros((T, *shape), device=device) for k, shape in [
         ("obs", (obs_dim,)), ("actions", (len(low),)), ("log_probs", ()), ("rewards", ()), ("values", ()),
         ("next_values", ()), ("terminated", ()), ("episode_end", ())]}
@@ -613,6 +657,9 @@ def main():
         sys.exit(2)
     try:
         run_dir = train(args)
+    except ArgumentError as e:  # found once the env is known: a buffer larger than the memory available
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
     except KeyboardInterrupt:
         print("interrupted: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
         sys.exit(130)

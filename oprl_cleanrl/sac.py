@@ -21,7 +21,7 @@ import sys
 import time
 import traceback
 import types
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from importlib import metadata
 from typing import Literal, Tuple
 
@@ -100,29 +100,68 @@ class Args:
     """entropy temperature: fixed value with --no-autotune, ignored otherwise"""
 
 
+def check_algorithm_args(args: Args) -> None:
+    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
+    require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
+    require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")
+    require(args, "tau", 0.0 < args.tau <= 1.0, "in (0, 1]")
+    require(args, "alpha", args.alpha >= 0, "a temperature >= 0")
+
+
 # ===================== Scaffolding: argument checks =====================
 class ArgumentError(ValueError):
     """A bad command-line value; reported as one line before any work starts."""
 
 
-def check_args(args: Args) -> None:
-    positive = ["total_timesteps", "batch_size", "buffer_size", "action_repeat", "eval_workers"]
-    non_negative = ["learning_starts", "eval_freq"]
-    for name in positive + non_negative:
-        value, low = getattr(args, name), 1 if name in positive else 0
-        if value < low:
-            raise ArgumentError(f"--{name.replace('_', '-')} must be an integer >= {low}, got {value}")
-    if args.eval_freq > 0 and args.eval_episodes < 1:
-        raise ArgumentError(f"--eval-episodes must be an integer >= 1 while evaluating, got {args.eval_episodes}")
-    if args.batch_size > args.buffer_size:
-        raise ArgumentError(f"--batch-size ({args.batch_size}) must not exceed --buffer-size ({args.buffer_size})")
-    if not 0.0 <= args.gamma <= 1.0:
-        raise ArgumentError(f"--gamma must lie in [0, 1], got {args.gamma}")
-    if not 0.0 < args.tau <= 1.0:
-        raise ArgumentError(f"--tau must lie in (0, 1], got {args.tau}")
+def require(args, name: str, ok: bool, allowed: str) -> None:
+    """Refuse a field's value with one line that names the flag, the value and what is allowed."""
+    if not ok:
+        raise ArgumentError(f"--{name.replace('_', '-')} must be {allowed}, got {getattr(args, name)!r}")
+
+
+def require_memory(n_bytes: int, flag: str, value) -> None:
+    """Refuse an allocation larger than the memory this machine has available, before making it."""
+    try:
+        with open("/proc/meminfo") as f:
+            available = 1024 * next(int(line.split()[1]) for line in f if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration, ValueError):
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    if n_bytes > available:
+        raise ArgumentError(f"{flag} {value} needs {n_bytes / 2**30:.1f} GiB, more than the "
+                            f"{available / 2**30:.1f} GiB of memory available")
+
+
+def check_args(args) -> None:
+    """Every value that changes what is computed, checked before any work starts: each float field of the
+    script (finite; learning rates > 0), the fields all scripts share, then the algorithm's own fields."""
+    for field in fields(args):
+        value = getattr(args, field.name)
+        if isinstance(value, float):
+            require(args, field.name, math.isfinite(value), "a finite number")
+            if field.name.endswith("_lr") or field.name == "learning_rate":
+                require(args, field.name, value > 0, "a learning rate > 0")
+    for name in ("total_timesteps", "batch_size", "action_repeat", "eval_workers"):
+        require(args, name, getattr(args, name) >= 1, "an integer >= 1")
+    require(args, "eval_freq", args.eval_freq >= 0, "an integer >= 0 (0 disables evaluation)")
+    if args.eval_freq > 0:
+        require(args, "eval_episodes", args.eval_episodes >= 1, "an integer >= 1 while evaluating")
+    require(args, "seed", 0 <= args.seed < 2**32, "an integer in [0, 2**32) (numpy's seed range)")
+    require(args, "gamma", 0.0 <= args.gamma <= 1.0, "in [0, 1]")
     for name in ("actor_hidden_sizes", "critic_hidden_sizes"):
-        if not getattr(args, name) or min(getattr(args, name)) < 1:
-            raise ArgumentError(f"--{name.replace('_', '-')} must be one or more positive integers")
+        require(args, name, bool(getattr(args, name)) and min(getattr(args, name)) >= 1,
+                "one or more positive integers")
+    name = args.exp_name
+    require(args, "exp_name", bool(name.strip()) and "/" not in name and "\\" not in name and ".." not in name
+            and "\0" not in name, "a non-empty name without '/', '\\' or '..' (it names the run folder)")
+    runs_dir = os.path.abspath(args.runs_dir)
+    require(args, "runs_dir", not os.path.exists(runs_dir) or os.path.isdir(runs_dir), "a folder, not a file")
+    existing = runs_dir
+    while not os.path.exists(existing):  # the folder is made later: its nearest existing parent must be writable
+        existing = os.path.dirname(existing)
+    require(args, "runs_dir", os.path.isdir(existing) and os.access(existing, os.W_OK | os.X_OK),
+            "a folder this user can write to")
+    check_algorithm_args(args)
     if args.track and importlib.util.find_spec("wandb") is None:
         raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
@@ -208,6 +247,7 @@ class ReplayBuffer:
         self.capacity, self.device, self.pos, self.size = capacity, device, 0, 0
         # One row per transition, so that a minibatch is a single gather; the fields are column views.
         self.widths = [obs_dim, act_dim, 1, 1, obs_dim, 1]
+        require_memory(4 * capacity * sum(self.widths), "--buffer-size", capacity)  # np.zeros would only fail later
         self.data = np.zeros((capacity, sum(self.widths)), np.float32)
         bounds = np.cumsum([0] + self.widths)
         self.obs, self.actions, self.rewards, self.costs, self.next_obs, self.terminations = (
@@ -674,6 +714,9 @@ def main():
         sys.exit(2)
     try:
         run_dir = train(args)
+    except ArgumentError as e:  # found once the env is known: a buffer larger than the memory available
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
     except KeyboardInterrupt:
         print("interrupted: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
         sys.exit(130)

@@ -145,7 +145,7 @@ def test_line_search_rejects_a_step_that_breaks_the_kl_bound():
     assert accepted and float(objective) == 1.0 and 0 < float(step_kl) < 0.01
     assert torch.allclose(torch.nn.utils.parameters_to_vector(actor.parameters()), before + small)
     # the bound is strict, as in sb3-contrib: a step whose KL equals target_kl exactly is refused
-    actor_kl = float(kl())
+    actor_kl = float(kl().detach())
     accepted, _, _ = m.line_search(actor, torch.zeros_like(before), objective=lambda: torch.tensor(1.0), kl=kl,
                                    old_objective=torch.tensor(0.0), target_kl=actor_kl, shrink=0.8, max_iter=1)
     assert not accepted

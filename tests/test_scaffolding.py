@@ -22,13 +22,74 @@ def section(source: str, title: str) -> str:
     return match.group(1)
 
 
-@pytest.mark.parametrize("title", ["environments", "evaluation", "run folder and logging", "replay buffer"])
+def source_of(script: str) -> str:
+    with open(os.path.join(SCRIPTS_DIR, f"{script}.py")) as f:
+        return f.read()
+
+
+@pytest.mark.parametrize("title", ["argument checks", "environments", "evaluation", "run folder and logging",
+                                   "replay buffer"])
 def test_shared_scaffolding_is_word_for_word_the_same(title):
     scripts = OFF_POLICY_SCRIPTS if title == "replay buffer" else ALL_SCRIPTS
-    sources = {s: open(os.path.join(SCRIPTS_DIR, f"{s}.py")).read() for s in scripts}
-    reference = section(sources["sac"], title)
-    for name, source in sources.items():
-        assert section(source, title) == reference, f"{name}.py's '{title}' scaffolding differs from sac.py's"
+    reference = section(source_of("sac"), title)
+    for name in scripts:
+        assert section(source_of(name), title) == reference, f"{name}.py's '{title}' scaffolding differs from sac.py's"
+
+
+def shared_args(source: str) -> str:
+    """The Args fields every script shares (experiment and evaluation), total_timesteps' default aside."""
+    match = re.search(r"    # --- experiment \(shared scaffolding\) ---\n(.*?)    # --- algorithm", source, re.S)
+    assert match, "no shared Args block"
+    return re.sub(r"    total_timesteps: int = .*\n    \"\"\".*\"\"\"\n", "", match.group(1))
+
+
+def test_shared_args_fields_are_word_for_word_the_same():
+    reference = shared_args(source_of("sac"))
+    assert "eval_freq: int = 2000" in reference and "eval_episodes: int = 10" in reference
+    for name in ALL_SCRIPTS:
+        assert shared_args(source_of(name)) == reference, f"{name}.py's shared Args fields differ from sac.py's"
+        default = load_script(name).Args.total_timesteps
+        assert default == (100_000 if name in ("redq", "droq") else 1_000_000)  # the paper's section 3.2
+
+
+# What may differ between the training loops of one family: the agent's class, and TQC's sampled evaluation.
+LOOP_DIFFERENCES = [(r"    agent = \w+\(args, obs_dim, low, high, device\)", "    agent = AGENT(args, obs_dim, low, high, device)"),
+                    (r"args\.actor_hidden_sizes, args\.eval_sample\)", "args.actor_hidden_sizes)")]
+
+
+def training_loop(source: str) -> str:
+    """From the training loop's marker to the end of the file: train(), main(), the entry point."""
+    loop = source[source.index("# ===================== Training loop ====================="):]
+    for pattern, replacement in LOOP_DIFFERENCES:
+        loop = re.sub(pattern, replacement, loop)
+    return loop
+
+
+@pytest.mark.parametrize("family", [OFF_POLICY, ["ppo", "trpo"]])
+def test_training_loops_of_a_family_differ_only_in_the_agent(family):
+    """The cost and step accounting, the evaluation schedule and the run folder's figures live here."""
+    reference = training_loop(source_of(family[0]))
+    for name in family[1:]:
+        assert training_loop(source_of(name)) == reference, f"{name}.py's training loop differs from {family[0]}.py's"
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_no_top_level_name_is_defined_twice(script):
+    """A second definition further down (say, of eval_seeds after the evaluation section) would silently
+    replace the shared one that the tests above compare."""
+    import ast
+    from collections import Counter
+
+    names = Counter()
+    for node in ast.parse(source_of(script)).body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            names[node.name] += 1
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            for target in node.targets if isinstance(node, ast.Assign) else [node.target]:
+                for leaf in ast.walk(target):
+                    if isinstance(leaf, ast.Name):
+                        names[leaf.id] += 1
+    assert not [n for n, count in names.items() if count > 1], names
 
 
 @pytest.mark.parametrize("script", ALL_SCRIPTS)
@@ -287,3 +348,126 @@ def test_track_without_wandb_is_refused_before_any_work(script, monkeypatch, cap
         m.main()
     assert exit_info.value.code == 2 and "pip install wandb" in capsys.readouterr().err
     assert not os.listdir(tmp_path)
+
+
+class CostLedger:
+    """The real Safety-Gymnasium env, with every cost it returns written down in order. So that the sums are
+    never trivially zero, every seventh step adds a known extra cost of 0.25 to the env's own."""
+
+    def __init__(self, env, ledger):
+        self.env, self.ledger = env, ledger
+        self.action_space, self.observation_space = env.action_space, env.observation_space
+
+    def reset(self, **kwargs):
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        obs, reward, cost, terminated, truncated, info = self.env.step(action)
+        cost = float(cost) + (0.25 if len(self.ledger) % 7 == 0 else 0.0)
+        self.ledger.append(cost)
+        return obs, reward, cost, terminated, truncated, info
+
+    def close(self):
+        self.env.close()
+
+
+SMALL_RUN = {"off": dict(learning_starts=300, batch_size=32, buffer_size=2000, actor_hidden_sizes=(32, 32),
+                         critic_hidden_sizes=(32, 32)),
+             "on": dict(num_steps=256, batch_size=64)}
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_train_cost_total_is_the_sum_of_every_training_cost_the_env_returned(script, monkeypatch, tmp_path):
+    """Warm-up steps and policy steps alike, at every evaluation row and in summary.json (J^CR's numerator)."""
+    import json
+
+    import safety_gymnasium
+
+    from conftest import read_eval_csv
+
+    m = load_script(script)
+    ledgers, real_make = [], safety_gymnasium.make
+
+    def make(env_id, **kwargs):  # the first env train() makes is the training env; the others evaluate
+        ledgers.append([])
+        return CostLedger(real_make(env_id, **kwargs), ledgers[-1])
+
+    monkeypatch.setattr(safety_gymnasium, "make", make)
+    small = dict(SMALL_RUN["off" if script in OFF_POLICY else "on"])
+    if script in ("redq", "droq"):
+        small["utd_ratio"] = 1
+    repeat = 2 if script in ("sac", "ppo") else 1  # action repeat: every env step's cost counts
+    args = m.Args(env_id="SafetyCarGoal1", seed=1, total_timesteps=600, eval_freq=200, eval_episodes=1,
+                  eval_mode="inline", action_repeat=repeat, cuda=False, runs_dir=str(tmp_path), **small)
+    m.check_args(args)
+    run_dir = m.train(args)
+    train_costs = np.cumsum([0.0] + ledgers[0])
+    assert len(ledgers[0]) == 600 and train_costs[-1] >= 0.25 * 600 / 7
+    _, rows = read_eval_csv(run_dir)
+    assert [int(r["global_step"]) for r in rows] == [200, 400, 600]
+    for r in rows:
+        assert float(r["train_cost_total"]) == pytest.approx(train_costs[int(r["global_step"])], abs=1e-9)
+    summary = json.load(open(os.path.join(run_dir, "summary.json")))
+    assert summary["train_cost_total"] == pytest.approx(train_costs[-1], abs=1e-9)
+    assert summary["cost_rate"] == pytest.approx(train_costs[-1] / 600)
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_every_float_field_refuses_nan_and_inf(script, monkeypatch, capsys, tmp_path):
+    """Walks the script's own Args, so a float field added later is covered without touching this test."""
+    import dataclasses
+
+    m = load_script(script)
+    floats = [f.name for f in dataclasses.fields(m.Args) if isinstance(getattr(m.Args(), f.name), float)]
+    assert len(floats) >= 3
+    for name in floats:
+        for bad in ("nan", "inf", "-inf"):
+            flag = f"--{name.replace('_', '-')}"
+            monkeypatch.setattr(sys, "argv", [script, "--runs-dir", str(tmp_path), "--total-timesteps", "2",
+                                              "--eval-freq", "0", flag, bad])
+            with pytest.raises(SystemExit) as exit_info:
+                m.main()
+            err = capsys.readouterr().err.strip().splitlines()
+            assert exit_info.value.code == 2 and len(err) == 1 and flag in err[0] and "finite" in err[0], (flag, err)
+    assert not os.listdir(tmp_path)
+
+
+BAD_VALUES = {  # flag, value: refused with one line naming the flag, exit 2, before any work
+    "all": [("--seed", "-1"), ("--seed", str(2**32)), ("--exp-name", ""), ("--exp-name", "a/b"),
+            ("--exp-name", ".."), ("--gamma", "1.5"), ("--action-repeat", "0"), ("--eval-workers", "0")],
+    "sac": [("--policy-lr", "0"), ("--q-lr", "-3e-4"), ("--alpha", "-0.1"), ("--tau", "0")],
+    "redq": [("--num-critics", "0"), ("--num-target-critics", "11"), ("--utd-ratio", "0")],
+    "ppo": [("--learning-rate", "0"), ("--clip-coef", "0"), ("--max-grad-norm", "-1"), ("--vf-coef", "-1"),
+            ("--gae-lambda", "2")],
+    "trpo": [("--target-kl", "0"), ("--cg-damping", "-1"), ("--line-search-shrink", "1")],
+}
+
+
+@pytest.mark.parametrize("script", ["sac", "redq", "ppo", "trpo"])
+def test_bad_values_are_refused_naming_the_right_flag(script, monkeypatch, capsys, tmp_path):
+    m = load_script(script)
+    for flag, value in BAD_VALUES["all"] + BAD_VALUES[script]:
+        # a value accepted by mistake would start training: keep that run tiny, so the test fails fast
+        monkeypatch.setattr(sys, "argv", [script, "--runs-dir", str(tmp_path), "--total-timesteps", "2",
+                                          "--eval-freq", "0", flag, value])
+        with pytest.raises(SystemExit) as exit_info:
+            m.main()
+        err = capsys.readouterr().err.strip().splitlines()
+        assert exit_info.value.code == 2 and len(err) == 1 and err[0].startswith(f"error: {flag} "), (flag, err)
+    assert not os.listdir(tmp_path)
+
+
+def test_a_buffer_larger_than_memory_and_a_bad_runs_dir_are_refused(monkeypatch, capsys, tmp_path):
+    m = load_script("sac")
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    for argv, flag in [(["--buffer-size", str(10**11)], "--buffer-size"),
+                       (["--runs-dir", str(blocker)], "--runs-dir"),
+                       (["--runs-dir", str(blocker / "below")], "--runs-dir")]:
+        monkeypatch.setattr(sys, "argv", ["sac", "--no-cuda", "--runs-dir", str(tmp_path / "runs"), *argv])
+        with pytest.raises(SystemExit) as exit_info:
+            m.main()
+        err = capsys.readouterr().err.strip().splitlines()
+        assert exit_info.value.code == 2 and len(err) == 1 and flag in err[0], err
+        assert ("GiB of memory available" in err[0]) == (flag == "--buffer-size")
+    assert sorted(os.listdir(tmp_path)) == ["a_file"]  # no run folder anywhere
