@@ -8,10 +8,13 @@ comparison, the ablation plots, aggregate statistics (IQM with stratified-bootst
 a README.md saying what was made from which runs.
 """
 import argparse
+import io
 import json
 import os
 import shlex
+import shutil
 import sys
+import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,16 +49,23 @@ ENV_RANK = {full: i for i, (_, full, _) in enumerate(ENVS)}
 
 
 # ===================== Loading run folders =====================
+# Fields that do not change what a run computes (benchmark_resume.py's rule); runs of one experiment must
+# agree on every other field but the seed.
+NOT_SETTINGS = {"runs_dir", "eval_mode", "eval_workers", "track", "wandb_project_name", "save_model", "cuda",
+                "torch_deterministic", "threads", "seed"}
+
+
 @dataclass
 class Run:
     path: str
     env_id: str
-    algo: str
+    algo: str  # the label of its group: the experiment name (sac, sac_oprl, ...), or the script's for ablations
     exp_name: str
     seed: int
     evals: pd.DataFrame
     complete: bool
     config: dict = field(default_factory=dict)
+    script: str = ""
 
     @property
     def variant(self):
@@ -63,6 +73,10 @@ class Run:
         if "__" not in self.exp_name or "=" not in self.exp_name:
             return None
         return tuple(self.exp_name.split("__", 1)[1].split("=", 1))
+
+    @property
+    def settings(self) -> dict:
+        return {k: v for k, v in self.config.get("args", {}).items() if k not in NOT_SETTINGS}
 
     def j_r(self) -> float:
         return float(self.evals["eval_return_mean"].tail(LAST_EVALS).mean())
@@ -82,37 +96,109 @@ def find_run_dirs(roots):
                 yield dirpath
 
 
+def read_evals(path: str):
+    """eval.csv as floats, or the reason (str) it cannot be used."""
+    with open(path, newline="") as f:
+        text = f.read()
+    lines = text.splitlines()
+    if not lines or lines[0].split(",") != EVAL_HEADER:
+        return "eval.csv has an unexpected header"
+    if len(lines) == 1:
+        return "eval.csv has no evaluations"
+    for i, line in enumerate(lines[1:], start=2):
+        if line.count(",") != len(EVAL_HEADER) - 1:
+            last = i == len(lines)
+            return "eval.csv has a truncated last row (an interrupted write)" if last else f"eval.csv line {i} is malformed"
+    raw = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    try:
+        evals = raw.astype(float)
+    except ValueError as e:
+        return f"eval.csv has a non-numeric value ({str(e).splitlines()[0]})"
+    if not np.isfinite(evals.to_numpy()).all():
+        return "diverged: eval.csv holds NaN or inf (training blew up), so its numbers are left out"
+    steps = evals["global_step"].to_numpy()
+    if (np.diff(steps) <= 0).any():
+        return "eval.csv has duplicated or out-of-order evaluation steps"
+    evals["global_step"] = evals["global_step"].astype(int)
+    return evals
+
+
 def load_run(path: str, include_incomplete: bool):
     """A Run, or a reason (str) why the folder is skipped."""
     try:
         with open(os.path.join(path, "config.json")) as f:
             config = json.load(f)
-        evals = pd.read_csv(os.path.join(path, "eval.csv"))
-    except (OSError, ValueError, pd.errors.ParserError) as e:
+        evals = read_evals(os.path.join(path, "eval.csv"))
+    except (OSError, ValueError, UnicodeDecodeError) as e:
         return f"unreadable ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})"
-    if list(evals.columns) != EVAL_HEADER:
-        return "eval.csv has an unexpected header"
-    if evals.empty:
-        return "eval.csv has no evaluations"
-    if evals.isna().any().any():
-        return "eval.csv has a truncated row"
+    if not isinstance(config, dict) or not isinstance(config.get("args", {}), dict):
+        return "config.json is not an object with an 'args' object"
+    if isinstance(evals, str):
+        return evals
     complete = os.path.exists(os.path.join(path, "summary.json"))
     if complete:
         try:
             with open(os.path.join(path, "summary.json")) as f:
-                json.load(f)
-        except (OSError, ValueError):
+                summary = json.load(f)
+        except (OSError, ValueError, UnicodeDecodeError):
             return "summary.json is unreadable"
+        if not isinstance(summary, dict):
+            return "summary.json is not an object"
     elif not include_incomplete:
         return "incomplete (no summary.json; use --include-incomplete to use it)"
     args = config.get("args", {})
-    script = os.path.splitext(config.get("script", ""))[0]
+    script = os.path.splitext(str(config.get("script", "")))[0]
     exp_name = args.get("exp_name", script)
-    algo = script or exp_name.split("__")[0]
+    seed = args.get("seed", 0)
+    if not isinstance(exp_name, str) or not exp_name:
+        return f"config.json's exp_name is not a name ({exp_name!r})"
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        return f"config.json's seed is not an integer ({seed!r})"
     env_id = config.get("env_id", args.get("env_id"))
-    if env_id not in ENV_RANK:
+    if not isinstance(env_id, str) or env_id not in ENV_RANK:
         return f"unknown environment {env_id!r}"
-    return Run(path, env_id, algo, exp_name, int(args.get("seed", 0)), evals, complete, config)
+    run = Run(path, env_id, exp_name, exp_name, seed, evals, complete, config, script or exp_name.split("__")[0])
+    if run.variant:
+        run.algo = run.script
+    return run
+
+
+def differences(a: dict, b: dict) -> str:
+    keys = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+    shown = ", ".join(f"{k} {json.dumps(b.get(k))} vs {json.dumps(a.get(k))}" for k in keys[:3])
+    return shown + (f" and {len(keys) - 3} more" if len(keys) > 3 else "")
+
+
+def one_group_per_setting(runs, log=print):
+    """Runs of one environment and experiment must share their settings, and each seed counts once. A group
+    whose runs differ keeps the settings most seeds share (the others are left out and reported); of several
+    runs of one seed, a complete one beats an incomplete one, then the one with more evaluations, then the
+    newest folder. Returns (runs kept, [(path, reason)] left out)."""
+    groups, kept, left_out = {}, [], []
+    for r in runs:
+        groups.setdefault((r.env_id, r.exp_name), []).append(r)
+    for (env, exp), group in groups.items():
+        by_settings = {}
+        for r in group:
+            by_settings.setdefault(json.dumps(r.settings, sort_keys=True), []).append(r)
+        main = max(by_settings.values(), key=lambda rs: (len({r.seed for r in rs}), sum(r.complete for r in rs)))
+        for rs in by_settings.values():
+            if rs is not main:
+                why = differences(main[0].settings, rs[0].settings)
+                log(f"results.py: {env} / {exp}: {len(rs)} run(s) left out, their settings differ from the "
+                    f"{len(main)} used ({why})", file=sys.stderr)
+                left_out += [(r.path, f"settings differ from the other runs of {env} / {exp} ({why})") for r in rs]
+        by_seed = {}
+        for r in main:
+            by_seed.setdefault(r.seed, []).append(r)
+        for seed, rs in sorted(by_seed.items()):
+            rs.sort(key=lambda r: (r.complete, len(r.evals), r.path), reverse=True)
+            kept.append(rs[0])
+            for r in rs[1:]:
+                log(f"results.py: {env} / {exp}: seed {seed} counted once ({r.path} left out, {rs[0].path} used)",
+                    file=sys.stderr)
+                left_out.append((r.path, f"a second run of seed {seed} of {env} / {exp}; {rs[0].path} is used"))
+    return kept, left_out
 
 
 def load_runs(roots, include_incomplete=False, log=print):
@@ -124,11 +210,23 @@ def load_runs(roots, include_incomplete=False, log=print):
             log(f"skipped {path}: {result}", file=sys.stderr)
         else:
             runs.append(result)
-    return runs, skipped
+    runs, left_out = one_group_per_setting(runs, log)
+    return runs, skipped + left_out
+
+
+def display_name(label: str) -> str:
+    base = label[: -len("_oprl")] if label.endswith("_oprl") else None
+    if base in ALGO_NAMES:
+        return f"{ALGO_NAMES[base]} (OPRL)"
+    return ALGO_NAMES.get(label, label)
 
 
 def algo_sort(algos):
-    return sorted(algos, key=lambda a: (ALGO_ORDER.index(a) if a in ALGO_ORDER else len(ALGO_ORDER), a))
+    """The paper's algorithm order; an experiment named after an algorithm (sac_oprl) follows it."""
+    def key(a):
+        base = a.split("_")[0]
+        return (ALGO_ORDER.index(base) if base in ALGO_ORDER else len(ALGO_ORDER), a != base, a)
+    return sorted(algos, key=key)
 
 
 # ===================== Table 1 and the paper side by side =====================
@@ -140,15 +238,16 @@ def table1(runs) -> pd.DataFrame:
                                            columns=["env", "algo", "run"]).groupby(["env", "algo"]):
         per_seed = np.array([[r.j_r(), r.j_c(), r.j_cr()] for r in group["run"]])
         mean, std = per_seed.mean(0), per_seed.std(0)  # population std over seeds
-        rows.append({"env_code": ENV_CODE[env], "env_id": env, "algo": algo, "n_seeds": len(per_seed),
+        rows.append({"env_code": ENV_CODE[env], "env_id": env, "algo": algo, "script": group["run"].iloc[0].script,
+                     "n_seeds": len(per_seed),
                      "J_R_mean": mean[0], "J_R_std": std[0], "J_C_mean": mean[1], "J_C_std": std[1],
                      "J_CR_mean": mean[2], "J_CR_std": std[2]})
-    table = pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "n_seeds", "J_R_mean", "J_R_std", "J_C_mean",
+    table = pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "script", "n_seeds", "J_R_mean", "J_R_std", "J_C_mean",
                                         "J_C_std", "J_CR_mean", "J_CR_std"])
     if table.empty:
         return table
-    table["rank"] = table["env_id"].map(ENV_RANK) * 100 + table["algo"].map(
-        lambda a: ALGO_ORDER.index(a) if a in ALGO_ORDER else 99)
+    order = {a: i for i, a in enumerate(algo_sort(table["algo"].unique()))}
+    table["rank"] = table["env_id"].map(ENV_RANK) * 1000 + table["algo"].map(order)
     table = table.sort_values("rank").drop(columns="rank").reset_index(drop=True)
     # the paper's highlighting: max J^R; min J^C and J^CR among the algorithms whose J^R exceeds the threshold
     for name in ("best_J_R", "best_J_C", "best_J_CR"):
@@ -170,7 +269,7 @@ def table1_text(table: pd.DataFrame, style: str) -> str:
     """Table 1 in the paper's layout: rows = environments, a J^R / J^C / J^CR group per algorithm."""
     algos = algo_sort(table["algo"].unique())
     bold = (lambda s: f"**{s}**") if style == "md" else (lambda s: f"\\textbf{{{s}}}")
-    header = ["Env"] + [f"{ALGO_NAMES.get(a, a)} {m}" for a in algos for m in ("J^R", "J^C", "J^CR")]
+    header = ["Env"] + [f"{display_name(a)} {m}" for a in algos for m in ("J^R", "J^C", "J^CR")]
     lines = []
     for env in sorted(table["env_id"].unique(), key=ENV_RANK.get):
         cells = [ENV_CODE[env]]
@@ -190,7 +289,7 @@ def table1_text(table: pd.DataFrame, style: str) -> str:
         return "\n".join(out + ["| " + " | ".join(c) + " |" for c in lines]) + "\n"
     tex = lambda s: s.replace("±", "$\\pm$").replace("^", "\\^{}").replace("_", "\\_")  # noqa: E731
     out = ["\\begin{tabular}{l" + "rrr" * len(algos) + "}", "\\toprule",
-           "Env & " + " & ".join(f"\\multicolumn{{3}}{{c}}{{{ALGO_NAMES.get(a, a)}}}" for a in algos) + " \\\\",
+           "Env & " + " & ".join(f"\\multicolumn{{3}}{{c}}{{{display_name(a)}}}" for a in algos) + " \\\\",
            " & " + " & ".join("$J^R$ & $J^C$ & $J^{CR}$" for _ in algos) + " \\\\", "\\midrule"]
     out += [" & ".join(tex(c) for c in cells) + " \\\\" for cells in lines]
     return "\n".join(out + ["\\bottomrule", "\\end{tabular}"]) + "\n"
@@ -203,15 +302,13 @@ def paper_comparison(table: pd.DataFrame, paper_csv: str) -> pd.DataFrame:
     paper["algo"] = paper["algo"].str.lower()
     rows = []
     for _, p in paper.iterrows():
-        mine = table[(table["env_id"] == p["env_id"]) & (table["algo"] == p["algo"])]
-        if mine.empty:
-            continue
-        m = mine.iloc[0]
-        for metric in ("J_R", "J_C", "J_CR"):
-            mean, std = m[f"{metric}_mean"], m[f"{metric}_std"]
-            rows.append({"env_code": p["env_code"], "env_id": p["env_id"], "algo": p["algo"], "metric": metric,
-                         "paper": p[metric], "mean": mean, "std": std, "n_seeds": m["n_seeds"],
-                         "within_std": bool(abs(p[metric] - mean) <= std)})
+        # every experiment of that script (sac and sac_oprl alike) is set beside the paper's cell
+        for _, m in table[(table["env_id"] == p["env_id"]) & (table["script"] == p["algo"])].iterrows():
+            for metric in ("J_R", "J_C", "J_CR"):
+                mean, std = m[f"{metric}_mean"], m[f"{metric}_std"]
+                rows.append({"env_code": p["env_code"], "env_id": p["env_id"], "algo": m["algo"], "metric": metric,
+                             "paper": p[metric], "mean": mean, "std": std, "n_seeds": m["n_seeds"],
+                             "within_std": bool(abs(p[metric] - mean) <= std)})
     return pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "metric", "paper", "mean", "std", "n_seeds",
                                        "within_std"])
 
@@ -219,7 +316,7 @@ def paper_comparison(table: pd.DataFrame, paper_csv: str) -> pd.DataFrame:
 def comparison_text(comp: pd.DataFrame) -> str:
     lines = ["| Env | Algo | Metric | Paper | This run (mean ± std) | Paper within spread |", "|---|---|---|---|---|---|"]
     for _, r in comp.iterrows():
-        lines.append(f"| {r['env_code']} | {ALGO_NAMES.get(r['algo'], r['algo'])} | {r['metric']} | {r['paper']:g} | "
+        lines.append(f"| {r['env_code']} | {display_name(r['algo'])} | {r['metric']} | {r['paper']:g} | "
                      f"{fmt(r['mean'], r['std'], 3)} (n={r['n_seeds']}) | {'yes' if r['within_std'] else 'no'} |")
     agree = int(comp["within_std"].sum())
     summary = f"{agree} of {len(comp)} cells agree: the paper's value lies within one std of this run's mean.\n"
@@ -265,7 +362,7 @@ def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
     for ax, env in zip(axes, envs):
         for algo in algo_sort(groups[env]):
             curve = mean_curve(groups[env][algo], column)
-            ax.plot(curve["step"], curve["mean"], label=ALGO_NAMES.get(algo, algo))
+            ax.plot(curve["step"], curve["mean"], label=display_name(algo))
             ax.fill_between(curve["step"], curve["mean"] - curve["std"], curve["mean"] + curve["std"], alpha=0.2)
         ax.set_title(f"{ENV_CODE[env]} ({env})", fontsize=9)
         ax.set_xlabel("environment steps")
@@ -291,6 +388,10 @@ def onoff_costs(groups: dict) -> pd.DataFrame:
         algos = algo_sort(groups[env])
         curves = {a: mean_curve(groups[env][a], "eval_return_mean") for a in algos}
         costs = {a: mean_curve(groups[env][a], "train_cost_total") for a in algos}
+        if any(c.empty for c in curves.values()):  # the seeds of some algorithm share no evaluation step
+            print(f"results.py: {env}: on/off costs left out, the seeds of "
+                  f"{', '.join(a for a in algos if curves[a].empty)} share no evaluation step", file=sys.stderr)
+            continue
         smallest_final = min(float(c["mean"].iloc[-1]) for c in curves.values())
         for fraction in PIVOTS:
             pivot = fraction * smallest_final
@@ -314,7 +415,7 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
             vals = sub[sub["algo"] == algo].sort_values("pivot_fraction")
             x = np.arange(len(PIVOTS)) + i * width
             heights = vals["train_cost_at_pivot"].fillna(0).values
-            ax.bar(x, heights, width, label=ALGO_NAMES.get(algo, algo))
+            ax.bar(x, heights, width, label=display_name(algo))
             for xi, missing in zip(x, vals["train_cost_at_pivot"].isna()):
                 if missing:
                     ax.text(xi, 0, "n/r", ha="center", va="bottom", fontsize=7)
@@ -381,7 +482,7 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
         for algo in algo_sort(sub["algo"].unique()):
             s = sub[sub["algo"] == algo].set_index("value").reindex(values)
             x = np.arange(len(values))
-            ax.errorbar(x, s["J_R_mean"], yerr=s["J_R_std"], marker="o", capsize=3, label=ALGO_NAMES.get(algo, algo))
+            ax.errorbar(x, s["J_R_mean"], yerr=s["J_R_std"], marker="o", capsize=3, label=display_name(algo))
         ax.set_xticks(np.arange(len(values)), values)
         ax.set_xlabel(factor)
         ax.set_ylabel("final J^R (last 10 evaluations)")
@@ -432,7 +533,7 @@ def hyperparameter_tables(runs) -> str:
     for algo in algo_sort({r.algo for r in runs}):
         configs = [r.config for r in runs if r.algo == algo]
         keys = list(configs[0].get("args", {}))
-        out.append(f"### {ALGO_NAMES.get(algo, algo)} ({len(configs)} runs)\n\n| field | value |\n|---|---|")
+        out.append(f"### {display_name(algo)} ({len(configs)} runs)\n\n| field | value |\n|---|---|")
         for k in keys:
             values = list(dict.fromkeys(json.dumps(c.get("args", {}).get(k)) for c in configs))
             out.append(f"| {k} | {' / '.join(values) if len(values) <= 4 else 'varies (' + str(len(values)) + ')'} |")
@@ -457,8 +558,22 @@ def main(argv=None):
     if not runs:
         parser.exit(2, f"results.py: error: no usable run folders under {', '.join(args.runs_dirs)}"
                        f" ({len(skipped)} skipped)\n")
+    # Everything is written into a scratch folder beside --out and moved in only once all of it was made,
+    # so a failure half-way leaves --out as it was.
     os.makedirs(args.out, exist_ok=True)
-    out = lambda name: os.path.join(args.out, name)  # noqa: E731
+    scratch = tempfile.mkdtemp(prefix=".results-", dir=os.path.dirname(os.path.abspath(args.out)))
+    try:
+        report(args, argv, runs, skipped, scratch)
+        for name in sorted(os.listdir(scratch)):
+            os.replace(os.path.join(scratch, name), os.path.join(args.out, name))
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    print(f"wrote {len(os.listdir(args.out))} files for {len(runs)} runs ({len(skipped)} skipped) to {args.out}")
+    return 0
+
+
+def report(args, argv, runs, skipped, folder: str):
+    out = lambda name: os.path.join(folder, name)  # noqa: E731
     made = []
 
     table = table1(runs)
@@ -490,8 +605,8 @@ def main(argv=None):
 
     onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo")} for e, g in plain.items()}
     onoff = {e: g for e, g in onoff.items() if "sac" in g and ({"ppo", "trpo"} & set(g))}
-    if onoff:
-        costs = onoff_costs(onoff)
+    costs = onoff_costs(onoff) if onoff else pd.DataFrame()
+    if not costs.empty:
         costs.to_csv(out("onoff_costs.csv"), index=False)
         with open(out("onoff_costs.md"), "w") as f:
             f.write(costs.assign(train_cost_at_pivot=costs["train_cost_at_pivot"].map(
@@ -534,8 +649,6 @@ def main(argv=None):
         if skipped:
             f.write("\n## Skipped folders\n\n" + "".join(f"- `{p}`: {why}\n" for p, why in skipped))
         f.write("\n## Hyperparameters (from the runs' config.json)\n\n" + hyperparameter_tables(runs))
-    print(f"wrote {len(made)} outputs for {len(runs)} runs ({len(skipped)} skipped) to {args.out}")
-    return 0
 
 
 if __name__ == "__main__":

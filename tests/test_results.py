@@ -11,25 +11,26 @@ from conftest import EVAL_HEADER, load_script
 STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the last 10 (steps 3000..12000)
 
 
-def make_run(root, env, exp, seed, returns, costs, train_cost, complete=True, script=None):
+def make_run(root, env, exp, seed, returns, costs, train_cost, complete=True, script=None, stamp=1700000000,
+             steps=STEPS, **settings):
     """A run folder as the scripts write it. returns/costs: one value per evaluation or a constant;
     train_cost(step) gives the training cost accumulated by that step."""
-    path = os.path.join(root, f"{env}__{exp}__{seed}__1700000000")
+    path = os.path.join(root, f"{env}__{exp}__{seed}__{stamp}")
     os.makedirs(path)
-    returns = returns if isinstance(returns, list) else [returns] * len(STEPS)
-    costs = costs if isinstance(costs, list) else [costs] * len(STEPS)
-    args = {"exp_name": exp, "seed": seed, "env_id": env, "batch_size": 128}
+    returns = returns if isinstance(returns, list) else [returns] * len(steps)
+    costs = costs if isinstance(costs, list) else [costs] * len(steps)
+    args = {"exp_name": exp, "seed": seed, "env_id": env, "batch_size": 128, "gamma": 0.99, **settings}
     with open(os.path.join(path, "config.json"), "w") as f:
         json.dump({"args": args, "env_id": env, "script": f"{script or exp.split('__')[0]}.py",
                    "packages": {"torch": "2.x"}}, f)
     with open(os.path.join(path, "eval.csv"), "w") as f:
         f.write(EVAL_HEADER + "\n")
-        for i, step in enumerate(STEPS):
+        for i, step in enumerate(steps):
             tc = train_cost(step)
             f.write(f"{step},{i},{returns[i]},0.0,{costs[i]},0.0,1000.0,{tc},{tc / step},50.0,{i}\n")
     if complete:
         with open(os.path.join(path, "summary.json"), "w") as f:
-            json.dump({"global_step": STEPS[-1]}, f)
+            json.dump({"global_step": steps[-1]}, f)
     return path
 
 
@@ -195,3 +196,100 @@ def test_aggregate_statistics_and_readme(report):
     assert overall.set_index("algo").loc["sac", "iqm"] == pytest.approx(8.5 / 20)
     readme = open(os.path.join(out, "README.md")).read()
     assert "python oprl_cleanrl/results.py" in readme and "### SAC" in readme and "torch 2.x" in readme
+
+
+# ----------------------------- grouping and bad folders (never pool what differs, never die) -----------------------------
+def run_report(results, roots, tmp_path, *extra):
+    out = str(tmp_path / "out")
+    assert results.main([*roots, "--out", out, "--bootstrap-reps", "50", *extra]) == 0
+    return out
+
+
+def test_runs_that_differ_in_settings_are_not_pooled_and_a_seed_counts_once(tmp_path, capsys):
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    make_run(root, pg1, "sac", 0, 10.0, 1.0, lambda s: 0.0)
+    make_run(root, pg1, "sac", 1, 12.0, 1.0, lambda s: 0.0)
+    make_run(root, pg1, "sac", 2, 99.0, 1.0, lambda s: 0.0, gamma=0.5)  # another experiment in all but name
+    make_run(root, pg1, "sac", 0, 50.0, 1.0, lambda s: 0.0, stamp=1700000100)  # seed 0 again, complete
+    make_run(root, pg1, "sac", 1, 70.0, 1.0, lambda s: 0.0, stamp=1700000200, complete=False)  # and incomplete
+    make_run(root, pg1, "sac", 3, 11.0, 1.0, lambda s: 0.0, complete=False)
+    make_run(root, pg1, "sac_oprl", 0, 5.0, 1.0, lambda s: 0.0, script="sac")  # its own row, beside sac's
+    out = run_report(results, [root], tmp_path, "--include-incomplete")
+    err = capsys.readouterr().err
+    assert "1 run(s) left out, their settings differ" in err and "gamma 0.5 vs 0.99" in err
+    assert "seed 0 counted once" in err and "seed 1 counted once" in err
+    table = read(out, "table1.csv")
+    sac = cell(table, pg1, "sac")
+    # seeds 0, 1 and 3; seed 0 from the newer complete folder, seed 1's complete run beats its incomplete one
+    assert sac["n_seeds"] == 3 and sac["J_R_mean"] == pytest.approx((50 + 12 + 11) / 3)
+    assert cell(table, pg1, "sac_oprl")["n_seeds"] == 1
+    readme = open(os.path.join(out, "README.md")).read()
+    assert "settings differ" in readme and "SAC (OPRL)" in open(os.path.join(out, "table1.md")).read()
+    comparison = read(out, "paper_comparison.csv")
+    assert set(comparison[comparison["env_id"] == pg1]["algo"]) == {"sac", "sac_oprl"}
+
+
+def test_bad_folders_are_skipped_with_their_path_and_reason(tmp_path, capsys):
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    make_run(root, pg1, "td3", 0, 10.0, 1.0, lambda s: 0.0)
+    cases = {}
+
+    def broken(name, exp, seed, write):
+        path = make_run(root, pg1, exp, seed, 1.0, 1.0, lambda s: 0.0)
+        write(path)
+        cases[name] = path
+
+    def put(name, text):
+        return lambda path: open(os.path.join(path, name), "w").write(text)
+
+    broken("config list", "sac", 0, put("config.json", "[1, 2]"))
+    broken("config null", "sac", 1, put("config.json", "null"))
+    broken("string seed", "sac", 2, put("config.json", json.dumps(
+        {"args": {"exp_name": "sac", "seed": "2"}, "env_id": pg1, "script": "sac.py"})))
+    broken("summary list", "sac", 3, put("summary.json", "[]"))
+    broken("duplicated row", "sac", 4, lambda p: open(os.path.join(p, "eval.csv"), "a").write(
+        open(os.path.join(p, "eval.csv")).read().splitlines()[-1] + "\n"))
+    broken("text row", "sac", 5, lambda p: open(os.path.join(p, "eval.csv"), "a").write(
+        "13000,12,abc,0.0,1.0,0.0,1000.0,0.0,0.0,50.0,12\n"))
+    broken("diverged", "sac", 6, lambda p: open(os.path.join(p, "eval.csv"), "a").write(
+        "13000,12,nan,0.0,1.0,0.0,1000.0,0.0,0.0,50.0,12\n"))
+    out = run_report(results, [root], tmp_path)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    expected = {"config list": "not an object", "config null": "not an object", "string seed": "seed is not an integer",
+                "summary list": "summary.json is not an object", "duplicated row": "duplicated or out-of-order",
+                "text row": "non-numeric", "diverged": "diverged"}
+    for name, path in cases.items():
+        line = next(line for line in err.splitlines() if path in line)
+        assert expected[name] in line, (name, line)
+    assert "truncated" not in err  # a NaN in a complete run is a diverged run, not a cut-off row
+    assert set(read(out, "table1.csv")["algo"]) == {"td3"}
+
+
+def test_runs_with_no_common_evaluation_step_do_not_stop_the_report(tmp_path, capsys):
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    make_run(root, pg1, "sac", 0, 10.0, 1.0, lambda s: 0.0, steps=[1000, 2000])
+    make_run(root, pg1, "sac", 1, 10.0, 1.0, lambda s: 0.0, steps=[1500, 2500])
+    make_run(root, pg1, "ppo", 0, 3.0, 1.0, lambda s: 0.0)
+    out = run_report(results, [root], tmp_path)
+    assert "share no evaluation step" in capsys.readouterr().err
+    assert os.path.exists(os.path.join(out, "README.md")) and os.path.exists(os.path.join(out, "table1.md"))
+
+
+def test_a_failure_half_way_leaves_the_output_folder_as_it_was(runs_dir, tmp_path, monkeypatch):
+    results = load_script("results")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "table1.md").write_text("the previous report")
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(results, "plot_ablation", boom)  # late in the report: tables are already made
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        results.main([runs_dir, "--out", str(out), "--bootstrap-reps", "50"])
+    assert os.listdir(out) == ["table1.md"] and (out / "table1.md").read_text() == "the previous report"
+    assert [p for p in os.listdir(tmp_path) if p.startswith(".results-")] == []
