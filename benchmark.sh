@@ -249,6 +249,16 @@ if [[ ${#TODO[@]} -eq 0 ]]; then echo "finished 0, skipped $SKIPPED, failed 0"; 
 
 # ---- Slurm: one job array, one task per missing run ----
 if [[ "$SLURM" -eq 1 ]]; then
+  # a request that no node of the partition can satisfy would pend forever (reason PartitionConfig)
+  if command -v sinfo >/dev/null; then
+    largest="$(sinfo -h -N -o "%c" ${PARTITION:+-p "$PARTITION"} 2>/dev/null | tr -dc '0-9\n' | sort -n | tail -n 1)"
+    if [[ -z "$largest" ]]; then
+      die "Slurm knows no partition ${PARTITION:-(default)} with nodes (sinfo shows none)"
+    fi
+    if [[ "$CPUS_PER_TASK" -gt "$largest" ]]; then
+      die "--cpus-per-task $CPUS_PER_TASK: no node of partition ${PARTITION:-(default)} has more than $largest CPUs; use --cpus-per-task $largest or fewer"
+    fi
+  fi
   mkdir -p "$RUNS_DIR/slurm" "$RUNS_DIR/logs"
   stamp="$(date +%Y%m%d-%H%M%S)-$$"
   commands="$(cd "$RUNS_DIR/slurm" && pwd)/${PRESET}_${stamp}.tsv"

@@ -21,6 +21,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 import traceback
 import types
@@ -323,6 +324,7 @@ def eval_worker(worker_id, env_id, action_repeat, seeds, make_actor, tasks, resu
     torch.set_num_threads(1)
     try:
         env, actor = EvalEnv(env_id, action_repeat, seeds), make_actor()
+        results.put(("ready", worker_id, None, None))  # its start-up (imports, env) does not count as evaluating
         while True:
             try:
                 task = tasks.get(timeout=5.0)
@@ -341,7 +343,12 @@ def eval_worker(worker_id, env_id, action_repeat, seeds, make_actor, tasks, resu
 
 class Evaluator:
     """Evaluates actor snapshots on the test seeds, inline or in worker processes, and hands the
-    finished evaluations to `on_result(step, train_stats, results)` in step order."""
+    finished evaluations to `on_result(step, train_stats, results)` in step order. At most MAX_PENDING
+    snapshots wait at a time (submit() waits beyond that, so memory stays bounded when evaluation falls
+    behind), and a worker that owes results but sends nothing for `timeout_s` (ten times the longest
+    evaluation seen so far, at least MIN_TIMEOUT_S) stops the run with a message instead of a hang."""
+
+    MAX_PENDING, MIN_TIMEOUT_S = 4, 120.0
 
     def __init__(self, args: Args, make_actor, on_result):
         seeds = test_seeds(args.seed, args.eval_episodes)
@@ -354,6 +361,7 @@ class Evaluator:
         # Leave each worker a core: torch threads that outnumber the free cores spin and slow everyone down.
         torch.set_num_threads(max(1, len(os.sched_getaffinity(0)) - n))
         self.shards = [list(range(len(seeds)))[w::n] for w in range(n)]
+        self.owed, self.heard, self.longest_s = [0] * n, [time.time()] * n, 0.0
         self.results, self.tasks = ctx.Queue(), [ctx.Queue() for _ in range(n)]
         self.workers = [ctx.Process(target=eval_worker, daemon=True, args=(
             w, args.env_id, args.action_repeat, [seeds[i] for i in shard], make_actor,
@@ -361,29 +369,49 @@ class Evaluator:
         for p in self.workers:
             p.start()
 
+    @property
+    def timeout_s(self) -> float:
+        return max(self.MIN_TIMEOUT_S, 10 * self.longest_s)
+
     def submit(self, step: int, actor: nn.Module, train_stats: dict):
         weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
         if not self.workers:  # inline
             self.actor.load_state_dict(weights)
             return self.on_result(step, train_stats, self.env.run(self.actor))
+        if len(self.pending) >= self.MAX_PENDING:  # backpressure: training waits for evaluation to catch up
+            self.poll(block=True, until=self.MAX_PENDING - 1)
         self.pending[step] = (train_stats, [None] * len(self.workers))
-        for q in self.tasks:
+        now = time.time()
+        for w, q in enumerate(self.tasks):
+            if self.owed[w] == 0:
+                self.heard[w] = now  # the worker's clock starts when it has something to do
+            self.owed[w] += 1
             q.put((step, weights))
 
-    def poll(self, block: bool = False):
-        """Collect finished evaluations; with block=True, wait for all of them."""
-        while self.workers and self.pending:
+    def finish(self):
+        """Wait for every evaluation still pending: the run ends only after the last one is written."""
+        RunState.stage = "the final evaluation"
+        self.poll(block=True)
+
+    def poll(self, block: bool = False, until: int = 0):
+        """Collect finished evaluations; with block=True, wait until at most `until` are pending."""
+        while self.workers and len(self.pending) > (until if block else 0):
             try:
                 status, w, step, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
             except queue.Empty:
-                dead = [p for p in self.workers if not p.is_alive()]
-                if dead:
-                    raise RuntimeError(f"evaluation worker exited unexpectedly (exit code {dead[0].exitcode})")
+                self.check_workers()
                 if block:
                     continue
                 return
+            now = time.time()
+            if status == "ready":
+                self.heard[w] = now
+                continue
             if status == "error":
-                raise RuntimeError(f"evaluation worker {w} failed:\n{payload}")
+                error = RuntimeError(f"evaluation worker {w} failed: {payload.strip().splitlines()[-1]}")
+                error.details = payload  # the worker's traceback, for error.log
+                raise error
+            self.longest_s, self.owed[w], self.heard[w] = max(self.longest_s, now - self.heard[w]), self.owed[w] - 1, now
             self.pending[step][1][w] = payload
             while self.pending:  # write in step order; dicts keep submission order
                 first = next(iter(self.pending))
@@ -397,13 +425,27 @@ class Evaluator:
                 del self.pending[first]
                 self.on_result(first, stats, results)
 
+    def check_workers(self):
+        dead = [p for p in self.workers if not p.is_alive()]
+        if dead:
+            raise RuntimeError(f"evaluation worker exited unexpectedly (exit code {dead[0].exitcode})")
+        now = time.time()
+        for w, owed in enumerate(self.owed):
+            if owed and now - self.heard[w] > self.timeout_s:
+                raise RuntimeError(f"evaluation worker {w} sent nothing for {now - self.heard[w]:.0f} s while owing "
+                                   f"{owed} evaluation(s): stopped or stuck (the limit, {self.timeout_s:.0f} s, is 10x "
+                                   f"the longest evaluation so far and at least {self.MIN_TIMEOUT_S:.0f} s)")
+
     def close(self):
         for q in self.tasks:
             q.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
         for p in self.workers:
             if p.is_alive():
                 p.terminate()
-            p.join(timeout=5)
+            p.join(timeout=2)
+            if p.is_alive():  # a stopped (SIGSTOP) worker ignores SIGTERM until it runs again
+                p.kill()
+                p.join(timeout=2)
 
 
 # ===================== Scaffolding: run folder and logging =====================
@@ -414,10 +456,47 @@ EVAL_HEADER = ["global_step", "episodes", "eval_return_mean", "eval_return_std",
 def write_json_atomic(path: str, data: dict):
     tmp = f"{path}.tmp"
     with open(tmp, "w") as f:
-        json.dump(data, f, indent=2)
+        json.dump(data, f, indent=2, allow_nan=False)  # bare NaN is not JSON: finite numbers or null only
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+class RunState:
+    """What a failure message names: the stage the run is in and its run folder, set as the run goes."""
+
+    stage, dir = "setting up", None
+
+    @classmethod
+    def failure(cls, error: BaseException) -> str:
+        """One line for the user; the full traceback goes to error.log in the run folder where it can."""
+        lines = str(error).strip().splitlines()
+        text = f"{cls.stage} failed: {lines[0] if lines else type(error).__name__}"
+        if cls.dir:
+            details = getattr(error, "details", None) or "".join(
+                traceback.format_exception(type(error), error, error.__traceback__))
+            try:
+                with open(os.path.join(cls.dir, "error.log"), "w") as f:
+                    f.write(details)
+                text += f" (run folder {cls.dir}, incomplete; rows written so far are intact; traceback in error.log)"
+            except OSError:
+                text += f" (run folder {cls.dir}, incomplete; rows written so far are intact)"
+        return text
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, what Slurm sends at a time limit or on scancel: stops the run as Ctrl-C does."""
+
+
+def stop_on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def quiet_thread_oserror(hook_args):
+    """TensorBoard's writer thread re-raises a failed write (a full disk) in the main thread, which reports it
+    in one line: keep the thread from printing its own traceback as well."""
+    if not issubclass(hook_args.exc_type, OSError):
+        threading.__excepthook__(hook_args)
 
 
 class RunLogger:
@@ -426,8 +505,16 @@ class RunLogger:
     def __init__(self, args: Args):
         from torch.utils.tensorboard import SummaryWriter
 
-        self.dir = os.path.join(args.runs_dir, f"{args.env_id}__{args.exp_name}__{args.seed}__{int(time.time())}")
-        os.makedirs(self.dir)
+        stamp = int(time.time())
+        while True:  # two runs of one env, experiment and seed started in the same second take the next stamp
+            self.dir = os.path.join(args.runs_dir, f"{args.env_id}__{args.exp_name}__{args.seed}__{stamp}")
+            try:
+                os.makedirs(os.path.dirname(self.dir) or ".", exist_ok=True)
+                os.mkdir(self.dir)
+                break
+            except FileExistsError:
+                stamp += 1
+        RunState.dir = self.dir
         versions = {}
         for pkg in ("torch", "numpy", "gymnasium", "safety-gymnasium", "mujoco", "tyro"):
             versions[pkg] = metadata.version(pkg)
@@ -444,6 +531,7 @@ class RunLogger:
         self.csv.writerow(EVAL_HEADER)
         self.csv_file.flush()
         self.evals = []
+        RunState.stage = "training"
 
     def eval_row(self, step: int, stats: dict, results: list):
         returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*results))
@@ -457,12 +545,17 @@ class RunLogger:
         return row
 
     def finish(self, summary: dict):
+        RunState.stage = "writing summary.json"
         last = self.evals[-10:]
         summary.update({
             "num_evaluations": len(self.evals),
             "final_eval_return": last[-1][2] if last else None, "final_eval_cost": last[-1][4] if last else None,
             "eval_return_last10": float(np.mean([r[2] for r in last])) if last else None,
             "eval_cost_last10": float(np.mean([r[4] for r in last])) if last else None})
+        # a NaN or inf anywhere (a diverged run) becomes null, and the run says it diverged
+        finite = lambda v: not isinstance(v, (float, np.floating)) or math.isfinite(v)  # noqa: E731
+        summary["diverged"] = not all(finite(v) for v in [*summary.values(), *(x for r in self.evals for x in r)])
+        summary = {k: v if finite(v) else None for k, v in summary.items()}
         self.writer.close()
         self.csv_file.close()
         write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
@@ -712,8 +805,9 @@ def train(args: Args) -> str:
                 last_eval_step = global_step - global_step % args.eval_freq
         bar.close()
         if evaluator:
-            evaluator.poll(block=True)  # the run ends only after the last evaluation is written
+            evaluator.finish()  # the run ends only after the last evaluation is written
         if args.save_model:
+            RunState.stage = "saving the model"
             path = os.path.join(logger.dir, "model.pt")
             torch.save({k: m.state_dict() for k, m in agent.modules().items()}, f"{path}.tmp")
             os.replace(f"{path}.tmp", path)
@@ -730,24 +824,24 @@ def train(args: Args) -> str:
 
 
 def main():
-    # Ctrl-C stops the run cleanly even where a shell started it in the background with SIGINT ignored
+    # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
+    # it in the background with SIGINT ignored
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, stop_on_sigterm)
+    threading.excepthook = quiet_thread_oserror
     args = tyro.cli(Args)
     try:
         check_args(args)
-    except ArgumentError as e:
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
-    try:
         run_dir = train(args)
-    except ArgumentError as e:  # found once the env is known: a buffer larger than the memory available
+    except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
-    except KeyboardInterrupt:
-        print("interrupted: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
-        sys.exit(130)
-    except RuntimeError as e:
-        print(f"error: {e}", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
+        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        sys.exit(code)
+    except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
+        print(f"error: {RunState.failure(e)}", file=sys.stderr)
         sys.exit(1)
     print(f"run folder: {run_dir}")
 
