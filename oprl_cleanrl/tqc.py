@@ -21,6 +21,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import traceback
@@ -179,10 +180,14 @@ def check_args(args) -> None:
     runs_dir = os.path.abspath(args.runs_dir)
     require(args, "runs_dir", not os.path.exists(runs_dir) or os.path.isdir(runs_dir), "a folder, not a file")
     existing = runs_dir
-    while not os.path.exists(existing):  # the folder is made later: its nearest existing parent must be writable
+    while not os.path.exists(existing):  # the folder is made later: try making one in its nearest existing parent
         existing = os.path.dirname(existing)
-    require(args, "runs_dir", os.path.isdir(existing) and os.access(existing, os.W_OK | os.X_OK),
-            "a folder this user can write to")
+    try:
+        with tempfile.TemporaryDirectory(dir=existing):
+            writable = True
+    except OSError:
+        writable = False
+    require(args, "runs_dir", writable, "a folder this user can write to")
     check_algorithm_args(args)
     if args.track and importlib.util.find_spec("wandb") is None:
         raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
