@@ -39,7 +39,8 @@ Options:
   --envs e1,e2         only these environments (full id, id without version, or the paper's code)
   --seeds N | s1,s2    seeds 0..N-1, or exactly these seeds (integers: 08 is seed 8)
   --steps N            total environment steps of every run (overrides the preset)
-  --jobs N             parallel local runs (default: the number of CPUs)
+  --jobs N             parallel local runs (default: the number of CPUs); each gets its share of
+                       the cores: --threads and --eval-workers (or --eval-mode inline) to fit
   --runs-dir DIR       where run folders and logs go (default: runs)
   --dry-run            print the commands of the runs still to do, run nothing
   --slurm              submit the missing runs as one Slurm job array instead of running locally
@@ -216,6 +217,16 @@ variants_of() {  # "exp_name|args" lines: one per variant (the ablation's factor
   done
 }
 
+# ---- each local job's share of the cores: N jobs never ask for more threads than there are cores ----
+# (a Slurm task gets its --cpus-per-task through its CPU affinity, which the scripts' thread policy reads)
+SHARE_ARGS=()
+if [[ "$SLURM" -eq 0 ]]; then
+  share=$(( $(nproc 2>/dev/null || echo 2) / JOBS ))
+  if [[ "$share" -ge 3 ]]; then SHARE_ARGS=(--eval-workers 2 --threads $((share - 2)))
+  elif [[ "$share" -eq 2 ]]; then SHARE_ARGS=(--eval-workers 1 --threads 1)
+  else SHARE_ARGS=(--eval-mode inline --threads 1); fi  # one core: evaluate in the loop, same numbers
+fi
+
 # ---- build the grid, then keep the runs not yet complete with the same settings ----
 GRID=()      # tab-separated: env, exp name, seed, command
 for a in "${ALGOS[@]}"; do
@@ -226,7 +237,7 @@ for a in "${ALGOS[@]}"; do
     for e in "${ENVS[@]}"; do
       for s in "${SEEDS[@]}"; do
         cmd=("$PYTHON" "$ROOT/oprl_cleanrl/$a.py" --env-id "$e" --seed "$s" --exp-name "$exp"
-             --total-timesteps "$steps" --runs-dir "$RUNS_DIR" "${PRESET_ARGS[@]}" "${per_algo[@]}"
+             --total-timesteps "$steps" --runs-dir "$RUNS_DIR" "${SHARE_ARGS[@]}" "${PRESET_ARGS[@]}" "${per_algo[@]}"
              "${variant_args[@]}" "${EXTRA[@]}")
         GRID+=("$e"$'\t'"$exp"$'\t'"$s"$'\t'"$(printf '%q ' "${cmd[@]}")")
       done

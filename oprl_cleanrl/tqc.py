@@ -60,6 +60,9 @@ class Args:
     """Weights & Biases project, with --track"""
     save_model: bool = False
     """save actor and critics to model.pt in the run folder at the end"""
+    threads: int = 0
+    """torch threads of the trainer; 0 = auto: the cores this process may use that are idle at the start,
+    less one per evaluation worker (OMP_NUM_THREADS, when set, is taken as the choice)"""
     # --- evaluation (shared scaffolding; the paper's protocol) ---
     eval_freq: int = 2000
     """evaluate every this many environment steps and at the end (paper: 2000); 0 disables evaluation"""
@@ -166,6 +169,7 @@ def check_args(args) -> None:
                 require(args, field.name, value > 0, "a learning rate > 0")
     for name in ("total_timesteps", "batch_size", "action_repeat", "eval_workers"):
         require(args, name, getattr(args, name) >= 1, "an integer >= 1")
+    require(args, "threads", args.threads >= 0, "an integer >= 0 (0 = auto)")
     require(args, "eval_freq", args.eval_freq >= 0, "an integer >= 0 (0 disables evaluation)")
     if args.eval_freq > 0:
         require(args, "eval_episodes", args.eval_episodes >= 1, "an integer >= 1 while evaluating")
@@ -295,6 +299,36 @@ class ReplayBuffer:
         return torch.from_numpy(self.data[idx]).to(self.device, non_blocking=True).split(self.widths, dim=1)
 
 
+# ===================== Scaffolding: threads =====================
+def idle_cores(window_s: float = 0.2) -> float:
+    """How many of the machine's cores sat idle over a short window (from /proc/stat)."""
+    def snapshot():
+        with open("/proc/stat") as f:
+            jiffies = [int(x) for x in f.readline().split()[1:9]]
+        return jiffies[3] + jiffies[4], sum(jiffies)  # idle + iowait, all
+    try:
+        idle0, total0 = snapshot()
+        time.sleep(window_s)
+        idle1, total1 = snapshot()
+        return (os.cpu_count() or 1) * (idle1 - idle0) / max(1, total1 - total0)
+    except (OSError, ValueError, IndexError):
+        return float(os.cpu_count() or 1)
+
+
+def choose_threads(args) -> int:
+    """The trainer's torch threads. torch's default, one per core, collapses as soon as anything else wants a
+    core (7x slower beside one busy process), so take the cores this process may use (sched_getaffinity, which
+    Slurm and containers set) that are idle now, less one per evaluation worker; --threads or OMP_NUM_THREADS
+    override it. Evaluation workers always use one thread. The numbers do not depend on it."""
+    if args.threads > 0:
+        return args.threads
+    if os.environ.get("OMP_NUM_THREADS", "").isdigit() and int(os.environ["OMP_NUM_THREADS"]) > 0:
+        return int(os.environ["OMP_NUM_THREADS"])
+    allowed = len(os.sched_getaffinity(0))
+    workers = min(args.eval_workers, args.eval_episodes) if args.eval_freq > 0 and args.eval_mode == "async" else 0
+    return max(1, min(allowed, round(idle_cores())) - workers)
+
+
 # ===================== Scaffolding: evaluation =====================
 def test_seeds(seed: int, episodes: int) -> list:
     """Episode i of every evaluation resets with the same seed; disjoint from training seeds < 10**6."""
@@ -375,9 +409,7 @@ class Evaluator:
             self.env, self.actor = EvalEnv(args.env_id, args.action_repeat, seeds), make_actor()
             return
         ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
-        n = min(args.eval_workers, len(seeds))
-        # Leave each worker a core: torch threads that outnumber the free cores spin and slow everyone down.
-        torch.set_num_threads(max(1, len(os.sched_getaffinity(0)) - n))
+        n = min(args.eval_workers, len(seeds))  # choose_threads() left each of them a core
         self.shards = [list(range(len(seeds)))[w::n] for w in range(n)]
         self.owed, self.heard, self.longest_s = [0] * n, [time.time()] * n, 0.0
         self.results, self.tasks = ctx.Queue(), [ctx.Queue() for _ in range(n)]
@@ -781,6 +813,7 @@ def train(args: Args) -> str:
     """Train one agent; returns the run folder."""
     from tqdm import tqdm
 
+    torch.set_num_threads(choose_threads(args))
     random.seed(args.seed)
     np.random.seed(args.seed)
     torch.manual_seed(args.seed)

@@ -27,7 +27,7 @@ def source_of(script: str) -> str:
         return f.read()
 
 
-@pytest.mark.parametrize("title", ["argument checks", "environments", "evaluation", "run folder and logging",
+@pytest.mark.parametrize("title", ["argument checks", "environments", "threads", "evaluation", "run folder and logging",
                                    "replay buffer"])
 def test_shared_scaffolding_is_word_for_word_the_same(title):
     scripts = OFF_POLICY_SCRIPTS if title == "replay buffer" else ALL_SCRIPTS
