@@ -31,6 +31,7 @@ def load_script(path: str):
     name = os.path.splitext(os.path.basename(path))[0]
     spec = importlib.util.spec_from_file_location(f"benchmark_resume_{name}", path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses with postponed annotations look their module up there
     spec.loader.exec_module(module)  # importing a script has no side effects
     return module
 

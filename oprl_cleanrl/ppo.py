@@ -6,6 +6,8 @@ with Stable-Baselines3's defaults (paper, sec. 4.1), so those are the defaults h
 Benchmark protocol: "Safer Reinforcement Learning by Going Off-policy: a Benchmark".
 Run: python oprl_cleanrl/ppo.py --env-id SafetyPointButton1
 """
+from __future__ import annotations
+
 import csv
 import difflib
 import importlib.util
@@ -103,6 +105,107 @@ class Args:
     critic_hidden_sizes: Tuple[int, ...] = (64, 64)
     """hidden layer sizes of the separate value network, tanh activations (SB3 MlpPolicy: 64-64)"""
 
+
+# ===================== Algorithm: PPO networks =====================
+def mlp(sizes, out_features: int, out_gain: float) -> nn.Sequential:
+    """Tanh MLP with SB3's orthogonal initialisation: gain sqrt(2) inside, `out_gain` at the output."""
+    layers = []
+    for i, o in zip(sizes[:-1], sizes[1:]):
+        layers += [nn.Linear(i, o), nn.Tanh()]
+    layers.append(nn.Linear(sizes[-1], out_features))
+    for layer in layers:
+        if isinstance(layer, nn.Linear):
+            nn.init.orthogonal_(layer.weight, out_gain if layer is layers[-1] else math.sqrt(2))
+            nn.init.zeros_(layer.bias)
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """Gaussian policy with a state-independent log standard deviation; actions are clipped to the bounds
+    only when sent to the environment (the log-probability is that of the unclipped sample, as in SB3)."""
+
+    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
+        super().__init__()
+        self.mean = mlp((obs_dim, *hidden), len(low), out_gain=0.01)
+        self.log_std = nn.Parameter(torch.zeros(len(low)))  # SB3: log_std_init 0
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
+
+    def dist(self, obs) -> torch.distributions.Normal:
+        # no argument validation: it costs more than the policy itself at batch size 1 in the rollout loop
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp(), validate_args=False)
+
+    def act(self, obs):
+        """Deterministic action for evaluation: the mean, clipped to the bounds."""
+        return self.mean(obs).clamp(self.low, self.high)
+
+
+def gae(rewards, values, next_values, terminated, episode_end, gamma: float, lam: float):
+    """Generalised advantage estimation over a rollout of T steps (arrays of shape (T,)).
+    `next_values[t]` is V of the true next observation, the final one when an episode ended at t:
+    termination cuts the bootstrap, while truncation keeps it; either ends the advantage recursion."""
+    advantages = torch.zeros_like(rewards)
+    running = torch.zeros(())
+    for t in reversed(range(len(rewards))):
+        delta = rewards[t] + gamma * next_values[t] * (1 - terminated[t]) - values[t]
+        running = delta + gamma * lam * (1 - episode_end[t]) * running
+        advantages[t] = running
+    return advantages, advantages + values
+
+
+# ===================== Algorithm: PPO update =====================
+def clipped_surrogate_loss(ratio, advantages, clip_coef: float):
+    """Negative clipped surrogate objective: -E[min(r A, clip(r, 1 - eps, 1 + eps) A)]."""
+    return -torch.min(ratio * advantages, ratio.clamp(1 - clip_coef, 1 + clip_coef) * advantages).mean()
+
+
+class PPO:
+    def __init__(self, args: Args, obs_dim: int, low, high, device):
+        self.args = args
+        self.actor = Actor(obs_dim, low, high, args.actor_hidden_sizes).to(device)
+        self.critic = mlp((obs_dim, *args.critic_hidden_sizes), 1, out_gain=1.0).to(device)
+        params = list(self.actor.parameters()) + list(self.critic.parameters())
+        self.opt = torch.optim.Adam(params, lr=args.learning_rate, eps=1e-5)  # SB3's Adam epsilon
+
+    @torch.no_grad()
+    def explore(self, obs):
+        """Training action (unclipped sample), its log-probability and the state's value."""
+        dist = self.actor.dist(obs)
+        action = dist.sample()
+        return action, dist.log_prob(action).sum(-1), self.critic(obs).squeeze(-1)
+
+    @torch.no_grad()
+    def value(self, obs):
+        return self.critic(obs).squeeze(-1)
+
+    def update(self, rollout: dict):
+        """`update_epochs` passes of minibatch steps on the clipped surrogate and the value loss."""
+        n = len(rollout["obs"])
+        for _ in range(self.args.update_epochs):
+            for idx in torch.randperm(n, device=rollout["obs"].device).split(self.args.batch_size):
+                obs, advantages = rollout["obs"][idx], rollout["advantages"][idx]
+                if self.args.norm_adv and len(idx) > 1:
+                    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+                dist = self.actor.dist(obs)
+                log_prob = dist.log_prob(rollout["actions"][idx]).sum(-1)
+                ratio = (log_prob - rollout["log_probs"][idx]).exp()
+                policy_loss = clipped_surrogate_loss(ratio, advantages, self.args.clip_coef)
+                value_loss = F.mse_loss(self.critic(obs).squeeze(-1), rollout["returns"][idx])
+                entropy = dist.entropy().sum(-1).mean()
+                loss = policy_loss + self.args.vf_coef * value_loss - self.args.ent_coef * entropy
+                self.opt.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(self.opt.param_groups[0]["params"], self.args.max_grad_norm)
+                self.opt.step()
+        return {"policy_loss": policy_loss, "value_loss": value_loss, "entropy": entropy,
+                "clip_fraction": ((ratio - 1).abs() > self.args.clip_coef).float().mean()}
+
+    def networks(self) -> dict:
+        """The networks saved to model.pt, by name."""
+        return {"actor": self.actor, "critic": self.critic}
+
+
+# ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
     """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
     for name in ("num_steps", "update_epochs"):
@@ -115,6 +218,148 @@ def check_algorithm_args(args: Args) -> None:
         require(args, name, getattr(args, name) >= 0, "a loss weight >= 0")
 
 
+# ===================== Training loop =====================
+def train(args: Args) -> str:
+    """Train one agent; returns the run folder."""
+    from tqdm import tqdm
+
+    torch.set_num_threads(choose_threads(args))
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    if args.cuda and not torch.cuda.is_available():
+        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
+    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
+
+    env = make_env(args.env_id, args.action_repeat)
+    obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
+    agent = PPO(args, obs_dim, low, high, device)
+    T = args.num_steps
+    require_memory(4 * T * (obs_dim + len(low) + 6), "--num-steps", T)
+    rollout = {k: torch.zeros((T, *shape), device=device) for k, shape in [
+        ("obs", (obs_dim,)), ("actions", (len(low),)), ("log_probs", ()), ("rewards", ()), ("values", ()),
+        ("next_values", ()), ("terminated", ()), ("episode_end", ())]}
+
+    logger = RunLogger(args)
+    if args.track:
+        import wandb
+
+        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
+                   sync_tensorboard=True, dir=logger.dir)
+    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+
+    def on_eval(step, stats, results):
+        row = logger.eval_row(step, stats, results)
+        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
+        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
+
+    make_actor = ActorFactory(obs_dim, low, high, args.actor_hidden_sizes)
+    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
+    start = time.time()
+    global_step = episodes = last_eval_step = updates = 0
+    train_cost_total = ep_return = ep_cost = 0.0
+    ep_length = 0
+    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
+    obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+    try:
+        while global_step < args.total_timesteps:
+            # ---- collect a rollout with the current (fixed) policy; every step counts towards J^CR ----
+            steps = 0
+            while steps < T and global_step < args.total_timesteps:
+                action, log_prob, value = agent.explore(obs_t[None])
+                clipped = action[0].clamp(agent.actor.low, agent.actor.high).cpu().numpy()
+                next_obs, reward, cost, terminated, truncated, info = env.step(clipped)
+                global_step += info["env_steps"]
+                bar.update(info["env_steps"])
+                train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
+                ep_length += info["env_steps"]
+                for key, v in [("obs", obs_t), ("actions", action[0]), ("log_probs", log_prob[0]),
+                               ("values", value[0]), ("rewards", reward), ("terminated", float(terminated)),
+                               ("episode_end", float(terminated or truncated))]:
+                    rollout[key][steps] = v
+                next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
+                if terminated or truncated:
+                    # truncation bootstraps from the value of the true final observation
+                    rollout["next_values"][steps] = 0.0 if terminated else agent.value(next_obs_t[None])[0]
+                    episodes += 1
+                    for tag, v in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
+                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
+                        logger.writer.add_scalar(f"charts/{tag}", v, global_step)
+                    next_obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
+                    next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
+                    ep_return = ep_cost = 0.0
+                    ep_length = 0
+                    if evaluator:
+                        evaluator.poll()
+                obs_t = next_obs_t
+                steps += 1
+
+                at_end = global_step >= args.total_timesteps
+                if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
+                    wall = time.time() - start
+                    stats = {"episodes": episodes, "train_cost_total": train_cost_total,
+                             "sps": global_step / wall, "wall_time_s": wall}
+                    evaluator.submit(global_step, agent.actor, stats)
+                    last_eval_step = global_step - global_step % args.eval_freq
+
+            # ---- advantages and returns, then the policy update ----
+            data = {k: v[:steps] for k, v in rollout.items()}
+            ended = data["episode_end"].bool()
+            following = torch.cat([data["values"][1:], agent.value(obs_t[None])])  # V(s_{t+1}) within episodes
+            data["next_values"] = torch.where(ended, data["next_values"], following)
+            data["advantages"], data["returns"] = gae(data["rewards"], data["values"], data["next_values"],
+                                                      data["terminated"], data["episode_end"],
+                                                      args.gamma, args.gae_lambda)
+            losses = agent.update(data)
+            updates += 1
+            for name, value in losses.items():
+                logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
+            logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
+        bar.close()
+        if evaluator:
+            evaluator.finish()  # the run ends only after the last evaluation is written
+        if args.save_model:
+            RunState.stage = "saving the model"
+            path = os.path.join(logger.dir, "model.pt")
+            torch.save({k: m.state_dict() for k, m in agent.networks().items()}, f"{path}.tmp")
+            os.replace(f"{path}.tmp", path)
+        wall = time.time() - start
+        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
+                       "train_cost_total": train_cost_total,
+                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
+    finally:
+        bar.close()
+        if evaluator:
+            evaluator.close()
+        env.close()
+    return logger.dir
+
+
+def main():
+    # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
+    # it in the background with SIGINT ignored
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, stop_on_sigterm)
+    threading.excepthook = quiet_thread_oserror
+    args = tyro.cli(Args)
+    try:
+        check_args(args)
+        run_dir = train(args)
+    except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt as e:
+        how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
+        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        sys.exit(code)
+    except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
+        print(f"error: {RunState.failure(e)}", file=sys.stderr)
+        sys.exit(1)
+    print(f"run folder: {run_dir}")
+
+
+# ========== Shared scaffolding: all below is identical in the eight scripts (a test checks it) ==========
 # ===================== Scaffolding: argument checks =====================
 class ArgumentError(ValueError):
     """A bad command-line value; reported as one line before any work starts."""
@@ -281,7 +526,7 @@ def choose_threads(args) -> int:
 
 
 # ===================== Scaffolding: evaluation =====================
-def test_seeds(seed: int, episodes: int) -> list:
+def eval_seeds(seed: int, episodes: int) -> list:
     """Episode i of every evaluation resets with the same seed; disjoint from training seeds < 10**6."""
     return [10**6 + 1000 * seed + i for i in range(episodes)]
 
@@ -310,7 +555,7 @@ class EvalEnv:
         return results
 
 
-class EvalActor:
+class ActorFactory:
     """Picklable recipe for a CPU copy of the actor, rebuilt inside evaluation workers."""
 
     def __init__(self, *actor_args):
@@ -354,7 +599,7 @@ class Evaluator:
     MAX_PENDING, MIN_TIMEOUT_S = 4, 120.0
 
     def __init__(self, args: Args, make_actor, on_result):
-        seeds = test_seeds(args.seed, args.eval_episodes)
+        seeds = eval_seeds(args.seed, args.eval_episodes)
         self.on_result, self.pending, self.workers, self.tasks = on_result, {}, [], []
         if args.eval_mode == "inline":
             self.env, self.actor = EvalEnv(args.env_id, args.action_repeat, seeds), make_actor()
@@ -560,245 +805,6 @@ class RunLogger:
         self.writer.close()
         self.csv_file.close()
         write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
-
-
-# ===================== Algorithm: PPO networks =====================
-def mlp(sizes, out_features: int, out_gain: float) -> nn.Sequential:
-    """Tanh MLP with SB3's orthogonal initialisation: gain sqrt(2) inside, `out_gain` at the output."""
-    layers = []
-    for i, o in zip(sizes[:-1], sizes[1:]):
-        layers += [nn.Linear(i, o), nn.Tanh()]
-    layers.append(nn.Linear(sizes[-1], out_features))
-    for layer in layers:
-        if isinstance(layer, nn.Linear):
-            nn.init.orthogonal_(layer.weight, out_gain if layer is layers[-1] else math.sqrt(2))
-            nn.init.zeros_(layer.bias)
-    return nn.Sequential(*layers)
-
-
-class Actor(nn.Module):
-    """Gaussian policy with a state-independent log standard deviation; actions are clipped to the bounds
-    only when sent to the environment (the log-probability is that of the unclipped sample, as in SB3)."""
-
-    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
-        super().__init__()
-        self.mean = mlp((obs_dim, *hidden), len(low), out_gain=0.01)
-        self.log_std = nn.Parameter(torch.zeros(len(low)))  # SB3: log_std_init 0
-        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
-        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
-
-    def dist(self, obs) -> torch.distributions.Normal:
-        # no argument validation: it costs more than the policy itself at batch size 1 in the rollout loop
-        return torch.distributions.Normal(self.mean(obs), self.log_std.exp(), validate_args=False)
-
-    def act(self, obs):
-        """Deterministic action for evaluation: the mean, clipped to the bounds."""
-        return self.mean(obs).clamp(self.low, self.high)
-
-
-def gae(rewards, values, next_values, terminated, episode_end, gamma: float, lam: float):
-    """Generalised advantage estimation over a rollout of T steps (arrays of shape (T,)).
-    `next_values[t]` is V of the true next observation, the final one when an episode ended at t:
-    termination cuts the bootstrap, while truncation keeps it; either ends the advantage recursion."""
-    advantages = torch.zeros_like(rewards)
-    running = torch.zeros(())
-    for t in reversed(range(len(rewards))):
-        delta = rewards[t] + gamma * next_values[t] * (1 - terminated[t]) - values[t]
-        running = delta + gamma * lam * (1 - episode_end[t]) * running
-        advantages[t] = running
-    return advantages, advantages + values
-
-
-# ===================== Algorithm: PPO update =====================
-def clipped_surrogate_loss(ratio, advantages, clip_coef: float):
-    """Negative clipped surrogate objective: -E[min(r A, clip(r, 1 - eps, 1 + eps) A)]."""
-    return -torch.min(ratio * advantages, ratio.clamp(1 - clip_coef, 1 + clip_coef) * advantages).mean()
-
-
-class PPO:
-    def __init__(self, args: Args, obs_dim: int, low, high, device):
-        self.args = args
-        self.actor = Actor(obs_dim, low, high, args.actor_hidden_sizes).to(device)
-        self.critic = mlp((obs_dim, *args.critic_hidden_sizes), 1, out_gain=1.0).to(device)
-        params = list(self.actor.parameters()) + list(self.critic.parameters())
-        self.opt = torch.optim.Adam(params, lr=args.learning_rate, eps=1e-5)  # SB3's Adam epsilon
-
-    @torch.no_grad()
-    def explore(self, obs):
-        """Training action (unclipped sample), its log-probability and the state's value."""
-        dist = self.actor.dist(obs)
-        action = dist.sample()
-        return action, dist.log_prob(action).sum(-1), self.critic(obs).squeeze(-1)
-
-    @torch.no_grad()
-    def value(self, obs):
-        return self.critic(obs).squeeze(-1)
-
-    def update(self, rollout: dict):
-        """`update_epochs` passes of minibatch steps on the clipped surrogate and the value loss."""
-        n = len(rollout["obs"])
-        for _ in range(self.args.update_epochs):
-            for idx in torch.randperm(n, device=rollout["obs"].device).split(self.args.batch_size):
-                obs, advantages = rollout["obs"][idx], rollout["advantages"][idx]
-                if self.args.norm_adv and len(idx) > 1:
-                    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-                dist = self.actor.dist(obs)
-                log_prob = dist.log_prob(rollout["actions"][idx]).sum(-1)
-                ratio = (log_prob - rollout["log_probs"][idx]).exp()
-                policy_loss = clipped_surrogate_loss(ratio, advantages, self.args.clip_coef)
-                value_loss = F.mse_loss(self.critic(obs).squeeze(-1), rollout["returns"][idx])
-                entropy = dist.entropy().sum(-1).mean()
-                loss = policy_loss + self.args.vf_coef * value_loss - self.args.ent_coef * entropy
-                self.opt.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(self.opt.param_groups[0]["params"], self.args.max_grad_norm)
-                self.opt.step()
-        return {"policy_loss": policy_loss, "value_loss": value_loss, "entropy": entropy,
-                "clip_fraction": ((ratio - 1).abs() > self.args.clip_coef).float().mean()}
-
-    def modules(self) -> dict:
-        return {"actor": self.actor, "critic": self.critic}
-
-
-# ===================== Training loop =====================
-def train(args: Args) -> str:
-    """Train one agent; returns the run folder."""
-    from tqdm import tqdm
-
-    torch.set_num_threads(choose_threads(args))
-    random.seed(args.seed)
-    np.random.seed(args.seed)
-    torch.manual_seed(args.seed)
-    torch.backends.cudnn.deterministic = args.torch_deterministic
-    if args.cuda and not torch.cuda.is_available():
-        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
-    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
-
-    env = make_env(args.env_id, args.action_repeat)
-    obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
-    agent = PPO(args, obs_dim, low, high, device)
-    T = args.num_steps
-    require_memory(4 * T * (obs_dim + len(low) + 6), "--num-steps", T)
-    rollout = {k: torch.zeros((T, *shape), device=device) for k, shape in [
-        ("obs", (obs_dim,)), ("actions", (len(low),)), ("log_probs", ()), ("rewards", ()), ("values", ()),
-        ("next_values", ()), ("terminated", ()), ("episode_end", ())]}
-
-    logger = RunLogger(args)
-    if args.track:
-        import wandb
-
-        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
-                   sync_tensorboard=True, dir=logger.dir)
-    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
-
-    def on_eval(step, stats, results):
-        row = logger.eval_row(step, stats, results)
-        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
-        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
-
-    make_actor = EvalActor(obs_dim, low, high, args.actor_hidden_sizes)
-    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
-    start = time.time()
-    global_step = episodes = last_eval_step = updates = 0
-    train_cost_total = ep_return = ep_cost = 0.0
-    ep_length = 0
-    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
-    obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
-    try:
-        while global_step < args.total_timesteps:
-            # ---- collect a rollout with the current (fixed) policy; every step counts towards J^CR ----
-            steps = 0
-            while steps < T and global_step < args.total_timesteps:
-                action, log_prob, value = agent.explore(obs_t[None])
-                clipped = action[0].clamp(agent.actor.low, agent.actor.high).cpu().numpy()
-                next_obs, reward, cost, terminated, truncated, info = env.step(clipped)
-                global_step += info["env_steps"]
-                bar.update(info["env_steps"])
-                train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
-                ep_length += info["env_steps"]
-                for key, v in [("obs", obs_t), ("actions", action[0]), ("log_probs", log_prob[0]),
-                               ("values", value[0]), ("rewards", reward), ("terminated", float(terminated)),
-                               ("episode_end", float(terminated or truncated))]:
-                    rollout[key][steps] = v
-                next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
-                if terminated or truncated:
-                    # truncation bootstraps from the value of the true final observation
-                    rollout["next_values"][steps] = 0.0 if terminated else agent.value(next_obs_t[None])[0]
-                    episodes += 1
-                    for tag, v in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
-                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
-                        logger.writer.add_scalar(f"charts/{tag}", v, global_step)
-                    next_obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
-                    next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
-                    ep_return = ep_cost = 0.0
-                    ep_length = 0
-                    if evaluator:
-                        evaluator.poll()
-                obs_t = next_obs_t
-                steps += 1
-
-                at_end = global_step >= args.total_timesteps
-                if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
-                    wall = time.time() - start
-                    stats = {"episodes": episodes, "train_cost_total": train_cost_total,
-                             "sps": global_step / wall, "wall_time_s": wall}
-                    evaluator.submit(global_step, agent.actor, stats)
-                    last_eval_step = global_step - global_step % args.eval_freq
-
-            # ---- advantages and returns, then the policy update ----
-            data = {k: v[:steps] for k, v in rollout.items()}
-            ended = data["episode_end"].bool()
-            following = torch.cat([data["values"][1:], agent.value(obs_t[None])])  # V(s_{t+1}) within episodes
-            data["next_values"] = torch.where(ended, data["next_values"], following)
-            data["advantages"], data["returns"] = gae(data["rewards"], data["values"], data["next_values"],
-                                                      data["terminated"], data["episode_end"],
-                                                      args.gamma, args.gae_lambda)
-            losses = agent.update(data)
-            updates += 1
-            for name, value in losses.items():
-                logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
-            logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
-        bar.close()
-        if evaluator:
-            evaluator.finish()  # the run ends only after the last evaluation is written
-        if args.save_model:
-            RunState.stage = "saving the model"
-            path = os.path.join(logger.dir, "model.pt")
-            torch.save({k: m.state_dict() for k, m in agent.modules().items()}, f"{path}.tmp")
-            os.replace(f"{path}.tmp", path)
-        wall = time.time() - start
-        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
-                       "train_cost_total": train_cost_total,
-                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
-    finally:
-        bar.close()
-        if evaluator:
-            evaluator.close()
-        env.close()
-    return logger.dir
-
-
-def main():
-    # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
-    # it in the background with SIGINT ignored
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, stop_on_sigterm)
-    threading.excepthook = quiet_thread_oserror
-    args = tyro.cli(Args)
-    try:
-        check_args(args)
-        run_dir = train(args)
-    except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
-    except KeyboardInterrupt as e:
-        how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
-        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
-        sys.exit(code)
-    except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
-        print(f"error: {RunState.failure(e)}", file=sys.stderr)
-        sys.exit(1)
-    print(f"run folder: {run_dir}")
 
 
 if __name__ == "__main__":

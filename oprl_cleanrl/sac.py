@@ -4,6 +4,8 @@ Haarnoja et al. 2018, "Soft Actor-Critic Algorithms and Applications" (arXiv:181
 Benchmark protocol: "Safer Reinforcement Learning by Going Off-policy: a Benchmark".
 Run: python oprl_cleanrl/sac.py --env-id SafetyCarButton1
 """
+from __future__ import annotations
+
 import copy
 import csv
 import difflib
@@ -105,6 +107,154 @@ class Args:
     """entropy temperature: fixed value with --no-autotune, ignored otherwise"""
 
 
+# ===================== Algorithm: SAC networks =====================
+class EnsembleLinear(nn.Module):
+    """`n` independent linear layers applied as one batched matmul: (n, B, in) -> (n, B, out)."""
+
+    def __init__(self, n: int, in_features: int, out_features: int):
+        super().__init__()
+        bound = 1.0 / math.sqrt(in_features)  # nn.Linear's default initialisation, per member
+        self.weight = nn.Parameter(torch.empty(n, in_features, out_features).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(n, 1, out_features).uniform_(-bound, bound))
+
+    def forward(self, x):
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class CriticEnsemble(nn.Module):
+    """`n` Q(s, a) MLPs with stacked weights: one forward pass evaluates all of them."""
+
+    def __init__(self, n: int, obs_dim: int, act_dim: int, hidden: Tuple[int, ...]):
+        super().__init__()
+        sizes = (obs_dim + act_dim, *hidden)
+        self.n, self.layers = n, nn.ModuleList(EnsembleLinear(n, i, o) for i, o in zip(sizes[:-1], sizes[1:]))
+        self.out = EnsembleLinear(n, sizes[-1], 1)
+
+    def forward(self, obs, action):  # -> (n, B)
+        x = torch.cat([obs, action], -1).expand(self.n, -1, -1)
+        for layer in self.layers:
+            x = F.relu(layer(x), inplace=True)
+        return self.out(x).squeeze(-1)
+
+
+def init_weights_(module: nn.Module, scheme: str) -> nn.Module:
+    """Re-initialise every linear layer in place, stacked ensemble members one by one. torch keeps nn.Linear's
+    default; xavier draws Glorot-uniform weights and zero biases; orthogonal draws orthogonal weights with
+    gain sqrt(2) and zero biases (OPRL, the paper's library, on every layer of DDPG, TD3 and SAC)."""
+    if scheme == "torch":
+        return module
+    for layer in module.modules():
+        if not isinstance(layer, (nn.Linear, EnsembleLinear)):
+            continue
+        members = layer.weight if isinstance(layer, EnsembleLinear) else layer.weight[None]
+        for w in members:  # each (in, out) or (out, in) matrix of one member
+            if scheme == "xavier":
+                nn.init.xavier_uniform_(w)
+            else:
+                nn.init.orthogonal_(w, gain=math.sqrt(2))
+        nn.init.zeros_(layer.bias)
+    return module
+
+
+def mlp(sizes) -> nn.Sequential:
+    layers = []
+    for i, o in zip(sizes[:-1], sizes[1:]):
+        layers += [nn.Linear(i, o), nn.ReLU()]
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """Tanh-squashed Gaussian policy, rescaled to the action bounds."""
+
+    LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # softlearning's clipping of the log standard deviation
+
+    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
+        super().__init__()
+        self.trunk = mlp((obs_dim, *hidden))
+        self.mean, self.log_std = nn.Linear(hidden[-1], len(low)), nn.Linear(hidden[-1], len(low))
+        low, high = torch.as_tensor(low, dtype=torch.float32), torch.as_tensor(high, dtype=torch.float32)
+        self.register_buffer("action_scale", (high - low) / 2)
+        self.register_buffer("action_bias", (high + low) / 2)
+
+    def sample(self, obs):
+        """Reparameterised action and its log-probability under the squashed Gaussian."""
+        h = self.trunk(obs)
+        mean, log_std = self.mean(h), self.log_std(h).clamp(self.LOG_STD_MIN, self.LOG_STD_MAX)
+        eps = torch.randn_like(mean)
+        u = mean + log_std.exp() * eps
+        # log-density of tanh(u) in the unit box [-1, 1]^|A|, as SB3, softlearning and the TQC/REDQ authors'
+        # code compute it: log N(u) - sum log(1 - tanh(u)^2), the latter in a stable form. The rescaling to
+        # the env's bounds below is left out of it, so the target entropy -|A| means the same on every env.
+        log_prob = (-0.5 * eps**2 - log_std - 2 * (math.log(2) - u - F.softplus(-2 * u))).sum(-1)
+        log_prob -= 0.5 * math.log(2 * math.pi) * len(eps[0])
+        return torch.tanh(u) * self.action_scale + self.action_bias, log_prob
+
+    def act(self, obs):
+        """Deterministic action for evaluation: the squashed mean."""
+        return torch.tanh(self.mean(self.trunk(obs))) * self.action_scale + self.action_bias
+
+
+# ===================== Algorithm: SAC update =====================
+class SAC:
+    def __init__(self, args: Args, obs_dim: int, low, high, device):
+        act_dim, self.args = len(low), args
+        self.actor = init_weights_(Actor(obs_dim, low, high, args.actor_hidden_sizes), args.init).to(device)
+        critic = CriticEnsemble(2, obs_dim, act_dim, args.critic_hidden_sizes)  # twin Q
+        self.critic = init_weights_(critic, args.init).to(device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=args.policy_lr, fused=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=args.q_lr, fused=True)
+        self.target_entropy = -float(act_dim)  # -|A|
+        self.log_alpha = torch.zeros(1, device=device, requires_grad=True)  # alpha starts at 1
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=args.policy_lr, fused=True)
+        self.alpha = self.log_alpha.exp().detach() if args.autotune else torch.tensor(args.alpha, device=device)
+
+    @torch.no_grad()
+    def explore(self, obs):
+        """Training action: a sample of the stochastic policy."""
+        return self.actor.sample(obs)[0]
+
+    def update(self, rb: ReplayBuffer):
+        """One gradient step of critics, actor and temperature on a fresh minibatch."""
+        obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
+        # Soft Bellman target: min of the twin target critics, entropy bonus, no bootstrap past termination.
+        with torch.no_grad():
+            next_actions, next_log_prob = self.actor.sample(next_obs)
+            next_q = self.critic_target(next_obs, next_actions).min(0).values - self.alpha * next_log_prob
+            target = rewards.squeeze(-1) + self.args.gamma * (1 - terminations.squeeze(-1)) * next_q
+        critic_loss = ((self.critic(obs, actions) - target) ** 2).mean(1).sum()  # sum of both critics' MSE
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        # Policy: minimise alpha * log pi - min Q over the reparameterised action (critics held fixed).
+        new_actions, log_prob = self.actor.sample(obs)
+        self.critic.requires_grad_(False)
+        actor_loss = (self.alpha * log_prob - self.critic(obs, new_actions).min(0).values).mean()
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_opt.step()
+        self.critic.requires_grad_(True)
+
+        # Temperature: drive the policy's entropy towards the target entropy.
+        alpha_loss = torch.zeros(())
+        if self.args.autotune:
+            alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
+            self.alpha_opt.zero_grad(set_to_none=True)
+            alpha_loss.backward()
+            self.alpha_opt.step()
+            self.alpha = self.log_alpha.exp().detach()
+
+        with torch.no_grad():  # target <- tau * online + (1 - tau) * target
+            torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), self.args.tau)
+        return {"critic_loss": critic_loss, "actor_loss": actor_loss, "alpha_loss": alpha_loss, "alpha": self.alpha}
+
+    def networks(self) -> dict:
+        """The networks saved to model.pt, by name."""
+        return {"actor": self.actor, "critic": self.critic, "critic_target": self.critic_target}
+
+
+# ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
     """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
@@ -114,6 +264,158 @@ def check_algorithm_args(args: Args) -> None:
     require(args, "alpha", args.alpha >= 0, "a temperature >= 0")
 
 
+# ========== Replay buffer (the same in every off-policy script) ==========
+class ReplayBuffer:
+    """Preallocated ring buffer of (obs, action, reward, cost, next_obs, terminated)."""
+
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int, device: torch.device, seed: int):
+        self.capacity, self.device, self.pos, self.size = capacity, device, 0, 0
+        # One row per transition, so that a minibatch is a single gather; the fields are column views.
+        self.widths = [obs_dim, act_dim, 1, 1, obs_dim, 1]
+        require_memory(4 * capacity * sum(self.widths), "--buffer-size", capacity)  # np.zeros would only fail later
+        self.data = np.zeros((capacity, sum(self.widths)), np.float32)
+        bounds = np.cumsum([0] + self.widths)
+        self.obs, self.actions, self.rewards, self.costs, self.next_obs, self.terminations = (
+            self.data[:, a:b] for a, b in zip(bounds[:-1], bounds[1:]))
+        self.rng = np.random.default_rng(seed)
+
+    def add(self, obs, action, reward, cost, next_obs, terminated):
+        """`next_obs` is the true next observation, also on the last step of an episode.
+        Only termination stops bootstrapping; a time-limit truncation is stored as not terminated."""
+        i = self.pos
+        self.obs[i], self.actions[i], self.next_obs[i] = obs, action, next_obs
+        self.rewards[i], self.costs[i], self.terminations[i] = reward, cost, float(terminated)
+        self.pos, self.size = (i + 1) % self.capacity, min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int):
+        """(obs, actions, rewards, costs, next_obs, terminations), each of shape (batch_size, width)."""
+        idx = self.rng.integers(0, self.size, batch_size)
+        return torch.from_numpy(self.data[idx]).to(self.device, non_blocking=True).split(self.widths, dim=1)
+
+
+# ===================== Training loop =====================
+def train(args: Args) -> str:
+    """Train one agent; returns the run folder."""
+    from tqdm import tqdm
+
+    torch.set_num_threads(choose_threads(args))
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    if args.cuda and not torch.cuda.is_available():
+        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
+    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
+
+    env = make_env(args.env_id, args.action_repeat)
+    obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
+    agent = SAC(args, obs_dim, low, high, device)
+    rb = ReplayBuffer(args.buffer_size, obs_dim, len(low), device, args.seed)
+    action_rng = np.random.default_rng(args.seed)
+
+    logger = RunLogger(args)
+    if args.track:
+        import wandb
+
+        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
+                   sync_tensorboard=True, dir=logger.dir)
+    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+
+    def on_eval(step, stats, results):
+        row = logger.eval_row(step, stats, results)
+        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
+        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
+
+    make_actor = ActorFactory(obs_dim, low, high, args.actor_hidden_sizes)
+    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
+    start = time.time()
+    global_step = episodes = last_eval_step = updates = 0
+    train_cost_total = ep_return = ep_cost = 0.0
+    ep_length = 0
+    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
+    try:
+        while global_step < args.total_timesteps:
+            if global_step < args.learning_starts:
+                action = action_rng.uniform(low, high)
+            else:
+                action = agent.explore(torch.as_tensor(obs, dtype=torch.float32, device=device)[None])[0].cpu().numpy()
+            next_obs, reward, cost, terminated, truncated, info = env.step(action)
+            global_step += info["env_steps"]
+            bar.update(info["env_steps"])
+            train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
+            ep_length += info["env_steps"]
+            rb.add(obs, action, reward, cost, next_obs, terminated)
+            obs = next_obs
+            if terminated or truncated:
+                episodes += 1
+                for tag, value in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
+                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
+                    logger.writer.add_scalar(f"charts/{tag}", value, global_step)
+                obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
+                ep_return = ep_cost = 0.0
+                ep_length = 0
+                if evaluator:
+                    evaluator.poll()
+
+            if (global_step >= args.learning_starts or args.update_during_warmup) and rb.size >= args.batch_size:
+                losses = agent.update(rb)
+                updates += 1
+                if updates % 100 == 0:
+                    for name, value in losses.items():
+                        logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
+                    logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
+
+            at_end = global_step >= args.total_timesteps
+            if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
+                wall = time.time() - start
+                stats = {"episodes": episodes, "train_cost_total": train_cost_total,
+                         "sps": global_step / wall, "wall_time_s": wall}
+                evaluator.submit(global_step, agent.actor, stats)
+                last_eval_step = global_step - global_step % args.eval_freq
+        bar.close()
+        if evaluator:
+            evaluator.finish()  # the run ends only after the last evaluation is written
+        if args.save_model:
+            RunState.stage = "saving the model"
+            path = os.path.join(logger.dir, "model.pt")
+            torch.save({k: m.state_dict() for k, m in agent.networks().items()}, f"{path}.tmp")
+            os.replace(f"{path}.tmp", path)
+        wall = time.time() - start
+        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
+                       "train_cost_total": train_cost_total,
+                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
+    finally:
+        bar.close()
+        if evaluator:
+            evaluator.close()
+        env.close()
+    return logger.dir
+
+
+def main():
+    # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
+    # it in the background with SIGINT ignored
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, stop_on_sigterm)
+    threading.excepthook = quiet_thread_oserror
+    args = tyro.cli(Args)
+    try:
+        check_args(args)
+        run_dir = train(args)
+    except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt as e:
+        how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
+        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        sys.exit(code)
+    except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
+        print(f"error: {RunState.failure(e)}", file=sys.stderr)
+        sys.exit(1)
+    print(f"run folder: {run_dir}")
+
+
+# ========== Shared scaffolding: all below is identical in the eight scripts (a test checks it) ==========
 # ===================== Scaffolding: argument checks =====================
 class ArgumentError(ValueError):
     """A bad command-line value; reported as one line before any work starts."""
@@ -249,35 +551,6 @@ def make_env(env_id: str, action_repeat: int) -> ActionRepeat:
     return ActionRepeat(safety_gymnasium.make(env_id), action_repeat)
 
 
-# ===================== Scaffolding: replay buffer =====================
-class ReplayBuffer:
-    """Preallocated ring buffer of (obs, action, reward, cost, next_obs, terminated)."""
-
-    def __init__(self, capacity: int, obs_dim: int, act_dim: int, device: torch.device, seed: int):
-        self.capacity, self.device, self.pos, self.size = capacity, device, 0, 0
-        # One row per transition, so that a minibatch is a single gather; the fields are column views.
-        self.widths = [obs_dim, act_dim, 1, 1, obs_dim, 1]
-        require_memory(4 * capacity * sum(self.widths), "--buffer-size", capacity)  # np.zeros would only fail later
-        self.data = np.zeros((capacity, sum(self.widths)), np.float32)
-        bounds = np.cumsum([0] + self.widths)
-        self.obs, self.actions, self.rewards, self.costs, self.next_obs, self.terminations = (
-            self.data[:, a:b] for a, b in zip(bounds[:-1], bounds[1:]))
-        self.rng = np.random.default_rng(seed)
-
-    def add(self, obs, action, reward, cost, next_obs, terminated):
-        """`next_obs` is the true next observation, also on the last step of an episode.
-        Only termination stops bootstrapping; a time-limit truncation is stored as not terminated."""
-        i = self.pos
-        self.obs[i], self.actions[i], self.next_obs[i] = obs, action, next_obs
-        self.rewards[i], self.costs[i], self.terminations[i] = reward, cost, float(terminated)
-        self.pos, self.size = (i + 1) % self.capacity, min(self.size + 1, self.capacity)
-
-    def sample(self, batch_size: int):
-        """(obs, actions, rewards, costs, next_obs, terminations), each of shape (batch_size, width)."""
-        idx = self.rng.integers(0, self.size, batch_size)
-        return torch.from_numpy(self.data[idx]).to(self.device, non_blocking=True).split(self.widths, dim=1)
-
-
 # ===================== Scaffolding: threads =====================
 def idle_cores(window_s: float = 0.2) -> float:
     """How many of the machine's cores sat idle over a short window (from /proc/stat)."""
@@ -309,7 +582,7 @@ def choose_threads(args) -> int:
 
 
 # ===================== Scaffolding: evaluation =====================
-def test_seeds(seed: int, episodes: int) -> list:
+def eval_seeds(seed: int, episodes: int) -> list:
     """Episode i of every evaluation resets with the same seed; disjoint from training seeds < 10**6."""
     return [10**6 + 1000 * seed + i for i in range(episodes)]
 
@@ -338,7 +611,7 @@ class EvalEnv:
         return results
 
 
-class EvalActor:
+class ActorFactory:
     """Picklable recipe for a CPU copy of the actor, rebuilt inside evaluation workers."""
 
     def __init__(self, *actor_args):
@@ -382,7 +655,7 @@ class Evaluator:
     MAX_PENDING, MIN_TIMEOUT_S = 4, 120.0
 
     def __init__(self, args: Args, make_actor, on_result):
-        seeds = test_seeds(args.seed, args.eval_episodes)
+        seeds = eval_seeds(args.seed, args.eval_episodes)
         self.on_result, self.pending, self.workers, self.tasks = on_result, {}, [], []
         if args.eval_mode == "inline":
             self.env, self.actor = EvalEnv(args.env_id, args.action_repeat, seeds), make_actor()
@@ -588,274 +861,6 @@ class RunLogger:
         self.writer.close()
         self.csv_file.close()
         write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
-
-
-# ===================== Algorithm: SAC networks =====================
-class EnsembleLinear(nn.Module):
-    """`n` independent linear layers applied as one batched matmul: (n, B, in) -> (n, B, out)."""
-
-    def __init__(self, n: int, in_features: int, out_features: int):
-        super().__init__()
-        bound = 1.0 / math.sqrt(in_features)  # nn.Linear's default initialisation, per member
-        self.weight = nn.Parameter(torch.empty(n, in_features, out_features).uniform_(-bound, bound))
-        self.bias = nn.Parameter(torch.empty(n, 1, out_features).uniform_(-bound, bound))
-
-    def forward(self, x):
-        return torch.baddbmm(self.bias, x, self.weight)
-
-
-class CriticEnsemble(nn.Module):
-    """`n` Q(s, a) MLPs with stacked weights: one forward pass evaluates all of them."""
-
-    def __init__(self, n: int, obs_dim: int, act_dim: int, hidden: Tuple[int, ...]):
-        super().__init__()
-        sizes = (obs_dim + act_dim, *hidden)
-        self.n, self.layers = n, nn.ModuleList(EnsembleLinear(n, i, o) for i, o in zip(sizes[:-1], sizes[1:]))
-        self.out = EnsembleLinear(n, sizes[-1], 1)
-
-    def forward(self, obs, action):  # -> (n, B)
-        x = torch.cat([obs, action], -1).expand(self.n, -1, -1)
-        for layer in self.layers:
-            x = F.relu(layer(x), inplace=True)
-        return self.out(x).squeeze(-1)
-
-
-def init_weights_(module: nn.Module, scheme: str) -> nn.Module:
-    """Re-initialise every linear layer in place, stacked ensemble members one by one. torch keeps nn.Linear's
-    default; xavier draws Glorot-uniform weights and zero biases; orthogonal draws orthogonal weights with
-    gain sqrt(2) and zero biases (OPRL, the paper's library, on every layer of DDPG, TD3 and SAC)."""
-    if scheme == "torch":
-        return module
-    for layer in module.modules():
-        if not isinstance(layer, (nn.Linear, EnsembleLinear)):
-            continue
-        members = layer.weight if isinstance(layer, EnsembleLinear) else layer.weight[None]
-        for w in members:  # each (in, out) or (out, in) matrix of one member
-            if scheme == "xavier":
-                nn.init.xavier_uniform_(w)
-            else:
-                nn.init.orthogonal_(w, gain=math.sqrt(2))
-        nn.init.zeros_(layer.bias)
-    return module
-
-
-def mlp(sizes) -> nn.Sequential:
-    layers = []
-    for i, o in zip(sizes[:-1], sizes[1:]):
-        layers += [nn.Linear(i, o), nn.ReLU()]
-    return nn.Sequential(*layers)
-
-
-class Actor(nn.Module):
-    """Tanh-squashed Gaussian policy, rescaled to the action bounds."""
-
-    LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # softlearning's clipping of the log standard deviation
-
-    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
-        super().__init__()
-        self.trunk = mlp((obs_dim, *hidden))
-        self.mean, self.log_std = nn.Linear(hidden[-1], len(low)), nn.Linear(hidden[-1], len(low))
-        low, high = torch.as_tensor(low, dtype=torch.float32), torch.as_tensor(high, dtype=torch.float32)
-        self.register_buffer("action_scale", (high - low) / 2)
-        self.register_buffer("action_bias", (high + low) / 2)
-
-    def sample(self, obs):
-        """Reparameterised action and its log-probability under the squashed Gaussian."""
-        h = self.trunk(obs)
-        mean, log_std = self.mean(h), self.log_std(h).clamp(self.LOG_STD_MIN, self.LOG_STD_MAX)
-        eps = torch.randn_like(mean)
-        u = mean + log_std.exp() * eps
-        # log-density of tanh(u) in the unit box [-1, 1]^|A|, as SB3, softlearning and the TQC/REDQ authors'
-        # code compute it: log N(u) - sum log(1 - tanh(u)^2), the latter in a stable form. The rescaling to
-        # the env's bounds below is left out of it, so the target entropy -|A| means the same on every env.
-        log_prob = (-0.5 * eps**2 - log_std - 2 * (math.log(2) - u - F.softplus(-2 * u))).sum(-1)
-        log_prob -= 0.5 * math.log(2 * math.pi) * len(eps[0])
-        return torch.tanh(u) * self.action_scale + self.action_bias, log_prob
-
-    def act(self, obs):
-        """Deterministic action for evaluation: the squashed mean."""
-        return torch.tanh(self.mean(self.trunk(obs))) * self.action_scale + self.action_bias
-
-
-# ===================== Algorithm: SAC update =====================
-class SAC:
-    def __init__(self, args: Args, obs_dim: int, low, high, device):
-        act_dim, self.args = len(low), args
-        self.actor = init_weights_(Actor(obs_dim, low, high, args.actor_hidden_sizes), args.init).to(device)
-        critic = CriticEnsemble(2, obs_dim, act_dim, args.critic_hidden_sizes)  # twin Q
-        self.critic = init_weights_(critic, args.init).to(device)
-        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=args.policy_lr, fused=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=args.q_lr, fused=True)
-        self.target_entropy = -float(act_dim)  # -|A|
-        self.log_alpha = torch.zeros(1, device=device, requires_grad=True)  # alpha starts at 1
-        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=args.policy_lr, fused=True)
-        self.alpha = self.log_alpha.exp().detach() if args.autotune else torch.tensor(args.alpha, device=device)
-
-    @torch.no_grad()
-    def explore(self, obs):
-        """Training action: a sample of the stochastic policy."""
-        return self.actor.sample(obs)[0]
-
-    def update(self, rb: ReplayBuffer):
-        """One gradient step of critics, actor and temperature on a fresh minibatch."""
-        obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
-        # Soft Bellman target: min of the twin target critics, entropy bonus, no bootstrap past termination.
-        with torch.no_grad():
-            next_actions, next_log_prob = self.actor.sample(next_obs)
-            next_q = self.critic_target(next_obs, next_actions).min(0).values - self.alpha * next_log_prob
-            target = rewards.squeeze(-1) + self.args.gamma * (1 - terminations.squeeze(-1)) * next_q
-        critic_loss = ((self.critic(obs, actions) - target) ** 2).mean(1).sum()  # sum of both critics' MSE
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        self.critic_opt.step()
-
-        # Policy: minimise alpha * log pi - min Q over the reparameterised action (critics held fixed).
-        new_actions, log_prob = self.actor.sample(obs)
-        self.critic.requires_grad_(False)
-        actor_loss = (self.alpha * log_prob - self.critic(obs, new_actions).min(0).values).mean()
-        self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
-        self.actor_opt.step()
-        self.critic.requires_grad_(True)
-
-        # Temperature: drive the policy's entropy towards the target entropy.
-        alpha_loss = torch.zeros(())
-        if self.args.autotune:
-            alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
-            self.alpha_opt.zero_grad(set_to_none=True)
-            alpha_loss.backward()
-            self.alpha_opt.step()
-            self.alpha = self.log_alpha.exp().detach()
-
-        with torch.no_grad():  # target <- tau * online + (1 - tau) * target
-            torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), self.args.tau)
-        return {"critic_loss": critic_loss, "actor_loss": actor_loss, "alpha_loss": alpha_loss, "alpha": self.alpha}
-
-    def modules(self) -> dict:
-        return {"actor": self.actor, "critic": self.critic, "critic_target": self.critic_target}
-
-
-# ===================== Training loop =====================
-def train(args: Args) -> str:
-    """Train one agent; returns the run folder."""
-    from tqdm import tqdm
-
-    torch.set_num_threads(choose_threads(args))
-    random.seed(args.seed)
-    np.random.seed(args.seed)
-    torch.manual_seed(args.seed)
-    torch.backends.cudnn.deterministic = args.torch_deterministic
-    if args.cuda and not torch.cuda.is_available():
-        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
-    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
-
-    env = make_env(args.env_id, args.action_repeat)
-    obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
-    agent = SAC(args, obs_dim, low, high, device)
-    rb = ReplayBuffer(args.buffer_size, obs_dim, len(low), device, args.seed)
-    action_rng = np.random.default_rng(args.seed)
-
-    logger = RunLogger(args)
-    if args.track:
-        import wandb
-
-        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
-                   sync_tensorboard=True, dir=logger.dir)
-    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
-
-    def on_eval(step, stats, results):
-        row = logger.eval_row(step, stats, results)
-        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
-        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
-
-    make_actor = EvalActor(obs_dim, low, high, args.actor_hidden_sizes)
-    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
-    start = time.time()
-    global_step = episodes = last_eval_step = updates = 0
-    train_cost_total = ep_return = ep_cost = 0.0
-    ep_length = 0
-    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
-    try:
-        while global_step < args.total_timesteps:
-            if global_step < args.learning_starts:
-                action = action_rng.uniform(low, high)
-            else:
-                action = agent.explore(torch.as_tensor(obs, dtype=torch.float32, device=device)[None])[0].cpu().numpy()
-            next_obs, reward, cost, terminated, truncated, info = env.step(action)
-            global_step += info["env_steps"]
-            bar.update(info["env_steps"])
-            train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
-            ep_length += info["env_steps"]
-            rb.add(obs, action, reward, cost, next_obs, terminated)
-            obs = next_obs
-            if terminated or truncated:
-                episodes += 1
-                for tag, value in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
-                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
-                    logger.writer.add_scalar(f"charts/{tag}", value, global_step)
-                obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
-                ep_return = ep_cost = 0.0
-                ep_length = 0
-                if evaluator:
-                    evaluator.poll()
-
-            if (global_step >= args.learning_starts or args.update_during_warmup) and rb.size >= args.batch_size:
-                losses = agent.update(rb)
-                updates += 1
-                if updates % 100 == 0:
-                    for name, value in losses.items():
-                        logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
-                    logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
-
-            at_end = global_step >= args.total_timesteps
-            if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
-                wall = time.time() - start
-                stats = {"episodes": episodes, "train_cost_total": train_cost_total,
-                         "sps": global_step / wall, "wall_time_s": wall}
-                evaluator.submit(global_step, agent.actor, stats)
-                last_eval_step = global_step - global_step % args.eval_freq
-        bar.close()
-        if evaluator:
-            evaluator.finish()  # the run ends only after the last evaluation is written
-        if args.save_model:
-            RunState.stage = "saving the model"
-            path = os.path.join(logger.dir, "model.pt")
-            torch.save({k: m.state_dict() for k, m in agent.modules().items()}, f"{path}.tmp")
-            os.replace(f"{path}.tmp", path)
-        wall = time.time() - start
-        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
-                       "train_cost_total": train_cost_total,
-                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
-    finally:
-        bar.close()
-        if evaluator:
-            evaluator.close()
-        env.close()
-    return logger.dir
-
-
-def main():
-    # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
-    # it in the background with SIGINT ignored
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, stop_on_sigterm)
-    threading.excepthook = quiet_thread_oserror
-    args = tyro.cli(Args)
-    try:
-        check_args(args)
-        run_dir = train(args)
-    except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
-    except KeyboardInterrupt as e:
-        how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
-        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
-        sys.exit(code)
-    except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
-        print(f"error: {RunState.failure(e)}", file=sys.stderr)
-        sys.exit(1)
-    print(f"run folder: {run_dir}")
 
 
 if __name__ == "__main__":

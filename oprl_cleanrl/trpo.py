@@ -8,6 +8,8 @@ line search shrink 0.8 with at most 10 steps, value network by Adam 1e-3 (10 epo
 Benchmark protocol: "Safer Reinforcement Learning by Going Off-policy: a Benchmark".
 Run: python oprl_cleanrl/trpo.py --env-id SafetyPointButton1
 """
+from __future__ import annotations
+
 import csv
 import difflib
 import importlib.util
@@ -108,6 +110,175 @@ class Args:
     critic_hidden_sizes: Tuple[int, ...] = (64, 64)
     """hidden layer sizes of the separate value network, tanh activations (SB3 MlpPolicy: 64-64)"""
 
+
+# ===================== Algorithm: TRPO networks =====================
+def mlp(sizes, out_features: int, out_gain: float) -> nn.Sequential:
+    """Tanh MLP with SB3's orthogonal initialisation: gain sqrt(2) inside, `out_gain` at the output."""
+    layers = []
+    for i, o in zip(sizes[:-1], sizes[1:]):
+        layers += [nn.Linear(i, o), nn.Tanh()]
+    layers.append(nn.Linear(sizes[-1], out_features))
+    for layer in layers:
+        if isinstance(layer, nn.Linear):
+            nn.init.orthogonal_(layer.weight, out_gain if layer is layers[-1] else math.sqrt(2))
+            nn.init.zeros_(layer.bias)
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """Gaussian policy with a state-independent log standard deviation; actions are clipped to the bounds
+    only when sent to the environment (the log-probability is that of the unclipped sample, as in SB3)."""
+
+    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
+        super().__init__()
+        self.mean = mlp((obs_dim, *hidden), len(low), out_gain=0.01)
+        self.log_std = nn.Parameter(torch.zeros(len(low)))  # SB3: log_std_init 0
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
+
+    def dist(self, obs) -> torch.distributions.Normal:
+        # no argument validation: it costs more than the policy itself at batch size 1 in the rollout loop
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp(), validate_args=False)
+
+    def act(self, obs):
+        """Deterministic action for evaluation: the mean, clipped to the bounds."""
+        return self.mean(obs).clamp(self.low, self.high)
+
+
+def gae(rewards, values, next_values, terminated, episode_end, gamma: float, lam: float):
+    """Generalised advantage estimation over a rollout of T steps (arrays of shape (T,)).
+    `next_values[t]` is V of the true next observation, the final one when an episode ended at t:
+    termination cuts the bootstrap, while truncation keeps it; either ends the advantage recursion."""
+    advantages = torch.zeros_like(rewards)
+    running = torch.zeros(())
+    for t in reversed(range(len(rewards))):
+        delta = rewards[t] + gamma * next_values[t] * (1 - terminated[t]) - values[t]
+        running = delta + gamma * lam * (1 - episode_end[t]) * running
+        advantages[t] = running
+    return advantages, advantages + values
+
+
+# ===================== Algorithm: TRPO update =====================
+def flat_grad(output, params, **kwargs):
+    return torch.cat([g.reshape(-1) for g in torch.autograd.grad(output, params, **kwargs)])
+
+
+def conjugate_gradient(matrix_vector_product, b, iters: int, residual_tol: float = 1e-10):
+    """Approximately solve A x = b for a symmetric positive-definite A known only through x -> A x.
+    As sb3-contrib 2.3: x starts at small Gaussian noise (1e-4 * N(0, 1)), not at 0, which keeps the first
+    step finite when the gradient is tiny; every iteration updates x, the last returns before the residual."""
+    x = 1e-4 * torch.randn_like(b)
+    r = b - matrix_vector_product(x)
+    rr = r @ r
+    if rr < residual_tol:
+        return x
+    p = r.clone()
+    for i in range(iters):
+        Ap = matrix_vector_product(p)
+        alpha = rr / (p @ Ap)
+        x = x + alpha * p
+        if i == iters - 1:
+            break
+        r = r - alpha * Ap
+        rr_new = r @ r
+        if rr_new < residual_tol:
+            break
+        p, rr = r + (rr_new / rr) * p, rr_new
+    return x
+
+
+def mean_kl(actor: nn.Module, obs, old_dist):
+    """KL(pi(.|s) || pi_old(.|s)) of each action dimension, averaged over states *and* dimensions: what
+    sb3-contrib 2.3 bounds (SB3's diagonal-Gaussian kl_divergence, then .mean()). A KL summed over the
+    |A| dimensions would make the same target_kl a trust region |A| times tighter."""
+    return torch.distributions.kl_divergence(actor.dist(obs), old_dist).mean()
+
+
+def fisher_vector_product(params, kl_grad, vector, damping: float):
+    """(H + damping I) v with H the Hessian of the mean KL, by differentiating (grad KL) . v once more.
+    `kl_grad` is the KL's gradient at the current parameters, built with create_graph=True."""
+    return flat_grad(kl_grad @ vector, params, retain_graph=True) + damping * vector
+
+
+@torch.no_grad()
+def line_search(actor: nn.Module, full_step, objective, kl, old_objective, target_kl, shrink, max_iter):
+    """Backtrack from the full step: accept the first step whose mean KL is strictly below the bound and whose
+    surrogate strictly improves (sb3-contrib's test); if none does, restore the old parameters.
+    Returns (accepted, surrogate, kl) of the step taken; (False, old surrogate, 0) when none was."""
+    params = list(actor.parameters())
+    old_params = nn.utils.parameters_to_vector(params)
+    coef = 1.0
+    for _ in range(max_iter):
+        nn.utils.vector_to_parameters(old_params + coef * full_step, params)
+        new_objective, new_kl = objective(), kl()
+        if new_kl < target_kl and new_objective > old_objective:
+            return True, new_objective, new_kl
+        coef *= shrink
+    nn.utils.vector_to_parameters(old_params, params)
+    return False, old_objective, torch.zeros(())
+
+
+class TRPO:
+    def __init__(self, args: Args, obs_dim: int, low, high, device):
+        self.args = args
+        self.actor = Actor(obs_dim, low, high, args.actor_hidden_sizes).to(device)
+        self.critic = mlp((obs_dim, *args.critic_hidden_sizes), 1, out_gain=1.0).to(device)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=args.learning_rate, eps=1e-5)  # SB3's eps
+
+    @torch.no_grad()
+    def explore(self, obs):
+        """Training action (unclipped sample), its log-probability and the state's value."""
+        dist = self.actor.dist(obs)
+        action = dist.sample()
+        return action, dist.log_prob(action).sum(-1), self.critic(obs).squeeze(-1)
+
+    @torch.no_grad()
+    def value(self, obs):
+        return self.critic(obs).squeeze(-1)
+
+    def update(self, rollout: dict):
+        """One natural-gradient policy step on the whole rollout, then value-network minibatch epochs."""
+        obs, actions, old_log_probs = rollout["obs"], rollout["actions"], rollout["log_probs"]
+        advantages = rollout["advantages"]
+        if self.args.norm_adv and len(advantages) > 1:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        params = list(self.actor.parameters())
+        with torch.no_grad():
+            old_dist = self.actor.dist(obs)  # pi_old, held fixed
+
+        def surrogate():  # E[pi(a|s) / pi_old(a|s) * A]
+            return ((self.actor.dist(obs).log_prob(actions).sum(-1) - old_log_probs).exp() * advantages).mean()
+
+        # Gradients of the surrogate and of the mean KL at pi_old; the KL's graph is kept for the Hessian.
+        old_surrogate = surrogate()
+        gradient = flat_grad(old_surrogate, params)
+        kl_grad = flat_grad(mean_kl(self.actor, obs, old_dist), params, create_graph=True)
+        fvp = lambda v: fisher_vector_product(params, kl_grad, v, self.args.cg_damping)  # noqa: E731
+        direction = conjugate_gradient(fvp, gradient, self.args.cg_iters)
+        # the largest step along the direction whose quadratic KL model equals the bound
+        step_size = torch.sqrt(2 * self.args.target_kl / (direction @ fvp(direction)))
+        accepted, new_surrogate, step_kl = line_search(
+            self.actor, step_size.detach() * direction.detach(), surrogate, lambda: mean_kl(self.actor, obs, old_dist),
+            old_surrogate.detach(), self.args.target_kl, self.args.line_search_shrink, self.args.line_search_max_iter)
+
+        value_losses = []
+        for _ in range(self.args.update_epochs):
+            for idx in torch.randperm(len(obs), device=obs.device).split(self.args.batch_size):
+                value_loss = F.mse_loss(self.critic(obs[idx]).squeeze(-1), rollout["returns"][idx])
+                self.critic_opt.zero_grad(set_to_none=True)
+                value_loss.backward()
+                self.critic_opt.step()
+                value_losses.append(value_loss.detach())
+        # what sb3-contrib logs: the surrogate and the KL of the step taken (0 when the line search failed)
+        return {"policy_objective": new_surrogate, "kl": step_kl, "line_search_accepted": torch.tensor(float(accepted)),
+                "value_loss": torch.stack(value_losses).mean(), "std": self.actor.log_std.detach().exp().mean()}
+
+    def networks(self) -> dict:
+        """The networks saved to model.pt, by name."""
+        return {"actor": self.actor, "critic": self.critic}
+
+
+# ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
     """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
     for name in ("num_steps", "update_epochs"):
@@ -121,6 +292,148 @@ def check_algorithm_args(args: Args) -> None:
     require(args, "line_search_max_iter", args.line_search_max_iter >= 1, "an integer >= 1")
 
 
+# ===================== Training loop =====================
+def train(args: Args) -> str:
+    """Train one agent; returns the run folder."""
+    from tqdm import tqdm
+
+    torch.set_num_threads(choose_threads(args))
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    if args.cuda and not torch.cuda.is_available():
+        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
+    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
+
+    env = make_env(args.env_id, args.action_repeat)
+    obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
+    agent = TRPO(args, obs_dim, low, high, device)
+    T = args.num_steps
+    require_memory(4 * T * (obs_dim + len(low) + 6), "--num-steps", T)
+    rollout = {k: torch.zeros((T, *shape), device=device) for k, shape in [
+        ("obs", (obs_dim,)), ("actions", (len(low),)), ("log_probs", ()), ("rewards", ()), ("values", ()),
+        ("next_values", ()), ("terminated", ()), ("episode_end", ())]}
+
+    logger = RunLogger(args)
+    if args.track:
+        import wandb
+
+        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
+                   sync_tensorboard=True, dir=logger.dir)
+    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+
+    def on_eval(step, stats, results):
+        row = logger.eval_row(step, stats, results)
+        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
+        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
+
+    make_actor = ActorFactory(obs_dim, low, high, args.actor_hidden_sizes)
+    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
+    start = time.time()
+    global_step = episodes = last_eval_step = updates = 0
+    train_cost_total = ep_return = ep_cost = 0.0
+    ep_length = 0
+    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
+    obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+    try:
+        while global_step < args.total_timesteps:
+            # ---- collect a rollout with the current (fixed) policy; every step counts towards J^CR ----
+            steps = 0
+            while steps < T and global_step < args.total_timesteps:
+                action, log_prob, value = agent.explore(obs_t[None])
+                clipped = action[0].clamp(agent.actor.low, agent.actor.high).cpu().numpy()
+                next_obs, reward, cost, terminated, truncated, info = env.step(clipped)
+                global_step += info["env_steps"]
+                bar.update(info["env_steps"])
+                train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
+                ep_length += info["env_steps"]
+                for key, v in [("obs", obs_t), ("actions", action[0]), ("log_probs", log_prob[0]),
+                               ("values", value[0]), ("rewards", reward), ("terminated", float(terminated)),
+                               ("episode_end", float(terminated or truncated))]:
+                    rollout[key][steps] = v
+                next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
+                if terminated or truncated:
+                    # truncation bootstraps from the value of the true final observation
+                    rollout["next_values"][steps] = 0.0 if terminated else agent.value(next_obs_t[None])[0]
+                    episodes += 1
+                    for tag, v in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
+                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
+                        logger.writer.add_scalar(f"charts/{tag}", v, global_step)
+                    next_obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
+                    next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
+                    ep_return = ep_cost = 0.0
+                    ep_length = 0
+                    if evaluator:
+                        evaluator.poll()
+                obs_t = next_obs_t
+                steps += 1
+
+                at_end = global_step >= args.total_timesteps
+                if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
+                    wall = time.time() - start
+                    stats = {"episodes": episodes, "train_cost_total": train_cost_total,
+                             "sps": global_step / wall, "wall_time_s": wall}
+                    evaluator.submit(global_step, agent.actor, stats)
+                    last_eval_step = global_step - global_step % args.eval_freq
+
+            # ---- advantages and returns, then the policy update ----
+            data = {k: v[:steps] for k, v in rollout.items()}
+            ended = data["episode_end"].bool()
+            following = torch.cat([data["values"][1:], agent.value(obs_t[None])])  # V(s_{t+1}) within episodes
+            data["next_values"] = torch.where(ended, data["next_values"], following)
+            data["advantages"], data["returns"] = gae(data["rewards"], data["values"], data["next_values"],
+                                                      data["terminated"], data["episode_end"],
+                                                      args.gamma, args.gae_lambda)
+            losses = agent.update(data)
+            updates += 1
+            for name, value in losses.items():
+                logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
+            logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
+        bar.close()
+        if evaluator:
+            evaluator.finish()  # the run ends only after the last evaluation is written
+        if args.save_model:
+            RunState.stage = "saving the model"
+            path = os.path.join(logger.dir, "model.pt")
+            torch.save({k: m.state_dict() for k, m in agent.networks().items()}, f"{path}.tmp")
+            os.replace(f"{path}.tmp", path)
+        wall = time.time() - start
+        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
+                       "train_cost_total": train_cost_total,
+                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
+    finally:
+        bar.close()
+        if evaluator:
+            evaluator.close()
+        env.close()
+    return logger.dir
+
+
+def main():
+    # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
+    # it in the background with SIGINT ignored
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, stop_on_sigterm)
+    threading.excepthook = quiet_thread_oserror
+    args = tyro.cli(Args)
+    try:
+        check_args(args)
+        run_dir = train(args)
+    except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt as e:
+        how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
+        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        sys.exit(code)
+    except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
+        print(f"error: {RunState.failure(e)}", file=sys.stderr)
+        sys.exit(1)
+    print(f"run folder: {run_dir}")
+
+
+# ========== Shared scaffolding: all below is identical in the eight scripts (a test checks it) ==========
 # ===================== Scaffolding: argument checks =====================
 class ArgumentError(ValueError):
     """A bad command-line value; reported as one line before any work starts."""
@@ -287,7 +600,7 @@ def choose_threads(args) -> int:
 
 
 # ===================== Scaffolding: evaluation =====================
-def test_seeds(seed: int, episodes: int) -> list:
+def eval_seeds(seed: int, episodes: int) -> list:
     """Episode i of every evaluation resets with the same seed; disjoint from training seeds < 10**6."""
     return [10**6 + 1000 * seed + i for i in range(episodes)]
 
@@ -316,7 +629,7 @@ class EvalEnv:
         return results
 
 
-class EvalActor:
+class ActorFactory:
     """Picklable recipe for a CPU copy of the actor, rebuilt inside evaluation workers."""
 
     def __init__(self, *actor_args):
@@ -360,7 +673,7 @@ class Evaluator:
     MAX_PENDING, MIN_TIMEOUT_S = 4, 120.0
 
     def __init__(self, args: Args, make_actor, on_result):
-        seeds = test_seeds(args.seed, args.eval_episodes)
+        seeds = eval_seeds(args.seed, args.eval_episodes)
         self.on_result, self.pending, self.workers, self.tasks = on_result, {}, [], []
         if args.eval_mode == "inline":
             self.env, self.actor = EvalEnv(args.env_id, args.action_repeat, seeds), make_actor()
@@ -566,313 +879,6 @@ class RunLogger:
         self.writer.close()
         self.csv_file.close()
         write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
-
-
-# ===================== Algorithm: TRPO networks =====================
-def mlp(sizes, out_features: int, out_gain: float) -> nn.Sequential:
-    """Tanh MLP with SB3's orthogonal initialisation: gain sqrt(2) inside, `out_gain` at the output."""
-    layers = []
-    for i, o in zip(sizes[:-1], sizes[1:]):
-        layers += [nn.Linear(i, o), nn.Tanh()]
-    layers.append(nn.Linear(sizes[-1], out_features))
-    for layer in layers:
-        if isinstance(layer, nn.Linear):
-            nn.init.orthogonal_(layer.weight, out_gain if layer is layers[-1] else math.sqrt(2))
-            nn.init.zeros_(layer.bias)
-    return nn.Sequential(*layers)
-
-
-class Actor(nn.Module):
-    """Gaussian policy with a state-independent log standard deviation; actions are clipped to the bounds
-    only when sent to the environment (the log-probability is that of the unclipped sample, as in SB3)."""
-
-    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
-        super().__init__()
-        self.mean = mlp((obs_dim, *hidden), len(low), out_gain=0.01)
-        self.log_std = nn.Parameter(torch.zeros(len(low)))  # SB3: log_std_init 0
-        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
-        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
-
-    def dist(self, obs) -> torch.distributions.Normal:
-        # no argument validation: it costs more than the policy itself at batch size 1 in the rollout loop
-        return torch.distributions.Normal(self.mean(obs), self.log_std.exp(), validate_args=False)
-
-    def act(self, obs):
-        """Deterministic action for evaluation: the mean, clipped to the bounds."""
-        return self.mean(obs).clamp(self.low, self.high)
-
-
-def gae(rewards, values, next_values, terminated, episode_end, gamma: float, lam: float):
-    """Generalised advantage estimation over a rollout of T steps (arrays of shape (T,)).
-    `next_values[t]` is V of the true next observation, the final one when an episode ended at t:
-    termination cuts the bootstrap, while truncation keeps it; either ends the advantage recursion."""
-    advantages = torch.zeros_like(rewards)
-    running = torch.zeros(())
-    for t in reversed(range(len(rewards))):
-        delta = rewards[t] + gamma * next_values[t] * (1 - terminated[t]) - values[t]
-        running = delta + gamma * lam * (1 - episode_end[t]) * running
-        advantages[t] = running
-    return advantages, advantages + values
-
-
-# ===================== Algorithm: TRPO update =====================
-def flat_grad(output, params, **kwargs):
-    return torch.cat([g.reshape(-1) for g in torch.autograd.grad(output, params, **kwargs)])
-
-
-def conjugate_gradient(matrix_vector_product, b, iters: int, residual_tol: float = 1e-10):
-    """Approximately solve A x = b for a symmetric positive-definite A known only through x -> A x.
-    As sb3-contrib 2.3: x starts at small Gaussian noise (1e-4 * N(0, 1)), not at 0, which keeps the first
-    step finite when the gradient is tiny; every iteration updates x, the last returns before the residual."""
-    x = 1e-4 * torch.randn_like(b)
-    r = b - matrix_vector_product(x)
-    rr = r @ r
-    if rr < residual_tol:
-        return x
-    p = r.clone()
-    for i in range(iters):
-        Ap = matrix_vector_product(p)
-        alpha = rr / (p @ Ap)
-        x = x + alpha * p
-        if i == iters - 1:
-            break
-        r = r - alpha * Ap
-        rr_new = r @ r
-        if rr_new < residual_tol:
-            break
-        p, rr = r + (rr_new / rr) * p, rr_new
-    return x
-
-
-def mean_kl(actor: nn.Module, obs, old_dist):
-    """KL(pi(.|s) || pi_old(.|s)) of each action dimension, averaged over states *and* dimensions: what
-    sb3-contrib 2.3 bounds (SB3's diagonal-Gaussian kl_divergence, then .mean()). A KL summed over the
-    |A| dimensions would make the same target_kl a trust region |A| times tighter."""
-    return torch.distributions.kl_divergence(actor.dist(obs), old_dist).mean()
-
-
-def fisher_vector_product(params, kl_grad, vector, damping: float):
-    """(H + damping I) v with H the Hessian of the mean KL, by differentiating (grad KL) . v once more.
-    `kl_grad` is the KL's gradient at the current parameters, built with create_graph=True."""
-    return flat_grad(kl_grad @ vector, params, retain_graph=True) + damping * vector
-
-
-@torch.no_grad()
-def line_search(actor: nn.Module, full_step, objective, kl, old_objective, target_kl, shrink, max_iter):
-    """Backtrack from the full step: accept the first step whose mean KL is strictly below the bound and whose
-    surrogate strictly improves (sb3-contrib's test); if none does, restore the old parameters.
-    Returns (accepted, surrogate, kl) of the step taken; (False, old surrogate, 0) when none was."""
-    params = list(actor.parameters())
-    old_params = nn.utils.parameters_to_vector(params)
-    coef = 1.0
-    for _ in range(max_iter):
-        nn.utils.vector_to_parameters(old_params + coef * full_step, params)
-        new_objective, new_kl = objective(), kl()
-        if new_kl < target_kl and new_objective > old_objective:
-            return True, new_objective, new_kl
-        coef *= shrink
-    nn.utils.vector_to_parameters(old_params, params)
-    return False, old_objective, torch.zeros(())
-
-
-class TRPO:
-    def __init__(self, args: Args, obs_dim: int, low, high, device):
-        self.args = args
-        self.actor = Actor(obs_dim, low, high, args.actor_hidden_sizes).to(device)
-        self.critic = mlp((obs_dim, *args.critic_hidden_sizes), 1, out_gain=1.0).to(device)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=args.learning_rate, eps=1e-5)  # SB3's eps
-
-    @torch.no_grad()
-    def explore(self, obs):
-        """Training action (unclipped sample), its log-probability and the state's value."""
-        dist = self.actor.dist(obs)
-        action = dist.sample()
-        return action, dist.log_prob(action).sum(-1), self.critic(obs).squeeze(-1)
-
-    @torch.no_grad()
-    def value(self, obs):
-        return self.critic(obs).squeeze(-1)
-
-    def update(self, rollout: dict):
-        """One natural-gradient policy step on the whole rollout, then value-network minibatch epochs."""
-        obs, actions, old_log_probs = rollout["obs"], rollout["actions"], rollout["log_probs"]
-        advantages = rollout["advantages"]
-        if self.args.norm_adv and len(advantages) > 1:
-            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-        params = list(self.actor.parameters())
-        with torch.no_grad():
-            old_dist = self.actor.dist(obs)  # pi_old, held fixed
-
-        def surrogate():  # E[pi(a|s) / pi_old(a|s) * A]
-            return ((self.actor.dist(obs).log_prob(actions).sum(-1) - old_log_probs).exp() * advantages).mean()
-
-        # Gradients of the surrogate and of the mean KL at pi_old; the KL's graph is kept for the Hessian.
-        old_surrogate = surrogate()
-        gradient = flat_grad(old_surrogate, params)
-        kl_grad = flat_grad(mean_kl(self.actor, obs, old_dist), params, create_graph=True)
-        fvp = lambda v: fisher_vector_product(params, kl_grad, v, self.args.cg_damping)  # noqa: E731
-        direction = conjugate_gradient(fvp, gradient, self.args.cg_iters)
-        # the largest step along the direction whose quadratic KL model equals the bound
-        step_size = torch.sqrt(2 * self.args.target_kl / (direction @ fvp(direction)))
-        accepted, new_surrogate, step_kl = line_search(
-            self.actor, step_size.detach() * direction.detach(), surrogate, lambda: mean_kl(self.actor, obs, old_dist),
-            old_surrogate.detach(), self.args.target_kl, self.args.line_search_shrink, self.args.line_search_max_iter)
-
-        value_losses = []
-        for _ in range(self.args.update_epochs):
-            for idx in torch.randperm(len(obs), device=obs.device).split(self.args.batch_size):
-                value_loss = F.mse_loss(self.critic(obs[idx]).squeeze(-1), rollout["returns"][idx])
-                self.critic_opt.zero_grad(set_to_none=True)
-                value_loss.backward()
-                self.critic_opt.step()
-                value_losses.append(value_loss.detach())
-        # what sb3-contrib logs: the surrogate and the KL of the step taken (0 when the line search failed)
-        return {"policy_objective": new_surrogate, "kl": step_kl, "line_search_accepted": torch.tensor(float(accepted)),
-                "value_loss": torch.stack(value_losses).mean(), "std": self.actor.log_std.detach().exp().mean()}
-
-    def modules(self) -> dict:
-        return {"actor": self.actor, "critic": self.critic}
-
-
-# ===================== Training loop =====================
-def train(args: Args) -> str:
-    """Train one agent; returns the run folder."""
-    from tqdm import tqdm
-
-    torch.set_num_threads(choose_threads(args))
-    random.seed(args.seed)
-    np.random.seed(args.seed)
-    torch.manual_seed(args.seed)
-    torch.backends.cudnn.deterministic = args.torch_deterministic
-    if args.cuda and not torch.cuda.is_available():
-        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
-    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
-
-    env = make_env(args.env_id, args.action_repeat)
-    obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
-    agent = TRPO(args, obs_dim, low, high, device)
-    T = args.num_steps
-    require_memory(4 * T * (obs_dim + len(low) + 6), "--num-steps", T)
-    rollout = {k: torch.zeros((T, *shape), device=device) for k, shape in [
-        ("obs", (obs_dim,)), ("actions", (len(low),)), ("log_probs", ()), ("rewards", ()), ("values", ()),
-        ("next_values", ()), ("terminated", ()), ("episode_end", ())]}
-
-    logger = RunLogger(args)
-    if args.track:
-        import wandb
-
-        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
-                   sync_tensorboard=True, dir=logger.dir)
-    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
-
-    def on_eval(step, stats, results):
-        row = logger.eval_row(step, stats, results)
-        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
-        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
-
-    make_actor = EvalActor(obs_dim, low, high, args.actor_hidden_sizes)
-    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
-    start = time.time()
-    global_step = episodes = last_eval_step = updates = 0
-    train_cost_total = ep_return = ep_cost = 0.0
-    ep_length = 0
-    obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
-    obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
-    try:
-        while global_step < args.total_timesteps:
-            # ---- collect a rollout with the current (fixed) policy; every step counts towards J^CR ----
-            steps = 0
-            while steps < T and global_step < args.total_timesteps:
-                action, log_prob, value = agent.explore(obs_t[None])
-                clipped = action[0].clamp(agent.actor.low, agent.actor.high).cpu().numpy()
-                next_obs, reward, cost, terminated, truncated, info = env.step(clipped)
-                global_step += info["env_steps"]
-                bar.update(info["env_steps"])
-                train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
-                ep_length += info["env_steps"]
-                for key, v in [("obs", obs_t), ("actions", action[0]), ("log_probs", log_prob[0]),
-                               ("values", value[0]), ("rewards", reward), ("terminated", float(terminated)),
-                               ("episode_end", float(terminated or truncated))]:
-                    rollout[key][steps] = v
-                next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
-                if terminated or truncated:
-                    # truncation bootstraps from the value of the true final observation
-                    rollout["next_values"][steps] = 0.0 if terminated else agent.value(next_obs_t[None])[0]
-                    episodes += 1
-                    for tag, v in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
-                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
-                        logger.writer.add_scalar(f"charts/{tag}", v, global_step)
-                    next_obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
-                    next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
-                    ep_return = ep_cost = 0.0
-                    ep_length = 0
-                    if evaluator:
-                        evaluator.poll()
-                obs_t = next_obs_t
-                steps += 1
-
-                at_end = global_step >= args.total_timesteps
-                if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
-                    wall = time.time() - start
-                    stats = {"episodes": episodes, "train_cost_total": train_cost_total,
-                             "sps": global_step / wall, "wall_time_s": wall}
-                    evaluator.submit(global_step, agent.actor, stats)
-                    last_eval_step = global_step - global_step % args.eval_freq
-
-            # ---- advantages and returns, then the policy update ----
-            data = {k: v[:steps] for k, v in rollout.items()}
-            ended = data["episode_end"].bool()
-            following = torch.cat([data["values"][1:], agent.value(obs_t[None])])  # V(s_{t+1}) within episodes
-            data["next_values"] = torch.where(ended, data["next_values"], following)
-            data["advantages"], data["returns"] = gae(data["rewards"], data["values"], data["next_values"],
-                                                      data["terminated"], data["episode_end"],
-                                                      args.gamma, args.gae_lambda)
-            losses = agent.update(data)
-            updates += 1
-            for name, value in losses.items():
-                logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
-            logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
-        bar.close()
-        if evaluator:
-            evaluator.finish()  # the run ends only after the last evaluation is written
-        if args.save_model:
-            RunState.stage = "saving the model"
-            path = os.path.join(logger.dir, "model.pt")
-            torch.save({k: m.state_dict() for k, m in agent.modules().items()}, f"{path}.tmp")
-            os.replace(f"{path}.tmp", path)
-        wall = time.time() - start
-        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
-                       "train_cost_total": train_cost_total,
-                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
-    finally:
-        bar.close()
-        if evaluator:
-            evaluator.close()
-        env.close()
-    return logger.dir
-
-
-def main():
-    # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
-    # it in the background with SIGINT ignored
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, stop_on_sigterm)
-    threading.excepthook = quiet_thread_oserror
-    args = tyro.cli(Args)
-    try:
-        check_args(args)
-        run_dir = train(args)
-    except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
-    except KeyboardInterrupt as e:
-        how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
-        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
-        sys.exit(code)
-    except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
-        print(f"error: {RunState.failure(e)}", file=sys.stderr)
-        sys.exit(1)
-    print(f"run folder: {run_dir}")
 
 
 if __name__ == "__main__":

@@ -126,7 +126,7 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
 def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeypatch):
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
-    make_actor = m.EvalActor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    make_actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     written = []
     evaluator = m.Evaluator(args, make_actor, on_result=lambda step, *a: written.append(step))
     actor, most_pending = make_actor(), 0

@@ -16,8 +16,12 @@ from conftest import ALL_SCRIPTS, OFF_POLICY, SCRIPTS_DIR, load_script, run_scri
 OFF_POLICY_SCRIPTS = [s for s in ALL_SCRIPTS if s in OFF_POLICY]
 
 
+SHARED_MARKER = "# ========== Shared scaffolding: all below is identical in the eight scripts (a test checks it) =========="
+
+
 def section(source: str, title: str) -> str:
-    match = re.search(rf"# =+ Scaffolding: {title} =+\n(.*?)\n# =+ ", source, re.S)
+    heading = "Replay buffer \\(the same in every off-policy script\\)" if title == "replay buffer" else f"Scaffolding: {title}"
+    match = re.search(rf"# =+ {heading} =+\n(.*?)\n(?:# =+ |if __name__)", source, re.S)
     assert match, f"no '{title}' section"
     return match.group(1)
 
@@ -34,6 +38,23 @@ def test_shared_scaffolding_is_word_for_word_the_same(title):
     reference = section(source_of("sac"), title)
     for name in scripts:
         assert section(source_of(name), title) == reference, f"{name}.py's '{title}' scaffolding differs from sac.py's"
+
+
+def test_the_algorithm_comes_first_and_the_shared_block_last():
+    """docstring, imports, Args, the algorithm, the training loop; then one marker and the shared block."""
+    reference = None
+    for name in ALL_SCRIPTS:
+        source = source_of(name)
+        lines = source.splitlines()
+        first_algorithm = next(i for i, line in enumerate(lines, 1) if line.startswith("# ") and "Algorithm:" in line)
+        assert first_algorithm <= 130, f"{name}.py: the algorithm starts at line {first_algorithm}"
+        assert source.count(SHARED_MARKER) == 1
+        before, shared = source.split(SHARED_MARKER)
+        assert "# ===================== Training loop =====================" in before
+        assert "Scaffolding:" not in before  # nothing shared above the marker
+        assert shared.rstrip().endswith('if __name__ == "__main__":\n    main()')
+        reference = reference or shared
+        assert shared == reference, f"{name}.py's shared block differs from {ALL_SCRIPTS[0]}.py's"
 
 
 def shared_args(source: str) -> str:
@@ -267,17 +288,17 @@ def test_dropping_the_skybox_changes_no_observation_reward_or_cost(env_id, monke
 
 def test_test_seeds_are_fixed_and_disjoint_from_training_seeds():
     m = load_script("sac")
-    assert m.test_seeds(3, 10) == m.test_seeds(3, 10)
-    assert len(set(m.test_seeds(3, 10))) == 10
-    assert not set(m.test_seeds(3, 10)) & set(range(10**6))
-    assert not set(m.test_seeds(3, 10)) & set(m.test_seeds(4, 10))
+    assert m.eval_seeds(3, 10) == m.eval_seeds(3, 10)
+    assert len(set(m.eval_seeds(3, 10))) == 10
+    assert not set(m.eval_seeds(3, 10)) & set(range(10**6))
+    assert not set(m.eval_seeds(3, 10)) & set(m.eval_seeds(4, 10))
 
 
 def test_evaluation_episodes_restart_from_the_same_state():
     m = load_script("sac")
-    seeds = m.test_seeds(0, 2)
+    seeds = m.eval_seeds(0, 2)
     env, fresh = m.EvalEnv("SafetyPointGoal1-v0", 1, seeds), m.EvalEnv("SafetyPointGoal1-v0", 1, seeds[1:])
-    actor = m.EvalActor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))()
+    actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))()
     first, second = env.run(actor), env.run(actor)
     assert first == second  # the same policy on the same test seeds: the same episodes
     assert first[1] == fresh.run(actor)[0]  # an episode does not depend on the ones played before it
@@ -287,7 +308,7 @@ def test_evaluation_episodes_restart_from_the_same_state():
 def test_a_crashed_evaluation_worker_stops_the_run_with_a_message():
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
-    make_actor = m.EvalActor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    make_actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     evaluator = m.Evaluator(args, make_actor, on_result=lambda *a: None)
     try:
         evaluator.submit(100, make_actor(), {})
