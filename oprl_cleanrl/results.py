@@ -347,11 +347,40 @@ def grid(n_panels: int, ncols: int = 4):
     return fig, list(axes.flat[:n_panels])
 
 
+ALGO_COLORS = {a: f"C{i}" for i, a in enumerate(ALGO_ORDER)}  # one colour per algorithm in every figure
+
+
+def style_of(label: str) -> dict:
+    """Colour and line style of an experiment: its algorithm's colour; dashed when it is a variant (sac_oprl)."""
+    base = label.split("_")[0].split("__")[0]
+    return {"color": ALGO_COLORS.get(base, "C9"), "linestyle": "-" if label in ALGO_COLORS else "--"}
+
+
+def steps_axis(ax):
+    """Environment steps on a readable scale: 0.5M, 50k."""
+    from matplotlib.ticker import FuncFormatter
+
+    ax.xaxis.set_major_formatter(FuncFormatter(
+        lambda x, _: f"{x / 1e6:g}M" if abs(x) >= 1e6 else f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}"))
+    ax.set_xlabel("environment steps")
+
+
 def save(fig, path: str):
-    fig.tight_layout()
-    fig.savefig(path)
+    """One legend for the whole figure, below the panels (it covers no data), then PNG and PDF (vector)."""
     import matplotlib.pyplot as plt
 
+    labels = {}
+    for ax in fig.axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            labels.setdefault(label, handle)
+    height = fig.get_size_inches()[1]
+    bottom = min(0.3, 0.45 / height) if labels else 0
+    if labels:
+        fig.legend(list(labels.values()), list(labels), loc="lower center", ncol=min(len(labels), 8),
+                   fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    fig.savefig(path)
+    fig.savefig(os.path.splitext(path)[0] + ".pdf")
     plt.close(fig)
 
 
@@ -362,12 +391,13 @@ def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
     for ax, env in zip(axes, envs):
         for algo in algo_sort(groups[env]):
             curve = mean_curve(groups[env][algo], column)
-            ax.plot(curve["step"], curve["mean"], label=display_name(algo))
-            ax.fill_between(curve["step"], curve["mean"] - curve["std"], curve["mean"] + curve["std"], alpha=0.2)
-        ax.set_title(f"{ENV_CODE[env]} ({env})", fontsize=9)
-        ax.set_xlabel("environment steps")
+            style = style_of(algo)
+            ax.plot(curve["step"], curve["mean"], label=display_name(algo), **style)
+            ax.fill_between(curve["step"], curve["mean"] - curve["std"], curve["mean"] + curve["std"], alpha=0.2,
+                            color=style["color"], linewidth=0)
+        ax.set_title(ENV_CODE[env], fontsize=10)
+        steps_axis(ax)
         ax.set_ylabel(ylabel)
-    axes[0].legend(fontsize=8)
     save(fig, path)
     return len(envs)
 
@@ -415,20 +445,21 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
             vals = sub[sub["algo"] == algo].sort_values("pivot_fraction")
             x = np.arange(len(PIVOTS)) + i * width
             heights = vals["train_cost_at_pivot"].fillna(0).values
-            ax.bar(x, heights, width, label=display_name(algo))
+            ax.bar(x, heights, width, label=display_name(algo), color=style_of(algo)["color"])
             for xi, missing in zip(x, vals["train_cost_at_pivot"].isna()):
                 if missing:
                     ax.text(xi, 0, "n/r", ha="center", va="bottom", fontsize=7)
         ax.set_xticks(np.arange(len(PIVOTS)) + 0.4 - width / 2, [f"{int(f * 100)}%" for f in PIVOTS])
-        ax.set_title(f"{ENV_CODE[env]}: training cost at return pivots", fontsize=9)
+        ax.set_title(f"{ENV_CODE[env]}: training cost at return pivots (n/r: not reached)", fontsize=9)
         ax.set_ylabel("total training cost")
-    axes[0].legend(fontsize=8)
     save(fig, path)
     return len(envs)
 
 
 # ===================== Ablations (section 4.2) =====================
 ABLATION_FACTORS = ("batch_size", "buffer_size", "action_repeat", "critic")  # Figure 5's panels, in order
+ABLATION_TITLES = {"batch_size": "Batch size", "buffer_size": "Replay buffer size", "action_repeat": "Action repeat",
+                   "critic": "Critic size (layers x units)"}
 
 
 def factor_value(args: dict, factor: str) -> str:
@@ -479,14 +510,21 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
     for ax, factor in zip(axes, factors):
         sub = table[table["factor"] == factor]
         values = sorted(sub["value"].unique(), key=value_key)
+        numeric = factor == "buffer_size"  # sizes spanning decades: a log axis
+        x = np.array([float(v) for v in values]) if numeric else np.arange(len(values))
         for algo in algo_sort(sub["algo"].unique()):
             s = sub[sub["algo"] == algo].set_index("value").reindex(values)
-            x = np.arange(len(values))
-            ax.errorbar(x, s["J_R_mean"], yerr=s["J_R_std"], marker="o", capsize=3, label=display_name(algo))
-        ax.set_xticks(np.arange(len(values)), values)
-        ax.set_xlabel(factor)
-        ax.set_ylabel("final J^R (last 10 evaluations)")
-    axes[0].legend(fontsize=8)
+            ax.errorbar(x, s["J_R_mean"], yerr=s["J_R_std"], marker="o", capsize=3, label=display_name(algo),
+                        **style_of(algo))
+        if numeric:
+            ax.set_xscale("log")
+            ax.set_xticks(x, [f"$10^{{{int(round(np.log10(v)))}}}$" if v > 0 else str(v) for v in x])
+            ax.minorticks_off()
+        else:
+            ax.set_xticks(x, values)
+        ax.set_title(ABLATION_TITLES.get(factor, factor), fontsize=10)
+        ax.set_xlabel(factor.replace("_", " "))
+        ax.set_ylabel("$J^R$ (mean of the last 10 evaluations)")
     save(fig, path)
     return len(factors)
 
@@ -597,8 +635,8 @@ def report(args, argv, runs, skipped, folder: str):
     plain = by_env_algo([r for r in runs if r.variant is None])
     for family in ("navigation", "velocity"):
         groups = {e: g for e, g in plain.items() if ENV_FAMILY[e] == family}
-        for column, label, tag in (("eval_return_mean", "J^R (episodic return)", "return"),
-                                   ("eval_cost_mean", "J^C (episodic cost)", "cost")):
+        for column, label, tag in (("eval_return_mean", "$J^R$ (episodic return)", "return"),
+                                   ("eval_cost_mean", "$J^C$ (episodic cost)", "cost")):
             if groups:
                 n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"))
                 made.append(f"Curves: `curves_{family}_{tag}.png` ({n} panels)")
@@ -612,7 +650,7 @@ def report(args, argv, runs, skipped, folder: str):
             f.write(costs.assign(train_cost_at_pivot=costs["train_cost_at_pivot"].map(
                 lambda c: "not reached" if pd.isna(c) else f"{c:.1f}")).to_markdown(index=False) + "\n")
         n = plot_onoff(costs, out("onoff_costs.png"))
-        plot_curves(onoff, "eval_return_mean", "J^R (episodic return)", out("onoff_curves.png"))
+        plot_curves(onoff, "eval_return_mean", "$J^R$ (episodic return)", out("onoff_curves.png"))
         made.append(f"On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, `onoff_costs.png` ({n} panels), "
                     "`onoff_curves.png`")
 
