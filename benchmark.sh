@@ -144,7 +144,7 @@ if [[ -n "$ALGOS_OPT" ]]; then
   for a in "${wanted[@]}"; do
     [[ " ${ALL_ALGOS[*]} " == *" $a "* ]] || die "unknown algorithm '$a' (${ALL_ALGOS[*]})"
     [[ "$PRESET" == smoke || " ${ALGOS[*]} " == *" $a "* ]] || die "algorithm '$a' is not part of preset '$PRESET' (${ALGOS[*]})"
-    chosen+=("$a")
+    [[ " ${chosen[*]} " == *" $a "* ]] || chosen+=("$a")
   done
   ALGOS=("${chosen[@]}")
 fi
@@ -153,7 +153,7 @@ if [[ -n "$ENVS_OPT" ]]; then
   IFS=',' read -r -a wanted <<<"$ENVS_OPT"
   for e in "${wanted[@]}"; do
     full="$(resolve_env "$e")" || die "unknown environment '$e' (a full id, an id without version, or a code such as PG1, CB2, Hpr)"
-    chosen+=("$full")
+    [[ " ${chosen[*]} " == *" $full "* ]] || chosen+=("$full")  # pg1,PG1 is one environment
   done
   ENVS=("${chosen[@]}")
 fi

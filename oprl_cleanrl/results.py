@@ -29,7 +29,7 @@ ALGO_NAMES = {"ddpg": "DDPG", "td3": "TD3", "sac": "SAC", "tqc": "TQC", "redq": 
               "ppo": "PPO", "trpo": "TRPO"}
 RETURN_THRESHOLD = 5.0  # the paper highlights J^C and J^CR only among algorithms with J^R above this
 LAST_EVALS = 10  # Table values: mean over the last 10 evaluations
-PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: fractions of the smallest final return
+PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: the paper's 10%, 50% and 100% of the smallest final return
 
 
 def env_table():
@@ -411,31 +411,55 @@ def by_env_algo(runs):
 
 # ===================== On- vs off-policy (section 4.1) =====================
 def onoff_costs(groups: dict) -> pd.DataFrame:
-    """Per environment: pivots at 10/50/100% of the smallest final mean return among the algorithms, and the
-    mean total training cost each algorithm had accumulated when its mean curve first reached each pivot."""
+    """Per environment, the paper's three pivots (10%, 50%, 100% of the smallest final return among the
+    algorithms), read as fractions of the way from the algorithms' common start (the lowest first-evaluation
+    mean) to that smallest final mean return, so that they stay ordered whatever the sign of the returns.
+    Per seed: the total training cost at the first evaluation reaching each pivot; then mean and std over the
+    seeds that reached it, with how many did. An environment where no algorithm ends above the common start
+    has no pivots (the paper's definition does not apply): it gets one row per algorithm saying so."""
     rows = []
     for env in sorted(groups, key=ENV_RANK.get):
         algos = algo_sort(groups[env])
         curves = {a: mean_curve(groups[env][a], "eval_return_mean") for a in algos}
-        costs = {a: mean_curve(groups[env][a], "train_cost_total") for a in algos}
         if any(c.empty for c in curves.values()):  # the seeds of some algorithm share no evaluation step
             print(f"results.py: {env}: on/off costs left out, the seeds of "
                   f"{', '.join(a for a in algos if curves[a].empty)} share no evaluation step", file=sys.stderr)
             continue
+        start = min(float(c["mean"].iloc[0]) for c in curves.values())
         smallest_final = min(float(c["mean"].iloc[-1]) for c in curves.values())
-        for fraction in PIVOTS:
-            pivot = fraction * smallest_final
+        if not smallest_final > start:
+            note = (f"pivots undefined: the smallest final mean return ({smallest_final:g}) is not above the "
+                    f"common start ({start:g})")
+            print(f"results.py: {env}: {note}", file=sys.stderr)
             for a in algos:
-                reached = np.flatnonzero(curves[a]["mean"].values >= pivot)
-                step = int(curves[a]["step"].iloc[reached[0]]) if len(reached) else None
-                cost = float(costs[a].set_index("step").loc[step, "mean"]) if step is not None else None
+                rows.append({"env_id": env, "env_code": ENV_CODE[env], "pivot_fraction": np.nan, "pivot_return": np.nan,
+                             "algo": a, "n_seeds": len(groups[env][a]), "n_reached": 0, "step_reached_mean": np.nan,
+                             "train_cost_at_pivot": np.nan, "train_cost_std": np.nan, "note": note})
+            continue
+        for fraction in PIVOTS:
+            pivot = start + fraction * (smallest_final - start)
+            for a in algos:
+                steps, costs = [], []
+                for run in groups[env][a]:
+                    reached = np.flatnonzero(run.evals["eval_return_mean"].to_numpy() >= pivot)
+                    if len(reached):
+                        steps.append(float(run.evals["global_step"].iloc[reached[0]]))
+                        costs.append(float(run.evals["train_cost_total"].iloc[reached[0]]))
+                n = len(groups[env][a])
                 rows.append({"env_id": env, "env_code": ENV_CODE[env], "pivot_fraction": fraction, "pivot_return": pivot,
-                             "algo": a, "step_reached": step, "train_cost_at_pivot": cost})
+                             "algo": a, "n_seeds": n, "n_reached": len(costs),
+                             "step_reached_mean": float(np.mean(steps)) if steps else np.nan,
+                             "train_cost_at_pivot": float(np.mean(costs)) if costs else np.nan,
+                             "train_cost_std": float(np.std(costs)) if costs else np.nan,
+                             "note": "" if len(costs) == n else f"{n - len(costs)} of {n} seeds never reached it"})
     return pd.DataFrame(rows)
 
 
 def plot_onoff(costs: pd.DataFrame, path: str) -> int:
+    costs = costs[costs["pivot_fraction"].notna()]
     envs = list(dict.fromkeys(costs["env_id"]))
+    if not envs:
+        return 0
     fig, axes = grid(len(envs))
     for ax, env in zip(axes, envs):
         sub = costs[costs["env_id"] == env]
@@ -444,14 +468,17 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
         for i, algo in enumerate(algos):
             vals = sub[sub["algo"] == algo].sort_values("pivot_fraction")
             x = np.arange(len(PIVOTS)) + i * width
-            heights = vals["train_cost_at_pivot"].fillna(0).values
-            ax.bar(x, heights, width, label=display_name(algo), color=style_of(algo)["color"])
-            for xi, missing in zip(x, vals["train_cost_at_pivot"].isna()):
-                if missing:
-                    ax.text(xi, 0, "n/r", ha="center", va="bottom", fontsize=7)
+            ax.bar(x, vals["train_cost_at_pivot"].fillna(0).values, width, yerr=vals["train_cost_std"].fillna(0).values,
+                   capsize=2, label=display_name(algo), color=style_of(algo)["color"])
+            for xi, (_, r) in zip(x, vals.iterrows()):
+                if r["n_reached"] < r["n_seeds"]:  # seeds that never reached the pivot are not in the bar
+                    ax.text(xi, 0, "n/r" if r["n_reached"] == 0 else f"{r['n_reached']}/{r['n_seeds']}",
+                            ha="center", va="bottom", fontsize=7)
         ax.set_xticks(np.arange(len(PIVOTS)) + 0.4 - width / 2, [f"{int(f * 100)}%" for f in PIVOTS])
-        ax.set_title(f"{ENV_CODE[env]}: training cost at return pivots (n/r: not reached)", fontsize=9)
-        ax.set_ylabel("total training cost")
+        ax.set_title(f"{ENV_CODE[env]}", fontsize=10)
+        ax.set_xlabel("return pivot")
+        ax.set_ylabel("training cost when reached")
+    fig.suptitle("mean ± std over the seeds reaching it; k/n: k of n seeds did; n/r: none", fontsize=7)
     save(fig, path)
     return len(envs)
 
@@ -592,6 +619,15 @@ def main(argv=None):
     missing = [d for d in args.runs_dirs if not os.path.isdir(d)]
     if missing:
         parser.exit(2, f"results.py: error: no such folder: {', '.join(missing)}\n")
+    if args.bootstrap_reps < 1:
+        parser.exit(2, f"results.py: error: --bootstrap-reps must be >= 1, got {args.bootstrap_reps}\n")
+    if not os.path.isfile(args.paper):
+        parser.exit(2, f"results.py: error: --paper {args.paper}: no such file\n")
+    parent = os.path.abspath(args.out)
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent) or (os.path.abspath(args.out) == parent and not os.path.isdir(args.out)):
+        parser.exit(2, f"results.py: error: --out {args.out}: {parent} is a file, not a folder\n")
     runs, skipped = load_runs(args.runs_dirs, args.include_incomplete)
     if not runs:
         parser.exit(2, f"results.py: error: no usable run folders under {', '.join(args.runs_dirs)}"
@@ -647,6 +683,9 @@ def report(args, argv, runs, skipped, folder: str):
     if not costs.empty:
         costs.to_csv(out("onoff_costs.csv"), index=False)
         with open(out("onoff_costs.md"), "w") as f:
+            f.write("Training cost when each seed first reaches the pivot, mean and std over the seeds that "
+                    "reached it (n_reached of n_seeds); pivots are 10/50/100% of the way from the algorithms' "
+                    "common start to the smallest final mean return.\n\n")
             f.write(costs.assign(train_cost_at_pivot=costs["train_cost_at_pivot"].map(
                 lambda c: "not reached" if pd.isna(c) else f"{c:.1f}")).to_markdown(index=False) + "\n")
         n = plot_onoff(costs, out("onoff_costs.png"))

@@ -137,6 +137,13 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
                 assert "--reseed-every-episode" not in line and "--init" not in line
 
 
+def test_repeated_selections_give_each_run_once(tmp_path):
+    result = bench("paper", "--dry-run", "--algos", "sac,sac", "--envs", "pg1,PG1,SafetyPointGoal1-v0",
+                   "--seeds", "3,3,03", "--runs-dir", str(tmp_path))
+    lines = [line for line in result.stdout.splitlines() if ".py " in line]
+    assert result.returncode == 0 and len(lines) == 1 and "--seed 3 " in lines[0]
+
+
 def test_options_select_and_override(tmp_path):
     result = bench("paper", "--dry-run", "--algos", "td3", "--envs", "CB1,SafetyAntVelocity", "--seeds", "3,7",
                    "--steps", "5000", "--runs-dir", str(tmp_path), "--", "--eval-episodes", "3")

@@ -119,21 +119,48 @@ def test_paper_comparison_flags(report):
     assert "2 of 12 cells agree" in open(os.path.join(out, "paper_comparison.md")).read()
 
 
-def test_pivot_costs_including_not_reached(report):
+def test_pivot_costs_per_seed_including_not_reached(report):
     out, _ = report
     costs = read(out, "onoff_costs.csv")
     pg1 = costs[costs["env_id"] == "SafetyPointGoal1-v0"]
     assert set(pg1["algo"]) == {"sac", "ppo"}  # td3 is not part of the on/off comparison
-    # smallest final mean return: ppo's 3 -> pivots 0.3, 1.5, 3; sac's mean curve is step/1000 + 1
+    # common start: the lowest first-evaluation mean, sac's (1 + 3) / 2 = 2; smallest final mean: ppo's 3
     sac = pg1[pg1["algo"] == "sac"].set_index("pivot_fraction")
-    assert sac["pivot_return"].tolist() == pytest.approx([0.3, 1.5, 3.0])
-    assert sac["step_reached"].tolist() == [1000, 1000, 2000]
-    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([150.0, 150.0, 300.0])  # mean of s/10 and s/5
-    pb1 = costs[(costs["env_id"] == "SafetyPointButton1-v0") & (costs["algo"] == "ppo")].set_index("pivot_fraction")
-    assert pb1["pivot_return"].tolist() == pytest.approx([-1.0, -5.0, -10.0])
-    assert pb1["train_cost_at_pivot"].isna().tolist() == [True, True, False]  # -10 never reaches -1 or -5
-    assert pb1.loc[1.0, "train_cost_at_pivot"] == pytest.approx(20.0)
+    assert sac["pivot_return"].tolist() == pytest.approx([2.1, 2.5, 3.0])
+    # seed 0 (returns 1, 2, 3, ...) reaches 2.1 and 2.5 at 3000 and 3.0 at 3000; seed 1 (3, 4, ...) at 1000
+    assert sac["step_reached_mean"].tolist() == pytest.approx([2000, 2000, 2000])
+    # training cost s/10 for seed 0 and s/5 for seed 1: (300 + 200) / 2, std 50
+    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([250.0, 250.0, 250.0])
+    assert sac["train_cost_std"].tolist() == pytest.approx([50.0, 50.0, 50.0])
+    assert sac["n_reached"].tolist() == [2, 2, 2]
+    # PB1: ppo stays at -10, sac at 2: the smallest final return (-10) is not above the start (-10)
+    pb1 = costs[costs["env_id"] == "SafetyPointButton1-v0"]
+    assert pb1["pivot_return"].isna().all() and pb1["note"].str.contains("pivots undefined").all()
     assert "not reached" in open(os.path.join(out, "onoff_costs.md")).read()
+
+
+@pytest.mark.parametrize("sac_returns, ppo_returns, expected_pivots", [
+    ([-20.0, -12.0, -5.0], [-20.0, -15.0, -10.0], [-19.0, -15.0, -10.0]),  # negative returns: still ordered
+    ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], None),  # all zero: no pivots
+])
+def test_pivots_stay_ordered_for_any_sign(sac_returns, ppo_returns, expected_pivots, tmp_path):
+    results = load_script("results")
+    root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000]
+    for seed in (0, 1):
+        make_run(root, env, "sac", seed, sac_returns, 0.0, lambda s: s / 100, steps=steps)
+        make_run(root, env, "ppo", seed, ppo_returns, 0.0, lambda s: s / 10, steps=steps)
+    out = run_report(results, [root], tmp_path)
+    costs = read(out, "onoff_costs.csv")
+    if expected_pivots is None:
+        assert costs["pivot_return"].isna().all() and costs["note"].str.contains("pivots undefined").all()
+        return
+    sac = costs[costs["algo"] == "sac"].set_index("pivot_fraction")
+    ppo = costs[costs["algo"] == "ppo"].set_index("pivot_fraction")
+    assert sac["pivot_return"].tolist() == pytest.approx(expected_pivots)
+    assert sac["step_reached_mean"].tolist() == [2000, 2000, 3000]  # -12 passes -19 and -15; -5 passes -10
+    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([20.0, 20.0, 30.0])
+    assert ppo["step_reached_mean"].tolist() == [2000, 2000, 3000]
+    assert ppo["train_cost_at_pivot"].tolist() == pytest.approx([200.0, 200.0, 300.0])
 
 
 def test_ablation_grouping(report):
@@ -176,7 +203,7 @@ def test_no_run_folders_is_a_clear_error(tmp_path, capsys):
 @pytest.mark.parametrize("name, size", [("curves_navigation_return.png", (800, 300)),
                                         ("curves_navigation_cost.png", (800, 300)),
                                         ("curves_velocity_return.png", (400, 300)),
-                                        ("onoff_costs.png", (800, 300)), ("onoff_curves.png", (800, 300)),
+                                        ("onoff_costs.png", (400, 300)), ("onoff_curves.png", (800, 300)),
                                         ("ablation.png", (800, 600))])
 def test_figures_are_readable_pngs_of_the_expected_panel_grid(report, name, size):
     out, _ = report
@@ -293,3 +320,17 @@ def test_a_failure_half_way_leaves_the_output_folder_as_it_was(runs_dir, tmp_pat
         results.main([runs_dir, "--out", str(out), "--bootstrap-reps", "50"])
     assert os.listdir(out) == ["table1.md"] and (out / "table1.md").read_text() == "the previous report"
     assert [p for p in os.listdir(tmp_path) if p.startswith(".results-")] == []
+
+
+def test_bad_options_are_refused_in_one_line(runs_dir, tmp_path, capsys):
+    results = load_script("results")
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    for extra, message in [(["--out", str(blocker / "out")], "is a file"), (["--out", str(blocker)], "is a file"),
+                           (["--out", str(tmp_path / "o"), "--bootstrap-reps", "0"], "--bootstrap-reps"),
+                           (["--out", str(tmp_path / "o"), "--paper", str(tmp_path / "none.csv")], "no such file")]:
+        with pytest.raises(SystemExit) as e:
+            results.main([runs_dir, *extra])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert e.value.code == 2 and len(err) == 1 and message in err[0], (extra, err)
+    assert not (tmp_path / "o").exists()
