@@ -105,7 +105,8 @@ class Args:
     """initialisation of the linear layers (default xavier: Glorot-uniform, zero biases, as Chen et al.'s code);
     orthogonal: gain sqrt(2), zero biases, as OPRL (the paper's library) for DDPG, TD3 and SAC"""
     autotune: bool = True
-    """tune the entropy temperature towards a target entropy of -|A| (Chen et al. 2021, as SAC)"""
+    """tune the entropy temperature towards a target entropy of -|A|, the entropy of the action in the
+    unit box (Chen et al. 2021, as SAC)"""
     alpha: float = 0.2
     """entropy temperature: fixed value with --no-autotune, ignored otherwise"""
     num_critics: int = 10

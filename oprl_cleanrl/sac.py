@@ -99,12 +99,15 @@ class Args:
     critic_hidden_sizes: Tuple[int, ...] = (256, 256)
     """hidden layer sizes of each critic (Haarnoja et al. 2018: two layers of 256)"""
     init: Literal["torch", "xavier", "orthogonal"] = "torch"
-    """initialisation of the linear layers (default torch: nn.Linear's own, as SB3; softlearning (TF) used Glorot-uniform);
+    """initialisation of the linear layers (default torch: nn.Linear's own, as SB3; softlearning used
+    Glorot-uniform);
     orthogonal: gain sqrt(2), zero biases, as OPRL (the paper's library) for DDPG, TD3 and SAC"""
     autotune: bool = True
-    """tune the entropy temperature towards a target entropy of -|A| (Haarnoja et al. 2018, sec. 5)"""
+    """tune the entropy temperature towards a target entropy of -|A|, the entropy of the action in the
+    unit box (Haarnoja et al. 2018, sec. 5)"""
     alpha: float = 0.2
-    """entropy temperature: fixed value with --no-autotune, ignored otherwise"""
+    """entropy temperature: fixed value with --no-autotune, ignored otherwise (OPRL, the paper's library:
+    --no-autotune --alpha 0.2)"""
 
 
 # ===================== Algorithm: SAC networks =====================

@@ -105,7 +105,8 @@ class Args:
     """initialisation of the linear layers (default torch: nn.Linear's own, as Kuznetsov et al.'s code);
     orthogonal: gain sqrt(2), zero biases, as OPRL (the paper's library) for DDPG, TD3 and SAC"""
     autotune: bool = True
-    """tune the entropy temperature towards a target entropy of -|A| (Kuznetsov et al. 2020, as SAC)"""
+    """tune the entropy temperature towards a target entropy of -|A|, the entropy of the action in the
+    unit box (Kuznetsov et al. 2020, as SAC)"""
     alpha: float = 0.2
     """entropy temperature: fixed value with --no-autotune, ignored otherwise"""
 
