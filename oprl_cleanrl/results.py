@@ -686,8 +686,9 @@ def report(args, argv, runs, skipped, folder: str):
             f.write("Training cost when each seed first reaches the pivot, mean and std over the seeds that "
                     "reached it (n_reached of n_seeds); pivots are 10/50/100% of the way from the algorithms' "
                     "common start to the smallest final mean return.\n\n")
-            f.write(costs.assign(train_cost_at_pivot=costs["train_cost_at_pivot"].map(
-                lambda c: "not reached" if pd.isna(c) else f"{c:.1f}")).to_markdown(index=False) + "\n")
+            shown = [("undefined" if pd.isna(f) else "not reached") if pd.isna(c) else f"{c:.1f}"
+                     for f, c in zip(costs["pivot_fraction"], costs["train_cost_at_pivot"])]
+            f.write(costs.assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
         n = plot_onoff(costs, out("onoff_costs.png"))
         plot_curves(onoff, "eval_return_mean", "$J^R$ (episodic return)", out("onoff_curves.png"))
         made.append(f"On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, `onoff_costs.png` ({n} panels), "

@@ -136,7 +136,23 @@ def test_pivot_costs_per_seed_including_not_reached(report):
     # PB1: ppo stays at -10, sac at 2: the smallest final return (-10) is not above the start (-10)
     pb1 = costs[costs["env_id"] == "SafetyPointButton1-v0"]
     assert pb1["pivot_return"].isna().all() and pb1["note"].str.contains("pivots undefined").all()
-    assert "not reached" in open(os.path.join(out, "onoff_costs.md")).read()
+    assert "undefined" in open(os.path.join(out, "onoff_costs.md")).read()
+
+
+def test_seeds_that_never_reach_a_pivot_are_counted_not_averaged(tmp_path):
+    results = load_script("results")
+    root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000]
+    make_run(root, env, "sac", 0, [-20.0, -12.0, -5.0], 0.0, lambda s: s / 100, steps=steps)
+    make_run(root, env, "sac", 1, [-20.0, -19.5, -19.5], 0.0, lambda s: s / 10, steps=steps)  # stays below
+    for seed in (0, 1):
+        make_run(root, env, "ppo", seed, [-20.0, -15.0, -10.0], 0.0, lambda s: s / 10, steps=steps)
+    out = run_report(results, [root], tmp_path)
+    sac = read(out, "onoff_costs.csv").query("algo == 'sac'").set_index("pivot_fraction")
+    # start -20, smallest final mean: sac's (-5 - 19.5) / 2 = -12.25 -> pivots -19.225, -16.125, -12.25
+    assert sac["pivot_return"].tolist() == pytest.approx([-19.225, -16.125, -12.25])
+    assert sac["n_reached"].tolist() == [1, 1, 1] and sac["n_seeds"].tolist() == [2, 2, 2]
+    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([20.0, 20.0, 20.0])  # seed 0 alone: -12 at 2000
+    assert sac["note"].str.contains("1 of 2 seeds never reached it").all()
 
 
 @pytest.mark.parametrize("sac_returns, ppo_returns, expected_pivots", [
