@@ -49,10 +49,12 @@ ENV_RANK = {full: i for i, (_, full, _) in enumerate(ENVS)}
 
 
 # ===================== Loading run folders =====================
-# Fields that do not change what a run computes (benchmark_resume.py's rule); runs of one experiment must
-# agree on every other field but the seed.
-NOT_SETTINGS = {"runs_dir", "eval_mode", "eval_workers", "track", "wandb_project_name", "save_model", "cuda",
-                "torch_deterministic", "threads", "seed"}
+# Fields that do not change what a run computes: benchmark_resume.py's rule, the one benchmark.sh resumes by.
+# Runs of one experiment must agree on every other field but the seed.
+sys.path.insert(0, ROOT)
+from benchmark_resume import IGNORED  # noqa: E402
+
+NOT_SETTINGS = IGNORED | {"seed"}
 
 
 @dataclass

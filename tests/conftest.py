@@ -39,6 +39,20 @@ def run_script(name: str, *args: str, timeout: float = 300) -> subprocess.Comple
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
+def children_of(pid: int) -> list:
+    """The pids of a process's children (from /proc), e.g. a training run's evaluation workers."""
+    kids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        kids.append(int(entry))
+            except (OSError, IndexError, ValueError):
+                pass
+    return kids
+
+
 def single_run_dir(runs_dir) -> str:
     dirs = glob.glob(os.path.join(str(runs_dir), "*"))
     assert len(dirs) == 1, dirs
@@ -58,7 +72,7 @@ def read_json(run_dir: str, name: str) -> dict:
 
 
 def check_run_folder(run_dir: str, expected_steps: list, total_timesteps: int):
-    """The run-folder contract of DESIGN.md, checked on a finished run."""
+    """The run-folder contract (README.md, "Run folder"), checked on a finished run."""
     header, rows = read_eval_csv(run_dir)
     assert header == EVAL_HEADER
     assert [int(r["global_step"]) for r in rows] == expected_steps

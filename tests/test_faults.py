@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import ROOT, SCRIPTS_DIR, load_script, read_eval_csv
+from conftest import ROOT, SCRIPTS_DIR, children_of, load_script, read_eval_csv
 
 SMALL = ["--env-id", "Hpr", "--learning-starts", "100", "--batch-size", "32", "--buffer-size", "5000",
          "--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32", "--eval-episodes", "1", "--eval-workers", "1"]
@@ -86,19 +86,6 @@ def test_a_failing_stage_is_named(monkeypatch, capsys, tmp_path):
                          "--runs-dir", str(tmp_path))
     assert code == 1 and len(err) == 1
     assert err[0].startswith("error: training failed: mat1 and mat2 shapes cannot be multiplied (run folder")
-
-
-def children_of(pid: int) -> list:
-    kids = []
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as f:
-                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
-                        kids.append(int(entry))
-            except (OSError, IndexError, ValueError):
-                pass
-    return kids
 
 
 @pytest.mark.parametrize("script", ["sac", "ppo"])

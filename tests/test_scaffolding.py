@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import ALL_SCRIPTS, OFF_POLICY, SCRIPTS_DIR, load_script, run_script
+from conftest import ALL_SCRIPTS, OFF_POLICY, SCRIPTS_DIR, children_of, load_script, run_script
 
 OFF_POLICY_SCRIPTS = [s for s in ALL_SCRIPTS if s in OFF_POLICY]
 
@@ -320,19 +320,6 @@ def test_a_crashed_evaluation_worker_stops_the_run_with_a_message():
     finally:
         evaluator.close()
     assert not any(p.is_alive() for p in evaluator.workers)
-
-
-def children_of(pid: int) -> list:
-    kids = []
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as f:
-                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
-                        kids.append(int(entry))
-            except (OSError, IndexError, ValueError):
-                pass
-    return kids
 
 
 def test_ctrl_c_leaves_no_orphans_and_no_partial_rows(tmp_path):
