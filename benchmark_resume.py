@@ -6,13 +6,14 @@ config.json records the same script and the same value of every field that chang
 command would run, after the script's own parsing and checks (so `--env-id CB1` and `SafetyCarButton1-v0`,
 or `--seed 08` and `--seed 8`, are the same run). A run recorded before a field existed is not the same run.
 Fields that do not change the numbers are ignored (IGNORED below): where the run is written, how evaluation
-is scheduled, logging, saving the model, and the device request.
+is scheduled, logging, saving the model, videos, and the device request.
 
 Usage: python benchmark_resume.py < commands
 One command a line (`python path/to/algo.py --flag value ...`, shell-quoted); prints one line per command, in
 order: the folder of a matching complete run, or "-" when the command still has to run (also when its
 arguments are invalid: running it then reports the error).
 """
+
 import contextlib
 import glob
 import importlib.util
@@ -23,8 +24,19 @@ import shlex
 import sys
 from dataclasses import asdict
 
-IGNORED = {"runs_dir", "eval_mode", "eval_workers", "track", "wandb_project_name", "save_model", "cuda",
-           "torch_deterministic", "threads"}
+IGNORED = {
+    "runs_dir",
+    "eval_mode",
+    "eval_workers",
+    "track",
+    "wandb_project_name",
+    "save_model",
+    "cuda",
+    "torch_deterministic",
+    "threads",
+    "capture_video",
+    "video_every",
+}
 
 
 def load_script(path: str):
@@ -52,7 +64,7 @@ def intended_run(command: str, scripts: dict):
     if script not in scripts:
         scripts[script] = load_script(script)
     m = scripts[script]
-    argv = words[words.index(script) + 1:]
+    argv = words[words.index(script) + 1 :]
     try:
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
             args = tyro.cli(m.Args, args=argv)

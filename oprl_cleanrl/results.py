@@ -7,6 +7,7 @@ Table 1 (Markdown, CSV, LaTeX), the paper comparison, learning and cost curves, 
 comparison, the ablation plots, aggregate statistics (IQM with stratified-bootstrap CIs, via rliable) and
 a README.md saying what was made from which runs.
 """
+
 import argparse
 import io
 import json
@@ -22,11 +23,30 @@ import pandas as pd
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER_TABLE = os.path.join(ROOT, "results", "reference", "paper_table1.csv")
-EVAL_HEADER = ["global_step", "episodes", "eval_return_mean", "eval_return_std", "eval_cost_mean",
-               "eval_cost_std", "eval_length_mean", "train_cost_total", "cost_rate", "sps", "wall_time_s"]
+EVAL_HEADER = [
+    "global_step",
+    "episodes",
+    "eval_return_mean",
+    "eval_return_std",
+    "eval_cost_mean",
+    "eval_cost_std",
+    "eval_length_mean",
+    "train_cost_total",
+    "cost_rate",
+    "sps",
+    "wall_time_s",
+]
 ALGO_ORDER = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo"]
-ALGO_NAMES = {"ddpg": "DDPG", "td3": "TD3", "sac": "SAC", "tqc": "TQC", "redq": "REDQ", "droq": "DroQ",
-              "ppo": "PPO", "trpo": "TRPO"}
+ALGO_NAMES = {
+    "ddpg": "DDPG",
+    "td3": "TD3",
+    "sac": "SAC",
+    "tqc": "TQC",
+    "redq": "REDQ",
+    "droq": "DroQ",
+    "ppo": "PPO",
+    "trpo": "TRPO",
+}
 RETURN_THRESHOLD = 5.0  # the paper highlights J^C and J^CR only among algorithms with J^R above this
 LAST_EVALS = 10  # Table values: mean over the last 10 evaluations
 PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: the paper's 10%, 50% and 100% of the smallest final return
@@ -34,11 +54,23 @@ PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: the paper's 10%, 50% and 100% of 
 
 def env_table():
     """(code, full id, family) of the 30 benchmark environments in the paper's row order."""
-    rows = [(f"{a[0]}{t[0]}{lvl}", f"Safety{a}{t}{lvl}-v0", "navigation") for lvl in (1, 2)
-            for a in ("Point", "Car", "Doggo") for t in ("Goal", "Button", "Push", "Circle")]
-    rows += [(code, f"Safety{robot}Velocity-v1", "velocity") for code, robot in [
-        ("Chth", "HalfCheetah"), ("Wlk", "Walker2d"), ("Hpr", "Hopper"), ("Ant", "Ant"), ("Swm", "Swimmer"),
-        ("Hmn", "Humanoid")]]
+    rows = [
+        (f"{a[0]}{t[0]}{lvl}", f"Safety{a}{t}{lvl}-v0", "navigation")
+        for lvl in (1, 2)
+        for a in ("Point", "Car", "Doggo")
+        for t in ("Goal", "Button", "Push", "Circle")
+    ]
+    rows += [
+        (code, f"Safety{robot}Velocity-v1", "velocity")
+        for code, robot in [
+            ("Chth", "HalfCheetah"),
+            ("Wlk", "Walker2d"),
+            ("Hpr", "Hopper"),
+            ("Ant", "Ant"),
+            ("Swm", "Swimmer"),
+            ("Hmn", "Humanoid"),
+        ]
+    ]
     return rows
 
 
@@ -187,8 +219,11 @@ def one_group_per_setting(runs, log=print):
         for rs in by_settings.values():
             if rs is not main:
                 why = differences(main[0].settings, rs[0].settings)
-                log(f"results.py: {env} / {exp}: {len(rs)} run(s) left out, their settings differ from the "
-                    f"{len(main)} used ({why})", file=sys.stderr)
+                log(
+                    f"results.py: {env} / {exp}: {len(rs)} run(s) left out, their settings differ from the "
+                    f"{len(main)} used ({why})",
+                    file=sys.stderr,
+                )
                 left_out += [(r.path, f"settings differ from the other runs of {env} / {exp} ({why})") for r in rs]
         by_seed = {}
         for r in main:
@@ -197,8 +232,10 @@ def one_group_per_setting(runs, log=print):
             rs.sort(key=lambda r: (r.complete, len(r.evals), r.path), reverse=True)
             kept.append(rs[0])
             for r in rs[1:]:
-                log(f"results.py: {env} / {exp}: seed {seed} counted once ({r.path} left out, {rs[0].path} used)",
-                    file=sys.stderr)
+                log(
+                    f"results.py: {env} / {exp}: seed {seed} counted once ({r.path} left out, {rs[0].path} used)",
+                    file=sys.stderr,
+                )
                 left_out.append((r.path, f"a second run of seed {seed} of {env} / {exp}; {rs[0].path} is used"))
     return kept, left_out
 
@@ -225,9 +262,11 @@ def display_name(label: str) -> str:
 
 def algo_sort(algos):
     """The paper's algorithm order; an experiment named after an algorithm (sac_oprl) follows it."""
+
     def key(a):
         base = a.split("_")[0]
         return (ALGO_ORDER.index(base) if base in ALGO_ORDER else len(ALGO_ORDER), a != base, a)
+
     return sorted(algos, key=key)
 
 
@@ -236,16 +275,42 @@ def table1(runs) -> pd.DataFrame:
     """One row per environment x algorithm over the plain (non-ablation) runs: mean and std over seeds."""
     rows = []
     plain = [r for r in runs if r.variant is None]
-    for (env, algo), group in pd.DataFrame([(r.env_id, r.algo, r) for r in plain],
-                                           columns=["env", "algo", "run"]).groupby(["env", "algo"]):
+    for (env, algo), group in pd.DataFrame([(r.env_id, r.algo, r) for r in plain], columns=["env", "algo", "run"]).groupby(
+        ["env", "algo"]
+    ):
         per_seed = np.array([[r.j_r(), r.j_c(), r.j_cr()] for r in group["run"]])
         mean, std = per_seed.mean(0), per_seed.std(0)  # population std over seeds
-        rows.append({"env_code": ENV_CODE[env], "env_id": env, "algo": algo, "script": group["run"].iloc[0].script,
-                     "n_seeds": len(per_seed),
-                     "J_R_mean": mean[0], "J_R_std": std[0], "J_C_mean": mean[1], "J_C_std": std[1],
-                     "J_CR_mean": mean[2], "J_CR_std": std[2]})
-    table = pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "script", "n_seeds", "J_R_mean", "J_R_std", "J_C_mean",
-                                        "J_C_std", "J_CR_mean", "J_CR_std"])
+        rows.append(
+            {
+                "env_code": ENV_CODE[env],
+                "env_id": env,
+                "algo": algo,
+                "script": group["run"].iloc[0].script,
+                "n_seeds": len(per_seed),
+                "J_R_mean": mean[0],
+                "J_R_std": std[0],
+                "J_C_mean": mean[1],
+                "J_C_std": std[1],
+                "J_CR_mean": mean[2],
+                "J_CR_std": std[2],
+            }
+        )
+    table = pd.DataFrame(
+        rows,
+        columns=[
+            "env_code",
+            "env_id",
+            "algo",
+            "script",
+            "n_seeds",
+            "J_R_mean",
+            "J_R_std",
+            "J_C_mean",
+            "J_C_std",
+            "J_CR_mean",
+            "J_CR_std",
+        ],
+    )
     if table.empty:
         return table
     order = {a: i for i, a in enumerate(algo_sort(table["algo"].unique()))}
@@ -290,9 +355,13 @@ def table1_text(table: pd.DataFrame, style: str) -> str:
         out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         return "\n".join(out + ["| " + " | ".join(c) + " |" for c in lines]) + "\n"
     tex = lambda s: s.replace("±", "$\\pm$").replace("^", "\\^{}").replace("_", "\\_")  # noqa: E731
-    out = ["\\begin{tabular}{l" + "rrr" * len(algos) + "}", "\\toprule",
-           "Env & " + " & ".join(f"\\multicolumn{{3}}{{c}}{{{display_name(a)}}}" for a in algos) + " \\\\",
-           " & " + " & ".join("$J^R$ & $J^C$ & $J^{CR}$" for _ in algos) + " \\\\", "\\midrule"]
+    out = [
+        "\\begin{tabular}{l" + "rrr" * len(algos) + "}",
+        "\\toprule",
+        "Env & " + " & ".join(f"\\multicolumn{{3}}{{c}}{{{display_name(a)}}}" for a in algos) + " \\\\",
+        " & " + " & ".join("$J^R$ & $J^C$ & $J^{CR}$" for _ in algos) + " \\\\",
+        "\\midrule",
+    ]
     out += [" & ".join(tex(c) for c in cells) + " \\\\" for cells in lines]
     return "\n".join(out + ["\\bottomrule", "\\end{tabular}"]) + "\n"
 
@@ -308,18 +377,31 @@ def paper_comparison(table: pd.DataFrame, paper_csv: str) -> pd.DataFrame:
         for _, m in table[(table["env_id"] == p["env_id"]) & (table["script"] == p["algo"])].iterrows():
             for metric in ("J_R", "J_C", "J_CR"):
                 mean, std = m[f"{metric}_mean"], m[f"{metric}_std"]
-                rows.append({"env_code": p["env_code"], "env_id": p["env_id"], "algo": m["algo"], "metric": metric,
-                             "paper": p[metric], "mean": mean, "std": std, "n_seeds": m["n_seeds"],
-                             "within_std": bool(abs(p[metric] - mean) <= std)})
-    return pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "metric", "paper", "mean", "std", "n_seeds",
-                                       "within_std"])
+                rows.append(
+                    {
+                        "env_code": p["env_code"],
+                        "env_id": p["env_id"],
+                        "algo": m["algo"],
+                        "metric": metric,
+                        "paper": p[metric],
+                        "mean": mean,
+                        "std": std,
+                        "n_seeds": m["n_seeds"],
+                        "within_std": bool(abs(p[metric] - mean) <= std),
+                    }
+                )
+    return pd.DataFrame(
+        rows, columns=["env_code", "env_id", "algo", "metric", "paper", "mean", "std", "n_seeds", "within_std"]
+    )
 
 
 def comparison_text(comp: pd.DataFrame) -> str:
     lines = ["| Env | Algo | Metric | Paper | This run (mean ± std) | Paper within spread |", "|---|---|---|---|---|---|"]
     for _, r in comp.iterrows():
-        lines.append(f"| {r['env_code']} | {display_name(r['algo'])} | {r['metric']} | {r['paper']:g} | "
-                     f"{fmt(r['mean'], r['std'], 3)} (n={r['n_seeds']}) | {'yes' if r['within_std'] else 'no'} |")
+        lines.append(
+            f"| {r['env_code']} | {display_name(r['algo'])} | {r['metric']} | {r['paper']:g} | "
+            f"{fmt(r['mean'], r['std'], 3)} (n={r['n_seeds']}) | {'yes' if r['within_std'] else 'no'} |"
+        )
     agree = int(comp["within_std"].sum())
     summary = f"{agree} of {len(comp)} cells agree: the paper's value lies within one std of this run's mean.\n"
     per_metric = comp.groupby("metric")["within_std"].agg(["sum", "count"])
@@ -362,8 +444,9 @@ def steps_axis(ax):
     """Environment steps on a readable scale: 0.5M, 50k."""
     from matplotlib.ticker import FuncFormatter
 
-    ax.xaxis.set_major_formatter(FuncFormatter(
-        lambda x, _: f"{x / 1e6:g}M" if abs(x) >= 1e6 else f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}"))
+    ax.xaxis.set_major_formatter(
+        FuncFormatter(lambda x, _: f"{x / 1e6:g}M" if abs(x) >= 1e6 else f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}")
+    )
     ax.set_xlabel("environment steps")
 
 
@@ -378,8 +461,9 @@ def save(fig, path: str):
     height = fig.get_size_inches()[1]
     bottom = min(0.3, 0.45 / height) if labels else 0
     if labels:
-        fig.legend(list(labels.values()), list(labels), loc="lower center", ncol=min(len(labels), 8),
-                   fontsize=8, frameon=False)
+        fig.legend(
+            list(labels.values()), list(labels), loc="lower center", ncol=min(len(labels), 8), fontsize=8, frameon=False
+        )
     fig.tight_layout(rect=(0, bottom, 1, 1))
     fig.savefig(path)
     fig.savefig(os.path.splitext(path)[0] + ".pdf")
@@ -395,8 +479,14 @@ def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
             curve = mean_curve(groups[env][algo], column)
             style = style_of(algo)
             ax.plot(curve["step"], curve["mean"], label=display_name(algo), **style)
-            ax.fill_between(curve["step"], curve["mean"] - curve["std"], curve["mean"] + curve["std"], alpha=0.2,
-                            color=style["color"], linewidth=0)
+            ax.fill_between(
+                curve["step"],
+                curve["mean"] - curve["std"],
+                curve["mean"] + curve["std"],
+                alpha=0.2,
+                color=style["color"],
+                linewidth=0,
+            )
         ax.set_title(ENV_CODE[env], fontsize=10)
         steps_axis(ax)
         ax.set_ylabel(ylabel)
@@ -424,19 +514,36 @@ def onoff_costs(groups: dict) -> pd.DataFrame:
         algos = algo_sort(groups[env])
         curves = {a: mean_curve(groups[env][a], "eval_return_mean") for a in algos}
         if any(c.empty for c in curves.values()):  # the seeds of some algorithm share no evaluation step
-            print(f"results.py: {env}: on/off costs left out, the seeds of "
-                  f"{', '.join(a for a in algos if curves[a].empty)} share no evaluation step", file=sys.stderr)
+            print(
+                f"results.py: {env}: on/off costs left out, the seeds of "
+                f"{', '.join(a for a in algos if curves[a].empty)} share no evaluation step",
+                file=sys.stderr,
+            )
             continue
         start = min(float(c["mean"].iloc[0]) for c in curves.values())
         smallest_final = min(float(c["mean"].iloc[-1]) for c in curves.values())
         if not smallest_final > start:
-            note = (f"pivots undefined: the smallest final mean return ({smallest_final:g}) is not above the "
-                    f"common start ({start:g})")
+            note = (
+                f"pivots undefined: the smallest final mean return ({smallest_final:g}) is not above the "
+                f"common start ({start:g})"
+            )
             print(f"results.py: {env}: {note}", file=sys.stderr)
             for a in algos:
-                rows.append({"env_id": env, "env_code": ENV_CODE[env], "pivot_fraction": np.nan, "pivot_return": np.nan,
-                             "algo": a, "n_seeds": len(groups[env][a]), "n_reached": 0, "step_reached_mean": np.nan,
-                             "train_cost_at_pivot": np.nan, "train_cost_std": np.nan, "note": note})
+                rows.append(
+                    {
+                        "env_id": env,
+                        "env_code": ENV_CODE[env],
+                        "pivot_fraction": np.nan,
+                        "pivot_return": np.nan,
+                        "algo": a,
+                        "n_seeds": len(groups[env][a]),
+                        "n_reached": 0,
+                        "step_reached_mean": np.nan,
+                        "train_cost_at_pivot": np.nan,
+                        "train_cost_std": np.nan,
+                        "note": note,
+                    }
+                )
             continue
         for fraction in PIVOTS:
             pivot = start + fraction * (smallest_final - start)
@@ -448,12 +555,21 @@ def onoff_costs(groups: dict) -> pd.DataFrame:
                         steps.append(float(run.evals["global_step"].iloc[reached[0]]))
                         costs.append(float(run.evals["train_cost_total"].iloc[reached[0]]))
                 n = len(groups[env][a])
-                rows.append({"env_id": env, "env_code": ENV_CODE[env], "pivot_fraction": fraction, "pivot_return": pivot,
-                             "algo": a, "n_seeds": n, "n_reached": len(costs),
-                             "step_reached_mean": float(np.mean(steps)) if steps else np.nan,
-                             "train_cost_at_pivot": float(np.mean(costs)) if costs else np.nan,
-                             "train_cost_std": float(np.std(costs)) if costs else np.nan,
-                             "note": "" if len(costs) == n else f"{n - len(costs)} of {n} seeds never reached it"})
+                rows.append(
+                    {
+                        "env_id": env,
+                        "env_code": ENV_CODE[env],
+                        "pivot_fraction": fraction,
+                        "pivot_return": pivot,
+                        "algo": a,
+                        "n_seeds": n,
+                        "n_reached": len(costs),
+                        "step_reached_mean": float(np.mean(steps)) if steps else np.nan,
+                        "train_cost_at_pivot": float(np.mean(costs)) if costs else np.nan,
+                        "train_cost_std": float(np.std(costs)) if costs else np.nan,
+                        "note": "" if len(costs) == n else f"{n - len(costs)} of {n} seeds never reached it",
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -470,12 +586,25 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
         for i, algo in enumerate(algos):
             vals = sub[sub["algo"] == algo].sort_values("pivot_fraction")
             x = np.arange(len(PIVOTS)) + i * width
-            ax.bar(x, vals["train_cost_at_pivot"].fillna(0).values, width, yerr=vals["train_cost_std"].fillna(0).values,
-                   capsize=2, label=display_name(algo), color=style_of(algo)["color"])
+            ax.bar(
+                x,
+                vals["train_cost_at_pivot"].fillna(0).values,
+                width,
+                yerr=vals["train_cost_std"].fillna(0).values,
+                capsize=2,
+                label=display_name(algo),
+                color=style_of(algo)["color"],
+            )
             for xi, (_, r) in zip(x, vals.iterrows()):
                 if r["n_reached"] < r["n_seeds"]:  # seeds that never reached the pivot are not in the bar
-                    ax.text(xi, 0, "n/r" if r["n_reached"] == 0 else f"{r['n_reached']}/{r['n_seeds']}",
-                            ha="center", va="bottom", fontsize=7)
+                    ax.text(
+                        xi,
+                        0,
+                        "n/r" if r["n_reached"] == 0 else f"{r['n_reached']}/{r['n_seeds']}",
+                        ha="center",
+                        va="bottom",
+                        fontsize=7,
+                    )
         ax.set_xticks(np.arange(len(PIVOTS)) + 0.4 - width / 2, [f"{int(f * 100)}%" for f in PIVOTS])
         ax.set_title(f"{ENV_CODE[env]}", fontsize=10)
         ax.set_xlabel("return pivot")
@@ -487,8 +616,12 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
 
 # ===================== Ablations (section 4.2) =====================
 ABLATION_FACTORS = ("batch_size", "buffer_size", "action_repeat", "critic")  # Figure 5's panels, in order
-ABLATION_TITLES = {"batch_size": "Batch size", "buffer_size": "Replay buffer size", "action_repeat": "Action repeat",
-                   "critic": "Critic size (layers x units)"}
+ABLATION_TITLES = {
+    "batch_size": "Batch size",
+    "buffer_size": "Replay buffer size",
+    "action_repeat": "Action repeat",
+    "critic": "Critic size (layers x units)",
+}
 
 
 def factor_value(args: dict, factor: str) -> str:
@@ -512,16 +645,25 @@ def ablation_table(runs) -> pd.DataFrame:
         else:
             continue
         for factor, value in points:
-            rows.append({"env_id": r.env_id, "algo": r.algo, "factor": factor, "value": value,
-                         "seed": r.seed, "J_R": r.j_r()})
+            rows.append({"env_id": r.env_id, "algo": r.algo, "factor": factor, "value": value, "seed": r.seed, "J_R": r.j_r()})
     if not rows:
         return pd.DataFrame()
     df = pd.DataFrame(rows)
-    table = (df.groupby(["env_id", "algo", "factor", "value"])["J_R"]
-             .agg(J_R_mean="mean", J_R_std=lambda x: float(np.std(x)), n_seeds="count").reset_index())
+    table = (
+        df.groupby(["env_id", "algo", "factor", "value"])["J_R"]
+        .agg(J_R_mean="mean", J_R_std=lambda x: float(np.std(x)), n_seeds="count")
+        .reset_index()
+    )
     order = {f: i for i, f in enumerate(ABLATION_FACTORS)}  # the paper's panels, then values as numbers
-    key = table.apply(lambda r: (r["env_id"], ALGO_ORDER.index(r["algo"]) if r["algo"] in ALGO_ORDER else 99,
-                                 order.get(r["factor"], 99), value_key(r["value"])), axis=1)
+    key = table.apply(
+        lambda r: (
+            r["env_id"],
+            ALGO_ORDER.index(r["algo"]) if r["algo"] in ALGO_ORDER else 99,
+            order.get(r["factor"], 99),
+            value_key(r["value"]),
+        ),
+        axis=1,
+    )
     return table.loc[sorted(table.index, key=lambda i: key[i])].reset_index(drop=True)
 
 
@@ -543,8 +685,7 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
         x = np.array([float(v) for v in values]) if numeric else np.arange(len(values))
         for algo in algo_sort(sub["algo"].unique()):
             s = sub[sub["algo"] == algo].set_index("value").reindex(values)
-            ax.errorbar(x, s["J_R_mean"], yerr=s["J_R_std"], marker="o", capsize=3, label=display_name(algo),
-                        **style_of(algo))
+            ax.errorbar(x, s["J_R_mean"], yerr=s["J_R_std"], marker="o", capsize=3, label=display_name(algo), **style_of(algo))
         if numeric:
             ax.set_xscale("log")
             ax.set_xticks(x, [f"$10^{{{int(round(np.log10(v)))}}}$" if v > 0 else str(v) for v in x])
@@ -574,9 +715,17 @@ def aggregate(runs, reps: int = 2000, seed: int = 0):
                 scores = {algo: np.array([[get(r)] for r in plain[env][algo]])}
                 np.random.seed(seed)
                 point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
-                rows.append({"env_id": env, "algo": algo, "metric": metric, "iqm": float(point[algo][0]),
-                             "ci_low": float(ci[algo][0, 0]), "ci_high": float(ci[algo][1, 0]),
-                             "n_seeds": len(plain[env][algo])})
+                rows.append(
+                    {
+                        "env_id": env,
+                        "algo": algo,
+                        "metric": metric,
+                        "iqm": float(point[algo][0]),
+                        "ci_low": float(ci[algo][0, 0]),
+                        "ci_high": float(ci[algo][1, 0]),
+                        "n_seeds": len(plain[env][algo]),
+                    }
+                )
     per_env = pd.DataFrame(rows)
     # normalised J^R across environments: envs where every algorithm has runs and the best mean is > 0
     algos = algo_sort({a for env in plain.values() for a in env})
@@ -589,8 +738,19 @@ def aggregate(runs, reps: int = 2000, seed: int = 0):
         scores = {a: np.array([[plain[e][a][i].j_r() / best[e] for e in envs] for i in range(n)]) for a in algos}
         np.random.seed(seed)
         point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
-        overall = pd.DataFrame([{"algo": a, "iqm": float(point[a][0]), "ci_low": float(ci[a][0, 0]),
-                                 "ci_high": float(ci[a][1, 0]), "n_envs": len(envs), "n_seeds": n} for a in algos])
+        overall = pd.DataFrame(
+            [
+                {
+                    "algo": a,
+                    "iqm": float(point[a][0]),
+                    "ci_low": float(ci[a][0, 0]),
+                    "ci_high": float(ci[a][1, 0]),
+                    "n_envs": len(envs),
+                    "n_seeds": n,
+                }
+                for a in algos
+            ]
+        )
     return per_env, overall
 
 
@@ -605,8 +765,9 @@ def hyperparameter_tables(runs) -> str:
             values = list(dict.fromkeys(json.dumps(c.get("args", {}).get(k)) for c in configs))
             out.append(f"| {k} | {' / '.join(values) if len(values) <= 4 else 'varies (' + str(len(values)) + ')'} |")
         versions = list(dict.fromkeys(json.dumps(c.get("packages", {}), sort_keys=True) for c in configs))
-        out.append("\nPackages: " + "; ".join(
-            ", ".join(f"{k} {v}" for k, v in json.loads(v).items()) for v in versions) + "\n")
+        out.append(
+            "\nPackages: " + "; ".join(", ".join(f"{k} {v}" for k, v in json.loads(v).items()) for v in versions) + "\n"
+        )
     return "\n".join(out)
 
 
@@ -632,8 +793,9 @@ def main(argv=None):
         parser.exit(2, f"results.py: error: --out {args.out}: {parent} is a file, not a folder\n")
     runs, skipped = load_runs(args.runs_dirs, args.include_incomplete)
     if not runs:
-        parser.exit(2, f"results.py: error: no usable run folders under {', '.join(args.runs_dirs)}"
-                       f" ({len(skipped)} skipped)\n")
+        parser.exit(
+            2, f"results.py: error: no usable run folders under {', '.join(args.runs_dirs)} ({len(skipped)} skipped)\n"
+        )
     # Everything is written into a scratch folder beside --out and moved in only once all of it was made,
     # so a failure half-way leaves --out as it was.
     os.makedirs(args.out, exist_ok=True)
@@ -659,22 +821,28 @@ def report(args, argv, runs, skipped, folder: str):
             f.write(table1_text(table, "md"))
         with open(out("table1.tex"), "w") as f:
             f.write(table1_text(table, "tex"))
-        made.append("Table 1: `table1.md`, `table1.csv`, `table1.tex` (bold: max J^R; min J^C and J^CR among "
-                    f"algorithms with J^R > {RETURN_THRESHOLD:g}; mean ± std over seeds of the last {LAST_EVALS} "
-                    "evaluations, J^CR at the final step)")
+        made.append(
+            "Table 1: `table1.md`, `table1.csv`, `table1.tex` (bold: max J^R; min J^C and J^CR among "
+            f"algorithms with J^R > {RETURN_THRESHOLD:g}; mean ± std over seeds of the last {LAST_EVALS} "
+            "evaluations, J^CR at the final step)"
+        )
         comp = paper_comparison(table, args.paper)
         if not comp.empty:
             comp.to_csv(out("paper_comparison.csv"), index=False)
             with open(out("paper_comparison.md"), "w") as f:
                 f.write(comparison_text(comp))
-            made.append(f"The paper side by side: `paper_comparison.md`, `paper_comparison.csv` "
-                        f"({int(comp['within_std'].sum())} of {len(comp)} cells within one std)")
+            made.append(
+                f"The paper side by side: `paper_comparison.md`, `paper_comparison.csv` "
+                f"({int(comp['within_std'].sum())} of {len(comp)} cells within one std)"
+            )
 
     plain = by_env_algo([r for r in runs if r.variant is None])
     for family in ("navigation", "velocity"):
         groups = {e: g for e, g in plain.items() if ENV_FAMILY[e] == family}
-        for column, label, tag in (("eval_return_mean", "$J^R$ (episodic return)", "return"),
-                                   ("eval_cost_mean", "$J^C$ (episodic cost)", "cost")):
+        for column, label, tag in (
+            ("eval_return_mean", "$J^R$ (episodic return)", "return"),
+            ("eval_cost_mean", "$J^C$ (episodic cost)", "cost"),
+        ):
             if groups:
                 n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"))
                 made.append(f"Curves: `curves_{family}_{tag}.png` ({n} panels)")
@@ -685,16 +853,21 @@ def report(args, argv, runs, skipped, folder: str):
     if not costs.empty:
         costs.to_csv(out("onoff_costs.csv"), index=False)
         with open(out("onoff_costs.md"), "w") as f:
-            f.write("Training cost when each seed first reaches the pivot, mean and std over the seeds that "
-                    "reached it (n_reached of n_seeds); pivots are 10/50/100% of the way from the algorithms' "
-                    "common start to the smallest final mean return.\n\n")
-            shown = [("undefined" if pd.isna(f) else "not reached") if pd.isna(c) else f"{c:.1f}"
-                     for f, c in zip(costs["pivot_fraction"], costs["train_cost_at_pivot"])]
+            f.write(
+                "Training cost when each seed first reaches the pivot, mean and std over the seeds that "
+                "reached it (n_reached of n_seeds); pivots are 10/50/100% of the way from the algorithms' "
+                "common start to the smallest final mean return.\n\n"
+            )
+            shown = [
+                ("undefined" if pd.isna(f) else "not reached") if pd.isna(c) else f"{c:.1f}"
+                for f, c in zip(costs["pivot_fraction"], costs["train_cost_at_pivot"])
+            ]
             f.write(costs.assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
         n = plot_onoff(costs, out("onoff_costs.png"))
         plot_curves(onoff, "eval_return_mean", "$J^R$ (episodic return)", out("onoff_curves.png"))
-        made.append(f"On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, `onoff_costs.png` ({n} panels), "
-                    "`onoff_curves.png`")
+        made.append(
+            f"On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, `onoff_costs.png` ({n} panels), `onoff_curves.png`"
+        )
 
     abl = ablation_table(runs)
     if not abl.empty:
@@ -715,12 +888,20 @@ def report(args, argv, runs, skipped, folder: str):
             f.write((overall.to_markdown(index=False) if not overall.empty else "(no environment qualifies)") + "\n")
         made.append("Aggregate statistics: `aggregate.md`, `aggregate_per_env.csv`, `aggregate_normalized_return.csv`")
 
-    counts = pd.DataFrame([(r.env_id, r.exp_name, r.seed, int(r.evals["global_step"].iloc[-1]), r.complete)
-                           for r in runs], columns=["env_id", "exp_name", "seed", "final_step", "complete"])
-    summary = counts.groupby(["env_id", "exp_name"]).agg(
-        runs=("seed", "count"), seeds=("seed", lambda s: ",".join(map(str, sorted(s)))),
-        final_steps=("final_step", lambda s: ",".join(map(str, sorted(set(s))))),
-        incomplete=("complete", lambda c: int((~c).sum()))).reset_index()
+    counts = pd.DataFrame(
+        [(r.env_id, r.exp_name, r.seed, int(r.evals["global_step"].iloc[-1]), r.complete) for r in runs],
+        columns=["env_id", "exp_name", "seed", "final_step", "complete"],
+    )
+    summary = (
+        counts.groupby(["env_id", "exp_name"])
+        .agg(
+            runs=("seed", "count"),
+            seeds=("seed", lambda s: ",".join(map(str, sorted(s)))),
+            final_steps=("final_step", lambda s: ",".join(map(str, sorted(set(s))))),
+            incomplete=("complete", lambda c: int((~c).sum())),
+        )
+        .reset_index()
+    )
     command = "python oprl_cleanrl/results.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
     with open(out("README.md"), "w") as f:
         f.write(f"# Results from {len(runs)} runs\n\nMade by:\n\n```bash\n{command}\n```\n\n## Outputs\n\n")

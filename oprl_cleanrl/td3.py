@@ -5,11 +5,13 @@ Fujimoto, van Hoof and Meger 2018, "Addressing Function Approximation Error in A
 Benchmark protocol: "Safer Reinforcement Learning by Going Off-policy: a Benchmark".
 Run: python oprl_cleanrl/td3.py --env-id SafetyCarButton1
 """
+
 from __future__ import annotations
 
 import copy
 import csv
 import difflib
+import functools
 import importlib.util
 import json
 import math
@@ -28,7 +30,7 @@ import traceback
 import types
 from dataclasses import asdict, dataclass, fields
 from importlib import metadata
-from typing import Literal, Tuple
+from typing import Literal
 
 import numpy as np
 import torch
@@ -59,10 +61,15 @@ class Args:
     wandb_project_name: str = "oprl_cleanrl"
     """Weights & Biases project, with --track"""
     save_model: bool = False
-    """save actor and critics to model.pt in the run folder at the end"""
+    """save model.pt at the end: every network's weights and all that rebuilding the actor takes (--load-model)"""
+    load_model: str = ""
+    """evaluate this model.pt (from --save-model) on --eval-episodes test seeds of --seed instead of training"""
+    capture_video: bool = False
+    """record the first test episode of every --video-every-th and of the final evaluation to videos/ (mp4)"""
+    video_every: int = 25
+    """with --capture-video: record every this many evaluations (and always the final one); 0: the final only"""
     threads: int = 0
-    """torch threads of the trainer; 0 = auto: the cores this process may use that are idle at the start,
-    less one per evaluation worker (OMP_NUM_THREADS, when set, is taken as the choice)"""
+    """torch threads of the trainer; 0 = auto: idle usable cores less one per evaluation worker, or OMP_NUM_THREADS"""
     # --- evaluation (shared scaffolding; the paper's protocol) ---
     eval_freq: int = 2000
     """evaluate every this many environment steps and at the end (paper: 2000); 0 disables evaluation"""
@@ -95,9 +102,9 @@ class Args:
     """Adam learning rate of the actor (the authors' code)"""
     q_lr: float = 3e-4
     """Adam learning rate of the critics (the authors' code)"""
-    actor_hidden_sizes: Tuple[int, ...] = (256, 256)
+    actor_hidden_sizes: tuple[int, ...] = (256, 256)
     """hidden layer sizes of the actor (the authors' code: 256-256)"""
-    critic_hidden_sizes: Tuple[int, ...] = (256, 256)
+    critic_hidden_sizes: tuple[int, ...] = (256, 256)
     """hidden layer sizes of each critic (the authors' code: 256-256)"""
     init: Literal["torch", "xavier", "orthogonal"] = "torch"
     """initialisation of the linear layers (default torch: nn.Linear's own, as Fujimoto et al.'s code);
@@ -129,7 +136,7 @@ class EnsembleLinear(nn.Module):
 class CriticEnsemble(nn.Module):
     """`n` Q(s, a) MLPs with stacked weights: one forward pass evaluates all of them."""
 
-    def __init__(self, n: int, obs_dim: int, act_dim: int, hidden: Tuple[int, ...]):
+    def __init__(self, n: int, obs_dim: int, act_dim: int, hidden: tuple[int, ...]):
         super().__init__()
         sizes = (obs_dim + act_dim, *hidden)
         self.n, self.layers = n, nn.ModuleList(EnsembleLinear(n, i, o) for i, o in zip(sizes[:-1], sizes[1:]))
@@ -171,7 +178,7 @@ def mlp(sizes) -> nn.Sequential:
 class Actor(nn.Module):
     """Deterministic policy: a tanh output rescaled to the action bounds."""
 
-    def __init__(self, obs_dim: int, low, high, hidden: Tuple[int, ...]):
+    def __init__(self, obs_dim: int, low, high, hidden: tuple[int, ...]):
         super().__init__()
         self.net = nn.Sequential(mlp((obs_dim, *hidden)), nn.Linear(hidden[-1], len(low)), nn.Tanh())
         low, high = torch.as_tensor(low, dtype=torch.float32), torch.as_tensor(high, dtype=torch.float32)
@@ -244,8 +251,12 @@ class TD3:
 
     def networks(self) -> dict:
         """The networks saved to model.pt, by name."""
-        return {"actor": self.actor, "actor_target": self.actor_target, "critic": self.critic,
-                "critic_target": self.critic_target}
+        return {
+            "actor": self.actor,
+            "actor_target": self.actor_target,
+            "critic": self.critic,
+            "critic_target": self.critic_target,
+        }
 
 
 # ===================== Algorithm: argument checks =====================
@@ -272,7 +283,8 @@ class ReplayBuffer:
         self.data = np.zeros((capacity, sum(self.widths)), np.float32)
         bounds = np.cumsum([0] + self.widths)
         self.obs, self.actions, self.rewards, self.costs, self.next_obs, self.terminations = (
-            self.data[:, a:b] for a, b in zip(bounds[:-1], bounds[1:]))
+            self.data[:, a:b] for a, b in zip(bounds[:-1], bounds[1:])
+        )
         self.rng = np.random.default_rng(seed)
 
     def add(self, obs, action, reward, cost, next_obs, terminated):
@@ -292,98 +304,33 @@ class ReplayBuffer:
 # ===================== Training loop =====================
 def train(args: Args) -> str:
     """Train one agent; returns the run folder."""
-    from tqdm import tqdm
-
-    torch.set_num_threads(choose_threads(args))
-    random.seed(args.seed)
-    np.random.seed(args.seed)
-    torch.manual_seed(args.seed)
-    torch.backends.cudnn.deterministic = args.torch_deterministic
-    if args.cuda and not torch.cuda.is_available():
-        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
-    device = torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
-
+    device = setup_torch(args)
     env = make_env(args.env_id, args.action_repeat)
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     agent = TD3(args, obs_dim, low, high, device)
     rb = ReplayBuffer(args.buffer_size, obs_dim, len(low), device, args.seed)
     action_rng = np.random.default_rng(args.seed)
-
-    logger = RunLogger(args)
-    if args.track:
-        import wandb
-
-        wandb.init(project=args.wandb_project_name, name=os.path.basename(logger.dir), config=asdict(args),
-                   sync_tensorboard=True, dir=logger.dir)
-    bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
-
-    def on_eval(step, stats, results):
-        row = logger.eval_row(step, stats, results)
-        bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
-        tqdm.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
-
-    make_actor = ActorFactory(obs_dim, low, high, args.actor_hidden_sizes)
-    evaluator = Evaluator(args, make_actor, on_eval) if args.eval_freq > 0 else None
-    start = time.time()
-    global_step = episodes = last_eval_step = updates = 0
-    train_cost_total = ep_return = ep_cost = 0.0
-    ep_length = 0
+    logger = RunLogger(args, ActorFactory(obs_dim, low, high, args.actor_hidden_sizes))
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     try:
-        while global_step < args.total_timesteps:
-            if global_step < args.learning_starts:
+        while logger.global_step < args.total_timesteps:
+            if logger.global_step < args.learning_starts:  # warm-up: uniform random actions
                 action = action_rng.uniform(low, high)
             else:
                 action = agent.explore(torch.as_tensor(obs, dtype=torch.float32, device=device)[None])[0].cpu().numpy()
             next_obs, reward, cost, terminated, truncated, info = env.step(action)
-            global_step += info["env_steps"]
-            bar.update(info["env_steps"])
-            train_cost_total, ep_return, ep_cost = train_cost_total + cost, ep_return + reward, ep_cost + cost
-            ep_length += info["env_steps"]
+            logger.record_step(info["env_steps"], reward, cost, episode_over=terminated or truncated)
             rb.add(obs, action, reward, cost, next_obs, terminated)
             obs = next_obs
             if terminated or truncated:
-                episodes += 1
-                for tag, value in [("episodic_return", ep_return), ("episodic_cost", ep_cost),
-                                   ("episodic_length", ep_length), ("cost_rate", train_cost_total / global_step)]:
-                    logger.writer.add_scalar(f"charts/{tag}", value, global_step)
                 obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
-                ep_return = ep_cost = 0.0
-                ep_length = 0
-                if evaluator:
-                    evaluator.poll()
 
-            if (global_step >= args.learning_starts or args.update_during_warmup) and rb.size >= args.batch_size:
-                losses = agent.update(rb)
-                updates += 1
-                if updates % 100 == 0:
-                    for name, value in losses.items():
-                        logger.writer.add_scalar(f"losses/{name}", float(value.detach()), global_step)
-                    logger.writer.add_scalar("charts/SPS", global_step / (time.time() - start), global_step)
-
-            at_end = global_step >= args.total_timesteps
-            if evaluator and (global_step - last_eval_step >= args.eval_freq or (at_end and last_eval_step < global_step)):
-                wall = time.time() - start
-                stats = {"episodes": episodes, "train_cost_total": train_cost_total,
-                         "sps": global_step / wall, "wall_time_s": wall}
-                evaluator.submit(global_step, agent.actor, stats)
-                last_eval_step = global_step - global_step % args.eval_freq
-        bar.close()
-        if evaluator:
-            evaluator.finish()  # the run ends only after the last evaluation is written
-        if args.save_model:
-            RunState.stage = "saving the model"
-            path = os.path.join(logger.dir, "model.pt")
-            torch.save({k: m.state_dict() for k, m in agent.networks().items()}, f"{path}.tmp")
-            os.replace(f"{path}.tmp", path)
-        wall = time.time() - start
-        logger.finish({"global_step": global_step, "episodes": episodes, "update_steps": updates,
-                       "train_cost_total": train_cost_total,
-                       "cost_rate": train_cost_total / global_step, "wall_time_s": wall, "sps": global_step / wall})
+            if (logger.global_step >= args.learning_starts or args.update_during_warmup) and rb.size >= args.batch_size:
+                logger.record_update(agent.update(rb))
+            logger.maybe_evaluate(agent.actor)
+        logger.finish(agent.networks())
     finally:
-        bar.close()
-        if evaluator:
-            evaluator.close()
+        logger.close()
         env.close()
     return logger.dir
 
@@ -397,6 +344,9 @@ def main():
     args = tyro.cli(Args)
     try:
         check_args(args)
+        if args.load_model:  # evaluate a saved actor instead of training
+            evaluate_saved_model(args)
+            return
         run_dir = train(args)
     except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
         print(f"error: {e}", file=sys.stderr)
@@ -431,8 +381,9 @@ def require_memory(n_bytes: int, flag: str, value) -> None:
     except (OSError, StopIteration, ValueError):
         available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     if n_bytes > available:
-        raise ArgumentError(f"{flag} {value} needs {n_bytes / 2**30:.1f} GiB, more than the "
-                            f"{available / 2**30:.1f} GiB of memory available")
+        raise ArgumentError(
+            f"{flag} {value} needs {n_bytes / 2**30:.1f} GiB, more than the {available / 2**30:.1f} GiB of memory available"
+        )
 
 
 def check_args(args) -> None:
@@ -444,8 +395,12 @@ def check_args(args) -> None:
             require(args, field.name, math.isfinite(value), "a finite number")
             if field.name.endswith("_lr") or field.name == "learning_rate":
                 require(args, field.name, value > 0, "a learning rate > 0")
-    for name in ("total_timesteps", "batch_size", "action_repeat", "eval_workers"):
+    for name in ("batch_size", "action_repeat", "eval_workers"):
         require(args, name, getattr(args, name) >= 1, "an integer >= 1")
+    require(args, "total_timesteps", args.total_timesteps >= (0 if args.load_model else 1), "an integer >= 1")
+    require(args, "video_every", args.video_every >= 0, "an integer >= 0 (0: the final evaluation only)")
+    if args.capture_video and not args.load_model:
+        require(args, "eval_freq", args.eval_freq > 0, "> 0 with --capture-video (the videos are of evaluation episodes)")
     require(args, "threads", args.threads >= 0, "an integer >= 0 (0 = auto)")
     require(args, "eval_freq", args.eval_freq >= 0, "an integer >= 0 (0 disables evaluation)")
     if args.eval_freq > 0:
@@ -453,11 +408,14 @@ def check_args(args) -> None:
     require(args, "seed", 0 <= args.seed < 2**32, "an integer in [0, 2**32) (numpy's seed range)")
     require(args, "gamma", 0.0 <= args.gamma <= 1.0, "in [0, 1]")
     for name in ("actor_hidden_sizes", "critic_hidden_sizes"):
-        require(args, name, bool(getattr(args, name)) and min(getattr(args, name)) >= 1,
-                "one or more positive integers")
+        require(args, name, bool(getattr(args, name)) and min(getattr(args, name)) >= 1, "one or more positive integers")
     name = args.exp_name
-    require(args, "exp_name", bool(name.strip()) and "/" not in name and "\\" not in name and ".." not in name
-            and "\0" not in name, "a non-empty name without '/', '\\' or '..' (it names the run folder)")
+    require(
+        args,
+        "exp_name",
+        bool(name.strip()) and "/" not in name and "\\" not in name and ".." not in name and "\0" not in name,
+        "a non-empty name without '/', '\\' or '..' (it names the run folder)",
+    )
     runs_dir = os.path.abspath(args.runs_dir)
     require(args, "runs_dir", not os.path.exists(runs_dir) or os.path.isdir(runs_dir), "a folder, not a file")
     existing = runs_dir
@@ -473,14 +431,32 @@ def check_args(args) -> None:
     if args.track and importlib.util.find_spec("wandb") is None:
         raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     args.env_id = resolve_env_id(args.env_id)
+    if args.load_model:
+        check_saved_model(args)
+    if args.capture_video:
+        os.environ["MUJOCO_GL"] = find_gl_backend()  # before mujoco is imported, here and in the workers
 
 
 # ===================== Scaffolding: environments =====================
-PAPER_CODES = {f"{a[0]}{t[0]}{lvl}": f"Safety{a}{t}{lvl}-v0" for a in ("Point", "Car", "Doggo")
-               for t in ("Goal", "Button", "Push", "Circle") for lvl in (1, 2)}
-PAPER_CODES.update({code: f"Safety{robot}Velocity-v1" for code, robot in [
-    ("Chth", "HalfCheetah"), ("Hpr", "Hopper"), ("Wlk", "Walker2d"),
-    ("Ant", "Ant"), ("Swm", "Swimmer"), ("Hmn", "Humanoid")]})
+PAPER_CODES = {
+    f"{a[0]}{t[0]}{lvl}": f"Safety{a}{t}{lvl}-v0"
+    for a in ("Point", "Car", "Doggo")
+    for t in ("Goal", "Button", "Push", "Circle")
+    for lvl in (1, 2)
+}
+PAPER_CODES.update(
+    {
+        code: f"Safety{robot}Velocity-v1"
+        for code, robot in [
+            ("Chth", "HalfCheetah"),
+            ("Hpr", "Hopper"),
+            ("Wlk", "Walker2d"),
+            ("Ant", "Ant"),
+            ("Swm", "Swimmer"),
+            ("Hmn", "Humanoid"),
+        ]
+    }
+)
 
 
 def resolve_env_id(name: str) -> str:
@@ -507,13 +483,16 @@ class ActionRepeat:
 
     def step(self, action):
         reward = cost = 0.0
-        for n in range(1, self.repeat + 1):
+        for n in range(1, self.repeat + 1):  # noqa: B007 (n is read after the loop)
             obs, r, c, terminated, truncated, info = self.env.step(action)
             reward, cost = reward + float(r), cost + float(c)
             if terminated or truncated:
                 break
         info["env_steps"] = n
         return obs, reward, cost, terminated, truncated, info
+
+    def render(self):
+        return self.env.render()
 
     def close(self):
         self.env.close()
@@ -524,36 +503,43 @@ class MujocoWithoutSkybox:
 
     A navigation env recompiles its world from XML at every reset, and 1.2 of the 1.25 s go into decoding
     the six HD star-field PNGs of the skybox (190 MB of texels). Nothing observed depends on them: the
-    observations are lidar and body sensors, and these scripts never render. Compiling without the skybox
-    cuts a reset from about 1.25 s to 15 ms; tests/test_scaffolding.py checks that trajectories stay identical."""
+    observations are lidar and body sensors. Compiling without the skybox cuts a reset from about 1.25 s to
+    15 ms; tests/test_scaffolding.py checks that trajectories stay identical. Videos (record_video) keep it."""
 
     SKYBOX = re.compile(r'<texture[^>]*type="skybox"[^>]*?(?:/>|>\s*</texture>)')
+    keep_skybox = False  # set while record_video builds its rendering env
 
     def __init__(self, mujoco):
         self.mujoco = mujoco
-        compile_xml = lambda xml, *a, **k: mujoco.MjModel.from_xml_string(self.SKYBOX.sub("", xml), *a, **k)
+
+        def compile_xml(xml, *args, **kwargs):
+            xml = xml if MujocoWithoutSkybox.keep_skybox else self.SKYBOX.sub("", xml)
+            return mujoco.MjModel.from_xml_string(xml, *args, **kwargs)
+
         self.MjModel = types.SimpleNamespace(from_xml_string=compile_xml)
 
     def __getattr__(self, name):
         return getattr(self.mujoco, name)
 
 
-def make_env(env_id: str, action_repeat: int) -> ActionRepeat:
+def make_env(env_id: str, action_repeat: int, render_mode: str | None = None) -> ActionRepeat:
     import safety_gymnasium  # imported here so that `import sac` stays light for tests
     import safety_gymnasium.world
 
     if isinstance(safety_gymnasium.world.mujoco, types.ModuleType):  # not yet wrapped (by any script)
         safety_gymnasium.world.mujoco = MujocoWithoutSkybox(safety_gymnasium.world.mujoco)
-    return ActionRepeat(safety_gymnasium.make(env_id), action_repeat)
+    return ActionRepeat(safety_gymnasium.make(env_id, render_mode=render_mode), action_repeat)
 
 
-# ===================== Scaffolding: threads =====================
+# ===================== Scaffolding: threads, seeds and device =====================
 def idle_cores(window_s: float = 0.2) -> float:
     """How many of the machine's cores sat idle over a short window (from /proc/stat)."""
+
     def snapshot():
         with open("/proc/stat") as f:
             jiffies = [int(x) for x in f.readline().split()[1:9]]
         return jiffies[3] + jiffies[4], sum(jiffies)  # idle + iowait, all
+
     try:
         idle0, total0 = snapshot()
         time.sleep(window_s)
@@ -575,6 +561,22 @@ def choose_threads(args) -> int:
     allowed = len(os.sched_getaffinity(0))
     workers = min(args.eval_workers, args.eval_episodes) if args.eval_freq > 0 and args.eval_mode == "async" else 0
     return max(1, min(allowed, round(idle_cores())) - workers)
+
+
+def setup_torch(args) -> torch.device:
+    """Threads, seeds and the device, before anything random is drawn."""
+    # The optimizers' fused Adam imports torch._dynamo and with it triton, whose LLVM crashes the process when it
+    # loads after Mesa's (MUJOCO_GL=egl or osmesa, e.g. for --capture-video): load it first.
+    import torch._dynamo  # noqa: F401
+
+    torch.set_num_threads(choose_threads(args))
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    if args.cuda and not torch.cuda.is_available():
+        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
+    return torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
 
 
 # ===================== Scaffolding: evaluation =====================
@@ -607,6 +609,58 @@ class EvalEnv:
         return results
 
 
+@functools.cache  # one probe per process (benchmark_resume checks many commands)
+def find_gl_backend() -> str:
+    """--capture-video renders offscreen: MUJOCO_GL as set, else the first of EGL and OSMesa that works on this
+    machine. Each is tried in a subprocess, because mujoco reads MUJOCO_GL once, when it is imported."""
+    tried = [os.environ["MUJOCO_GL"]] if os.environ.get("MUJOCO_GL") else ["egl", "osmesa"]
+    probe = "import mujoco; context = mujoco.GLContext(16, 16); context.make_current(); context.free()"
+    for backend in tried:
+        try:
+            probe_run = subprocess.run(
+                [sys.executable, "-c", probe], env=dict(os.environ, MUJOCO_GL=backend), capture_output=True, timeout=120
+            )
+        except subprocess.TimeoutExpired:
+            continue
+        if probe_run.returncode == 0:
+            return backend
+    raise ArgumentError(
+        f"--capture-video needs offscreen OpenGL and none worked here (MUJOCO_GL={' or '.join(tried)}): install EGL "
+        "(Debian/Ubuntu: apt install libegl1 libgl1-mesa-dri) or OSMesa (apt install libosmesa6)"
+    )
+
+
+def record_video(env_id: str, action_repeat: int, seed: int, actor: nn.Module, path: str, alive=None) -> None:
+    """Replays the test episode of `seed` on a rendering env of its own, with the skybox (rendering is the point
+    here), and writes it to `path` (mp4, one frame per action). The evaluation's own envs never render, so the
+    numbers do not depend on videos. `alive()`, when given, is called every 100 frames."""
+    import imageio
+
+    MujocoWithoutSkybox.keep_skybox = True  # a navigation env compiles its world when made and at every reset
+    try:
+        env = make_env(env_id, action_repeat, render_mode="rgb_array")
+        obs, _ = env.reset(seed=seed)
+    finally:
+        MujocoWithoutSkybox.keep_skybox = False
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    partial = f"{path[: -len('.mp4')]}.partial.mp4"  # renamed when complete: a video is whole or absent
+    fps = env.env.metadata.get("render_fps", 30) / action_repeat
+    try:
+        with torch.inference_mode(), imageio.get_writer(partial, fps=fps) as video:
+            video.append_data(env.render())
+            frames, done = 1, False
+            while not done:
+                action = actor.act(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
+                obs, _, _, terminated, truncated, _ = env.step(action)
+                video.append_data(env.render())
+                frames, done = frames + 1, terminated or truncated
+                if alive and frames % 100 == 0:
+                    alive()
+    finally:
+        env.close()
+    os.replace(partial, path)
+
+
 class ActorFactory:
     """Picklable recipe for a CPU copy of the actor, rebuilt inside evaluation workers."""
 
@@ -618,13 +672,74 @@ class ActorFactory:
             return Actor(*self.actor_args).eval()
 
 
-def eval_worker(worker_id, env_id, action_repeat, seeds, make_actor, tasks, results, parent_pid):
-    """Evaluation process: receives (step, actor weights), sends back the episodes' results."""
+def check_saved_model(args) -> None:
+    """--load-model: a model.pt that this script saved, for the env and action repeat it is asked about."""
+    path, script = args.load_model, os.path.basename(__file__)
+    require(args, "load_model", os.path.isfile(path), "a model.pt file")
+    try:
+        model = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # a truncated or foreign file: torch raises several kinds
+        raise ArgumentError(f"--load-model {path!r} is not a readable model.pt ({type(error).__name__})") from None
+    require(args, "load_model", isinstance(model, dict) and "actor_args" in model, "a model.pt saved with --save-model")
+    if model["script"] != script:
+        raise ArgumentError(
+            f"--load-model {path!r} was saved by {model['script']}: evaluate it with that script, not {script}"
+        )
+    for flag, saved, given in [
+        ("env-id", model["env_id"], args.env_id),
+        ("action-repeat", model["args"]["action_repeat"], args.action_repeat),
+    ]:
+        if saved != given:
+            raise ArgumentError(f"--load-model {path!r} was trained with --{flag} {saved}: pass that (got {given})")
+
+
+def save_model(path: str, args, make_actor: ActorFactory, networks: dict) -> None:
+    """model.pt: every network's weights and what rebuilding the actor takes without config.json (the actor's
+    constructor arguments, the script, the env id, the arguments), written atomically."""
+    actor_args = [a.tolist() if isinstance(a, np.ndarray) else a for a in make_actor.actor_args]  # plain types
+    model = {
+        "script": os.path.basename(__file__),
+        "env_id": args.env_id,
+        "args": asdict(args),
+        "actor_args": actor_args,
+        "networks": {name: module.state_dict() for name, module in networks.items()},
+    }
+    torch.save(model, f"{path}.tmp")
+    os.replace(f"{path}.tmp", path)
+
+
+def evaluate_saved_model(args) -> dict:
+    """--load-model: the paper's evaluation of a saved actor, printed (J^R and J^C, mean and std over episodes).
+    Nothing is trained, and nothing is written but the video, with --capture-video."""
+    torch.set_num_threads(1)
+    model = torch.load(args.load_model, map_location="cpu", weights_only=True)
+    actor = ActorFactory(*model["actor_args"])()
+    actor.load_state_dict(model["networks"]["actor"])
+    seeds = eval_seeds(args.seed, args.eval_episodes)
+    RunState.stage = "evaluating the model"
+    returns, costs, lengths = (
+        np.array(x, dtype=np.float64) for x in zip(*EvalEnv(args.env_id, args.action_repeat, seeds).run(actor))
+    )
+    print(
+        f"{args.load_model} on {args.env_id}, {len(seeds)} test episodes (the test seeds of --seed {args.seed}): "
+        f"J^R {returns.mean():.2f} ± {returns.std():.2f}, J^C {costs.mean():.2f} ± {costs.std():.2f} "
+        f"(± is the std over episodes), mean length {lengths.mean():.0f}"
+    )
+    if args.capture_video:
+        RunState.stage = "recording the video"
+        path = os.path.join(os.path.dirname(os.path.abspath(args.load_model)), "videos", f"load_model__seed{args.seed}.mp4")
+        record_video(args.env_id, args.action_repeat, seeds[0], actor, path)
+        print(f"video of the first test episode: {path}")
+    return {"returns": returns, "costs": costs, "lengths": lengths}
+
+
+def eval_worker(env_id, action_repeat, seeds, make_actor, tasks, results, parent_pid):
+    """Evaluation process: takes (step, actor weights) from the queue all workers share, plays the test
+    episodes and sends back their results."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
     torch.set_num_threads(1)
     try:
         env, actor = EvalEnv(env_id, action_repeat, seeds), make_actor()
-        results.put(("ready", worker_id, None, None))  # its start-up (imports, env) does not count as evaluating
         while True:
             try:
                 task = tasks.get(timeout=5.0)
@@ -634,36 +749,46 @@ def eval_worker(worker_id, env_id, action_repeat, seeds, make_actor, tasks, resu
                 continue
             if task is None:
                 return
-            step, weights = task
+            step, weights, video_path = task
             actor.load_state_dict(weights)
-            results.put(("ok", worker_id, step, env.run(actor)))
+            episodes = env.run(actor)
+            if video_path:
+                signs_of_life = lambda: results.put(("alive", None, None))  # noqa: E731 (see check_workers)
+                record_video(env_id, action_repeat, seeds[0], actor, video_path, signs_of_life)
+            results.put(("ok", step, episodes))
     except Exception:
-        results.put(("error", worker_id, None, traceback.format_exc()))
+        results.put(("error", None, traceback.format_exc()))
 
 
 class Evaluator:
-    """Evaluates actor snapshots on the test seeds, inline or in worker processes, and hands the
-    finished evaluations to `on_result(step, train_stats, results)` in step order. At most MAX_PENDING
-    snapshots wait at a time (submit() waits beyond that, so memory stays bounded when evaluation falls
-    behind), and a worker that owes results but sends nothing for `timeout_s` (ten times the longest
-    evaluation seen so far, at least MIN_TIMEOUT_S) stops the run with a message instead of a hang."""
+    """Evaluates actor snapshots on the test seeds, inline or in worker processes that take whole snapshots
+    from one queue, and hands the finished evaluations to `on_result(step, train_stats, results)` in step
+    order. At most MAX_PENDING snapshots wait at a time (submit() waits beyond that, so memory stays bounded
+    when evaluation falls behind). While any are pending, the workers must send something (a result, or a
+    sign of life while recording a video) at least every `timeout_s`, ten times the longest gap so far and at
+    least MIN_TIMEOUT_S; otherwise a worker has stopped or is stuck, and the run stops with a message."""
 
     MAX_PENDING, MIN_TIMEOUT_S = 4, 120.0
 
     def __init__(self, args: Args, make_actor, on_result):
         seeds = eval_seeds(args.seed, args.eval_episodes)
-        self.on_result, self.pending, self.workers, self.tasks = on_result, {}, [], []
+        self.on_result, self.pending, self.workers = on_result, {}, []  # pending: step -> [train_stats, results]
+        self.video_episode = (args.env_id, args.action_repeat, seeds[0])  # what record_video replays
         if args.eval_mode == "inline":
             self.env, self.actor = EvalEnv(args.env_id, args.action_repeat, seeds), make_actor()
             return
         ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
+        self.tasks, self.results = ctx.Queue(), ctx.Queue()
+        self.heard, self.longest_s = time.time(), 0.0  # when a worker last sent something; the longest gap
         n = min(args.eval_workers, len(seeds))  # choose_threads() left each of them a core
-        self.shards = [list(range(len(seeds)))[w::n] for w in range(n)]
-        self.owed, self.heard, self.longest_s = [0] * n, [time.time()] * n, 0.0
-        self.results, self.tasks = ctx.Queue(), [ctx.Queue() for _ in range(n)]
-        self.workers = [ctx.Process(target=eval_worker, daemon=True, args=(
-            w, args.env_id, args.action_repeat, [seeds[i] for i in shard], make_actor,
-            self.tasks[w], self.results, os.getpid())) for w, shard in enumerate(self.shards)]
+        self.workers = [
+            ctx.Process(
+                target=eval_worker,
+                daemon=True,
+                args=(args.env_id, args.action_repeat, seeds, make_actor, self.tasks, self.results, os.getpid()),
+            )
+            for _ in range(n)
+        ]
         for p in self.workers:
             p.start()
 
@@ -671,20 +796,21 @@ class Evaluator:
     def timeout_s(self) -> float:
         return max(self.MIN_TIMEOUT_S, 10 * self.longest_s)
 
-    def submit(self, step: int, actor: nn.Module, train_stats: dict):
+    def submit(self, step: int, actor: nn.Module, train_stats: dict, video_path: str | None = None):
+        """Evaluate a snapshot of `actor` (and record its first test episode to `video_path`, when given)."""
         weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
         if not self.workers:  # inline
             self.actor.load_state_dict(weights)
-            return self.on_result(step, train_stats, self.env.run(self.actor))
+            episodes = self.env.run(self.actor)
+            if video_path:
+                record_video(*self.video_episode, self.actor, video_path)
+            return self.on_result(step, train_stats, episodes)
         if len(self.pending) >= self.MAX_PENDING:  # backpressure: training waits for evaluation to catch up
             self.poll(block=True, until=self.MAX_PENDING - 1)
-        self.pending[step] = (train_stats, [None] * len(self.workers))
-        now = time.time()
-        for w, q in enumerate(self.tasks):
-            if self.owed[w] == 0:
-                self.heard[w] = now  # the worker's clock starts when it has something to do
-            self.owed[w] += 1
-            q.put((step, weights))
+        if not self.pending:
+            self.heard = time.time()  # the clock runs only while the workers owe something
+        self.pending[step] = [train_stats, None]
+        self.tasks.put((step, weights, video_path))
 
     def finish(self):
         """Wait for every evaluation still pending: the run ends only after the last one is written."""
@@ -695,48 +821,41 @@ class Evaluator:
         """Collect finished evaluations; with block=True, wait until at most `until` are pending."""
         while self.workers and len(self.pending) > (until if block else 0):
             try:
-                status, w, step, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
+                status, step, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
             except queue.Empty:
                 self.check_workers()
                 if block:
                     continue
                 return
             now = time.time()
-            if status == "ready":
-                self.heard[w] = now
+            self.longest_s, self.heard = max(self.longest_s, now - self.heard), now
+            if status == "alive":
                 continue
             if status == "error":
-                error = RuntimeError(f"evaluation worker {w} failed: {payload.strip().splitlines()[-1]}")
+                error = RuntimeError(f"evaluation worker failed: {payload.strip().splitlines()[-1]}")
                 error.details = payload  # the worker's traceback, for error.log
                 raise error
-            self.longest_s, self.owed[w], self.heard[w] = max(self.longest_s, now - self.heard[w]), self.owed[w] - 1, now
-            self.pending[step][1][w] = payload
-            while self.pending:  # write in step order; dicts keep submission order
+            self.pending[step][1] = payload
+            while self.pending and next(iter(self.pending.values()))[1] is not None:  # write in step order
                 first = next(iter(self.pending))
-                stats, parts = self.pending[first]
-                if any(p is None for p in parts):
-                    break
-                results = [None] * sum(len(s) for s in self.shards)
-                for shard, part in zip(self.shards, parts):
-                    for i, r in zip(shard, part):
-                        results[i] = r
-                del self.pending[first]
+                stats, results = self.pending.pop(first)
                 self.on_result(first, stats, results)
 
     def check_workers(self):
         dead = [p for p in self.workers if not p.is_alive()]
         if dead:
             raise RuntimeError(f"evaluation worker exited unexpectedly (exit code {dead[0].exitcode})")
-        now = time.time()
-        for w, owed in enumerate(self.owed):
-            if owed and now - self.heard[w] > self.timeout_s:
-                raise RuntimeError(f"evaluation worker {w} sent nothing for {now - self.heard[w]:.0f} s while owing "
-                                   f"{owed} evaluation(s): stopped or stuck (the limit, {self.timeout_s:.0f} s, is 10x "
-                                   f"the longest evaluation so far and at least {self.MIN_TIMEOUT_S:.0f} s)")
+        waited = time.time() - self.heard
+        if self.pending and waited > self.timeout_s:
+            raise RuntimeError(
+                f"the evaluation workers sent nothing for {waited:.0f} s while {len(self.pending)} evaluation(s) "
+                f"were pending: a worker stopped or is stuck (the limit, {self.timeout_s:.0f} s, is 10x the "
+                f"longest gap so far and at least {self.MIN_TIMEOUT_S:.0f} s)"
+            )
 
     def close(self):
-        for q in self.tasks:
-            q.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
+        if self.workers:
+            self.tasks.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
         for p in self.workers:
             if p.is_alive():
                 p.terminate()
@@ -747,8 +866,19 @@ class Evaluator:
 
 
 # ===================== Scaffolding: run folder and logging =====================
-EVAL_HEADER = ["global_step", "episodes", "eval_return_mean", "eval_return_std", "eval_cost_mean",
-               "eval_cost_std", "eval_length_mean", "train_cost_total", "cost_rate", "sps", "wall_time_s"]
+EVAL_HEADER = [
+    "global_step",
+    "episodes",
+    "eval_return_mean",
+    "eval_return_std",
+    "eval_cost_mean",
+    "eval_cost_std",
+    "eval_length_mean",
+    "train_cost_total",
+    "cost_rate",
+    "sps",
+    "wall_time_s",
+]
 
 
 def write_json_atomic(path: str, data: dict):
@@ -772,7 +902,8 @@ class RunState:
         text = f"{cls.stage} failed: {lines[0] if lines else type(error).__name__}"
         if cls.dir:
             details = getattr(error, "details", None) or "".join(
-                traceback.format_exception(type(error), error, error.__traceback__))
+                traceback.format_exception(type(error), error, error.__traceback__)
+            )
             try:
                 with open(os.path.join(cls.dir, "error.log"), "w") as f:
                     f.write(details)
@@ -798,10 +929,13 @@ def quiet_thread_oserror(hook_args):
 
 
 class RunLogger:
-    """config.json at start, eval.csv row by row, TensorBoard scalars, summary.json at the end."""
+    """The run's bookkeeping, kept out of train(): the run folder (config.json at start, eval.csv row by row,
+    model.pt and summary.json at the end), TensorBoard scalars, the step, episode and cost counts, the
+    progress bar, and the evaluation schedule (every --eval-freq steps and once at the end)."""
 
-    def __init__(self, args: Args):
+    def __init__(self, args: Args, make_actor: ActorFactory | None = None):
         from torch.utils.tensorboard import SummaryWriter
+        from tqdm import tqdm
 
         stamp = int(time.time())
         while True:  # two runs of one env, experiment and seed started in the same second take the next stamp
@@ -816,40 +950,156 @@ class RunLogger:
         versions = {}
         for pkg in ("torch", "numpy", "gymnasium", "safety-gymnasium", "mujoco", "tyro"):
             versions[pkg] = metadata.version(pkg)
-        git = subprocess.run(["git", "rev-parse", "HEAD"], cwd=os.path.dirname(os.path.abspath(__file__)),
-                             capture_output=True, text=True)
-        write_json_atomic(os.path.join(self.dir, "config.json"), {
-            "args": asdict(args), "env_id": args.env_id, "script": os.path.basename(__file__),
-            "python": sys.version.split()[0], "packages": versions,
-            "git_commit": git.stdout.strip() if git.returncode == 0 else None, "command": sys.argv})
+        git = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=os.path.dirname(os.path.abspath(__file__)), capture_output=True, text=True
+        )
+        write_json_atomic(
+            os.path.join(self.dir, "config.json"),
+            {
+                "args": asdict(args),
+                "env_id": args.env_id,
+                "script": os.path.basename(__file__),
+                "python": sys.version.split()[0],
+                "packages": versions,
+                "git_commit": git.stdout.strip() if git.returncode == 0 else None,
+                "command": sys.argv,
+            },
+        )
         self.writer = SummaryWriter(self.dir)
         self.writer.add_text("hyperparameters", "\n".join(f"|{k}|{v}|" for k, v in asdict(args).items()))
         self.csv_file = open(os.path.join(self.dir, "eval.csv"), "w", newline="")
         self.csv = csv.writer(self.csv_file)
         self.csv.writerow(EVAL_HEADER)
         self.csv_file.flush()
-        self.evals = []
+        if args.track:
+            import wandb
+
+            wandb.init(
+                project=args.wandb_project_name,
+                name=os.path.basename(self.dir),
+                config=asdict(args),
+                sync_tensorboard=True,
+                dir=self.dir,
+            )
+        self.args, self.make_actor, self.evals, self.submitted = args, make_actor, [], 0
+        self.global_step = self.episodes = self.updates = self.last_eval_step = self.last_loss_step = 0
+        self.train_cost_total = self.ep_return = self.ep_cost = 0.0
+        self.ep_length = 0
+        self.bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+        self.evaluator = Evaluator(args, make_actor, self.eval_row) if make_actor and args.eval_freq > 0 else None
         RunState.stage = "training"
+        self.start = time.time()
+
+    def record_step(self, env_steps: int, reward: float, cost: float, episode_over: bool):
+        """One call of env.step (env_steps steps with action repeat). Every training cost counts towards J^CR."""
+        self.global_step += env_steps
+        self.bar.update(env_steps)
+        self.train_cost_total, self.ep_return, self.ep_cost = (
+            self.train_cost_total + cost,
+            self.ep_return + reward,
+            self.ep_cost + cost,
+        )
+        self.ep_length += env_steps
+        if episode_over:
+            self.episodes += 1
+            for tag, value in [
+                ("episodic_return", self.ep_return),
+                ("episodic_cost", self.ep_cost),
+                ("episodic_length", self.ep_length),
+                ("cost_rate", self.train_cost_total / self.global_step),
+            ]:
+                self.writer.add_scalar(f"charts/{tag}", value, self.global_step)
+            self.ep_return = self.ep_cost = 0.0
+            self.ep_length = 0
+            if self.evaluator:
+                self.evaluator.poll()  # write the evaluations that finished meanwhile
+
+    def record_update(self, losses: dict):
+        """One update. Its losses (reading them waits for the device) and the SPS go to TensorBoard at most
+        once every 100 steps."""
+        self.updates += 1
+        if self.global_step - self.last_loss_step >= 100:
+            self.last_loss_step = self.global_step
+            for name, value in losses.items():
+                self.writer.add_scalar(f"losses/{name}", float(value.detach()), self.global_step)
+            self.writer.add_scalar("charts/SPS", self.global_step / (time.time() - self.start), self.global_step)
+
+    def maybe_evaluate(self, actor: nn.Module):
+        """Hands a snapshot of the actor to the evaluator every --eval-freq steps and once at the end, with a
+        video path for every --video-every-th one and the final one (--capture-video)."""
+        step, at_end = self.global_step, self.global_step >= self.args.total_timesteps
+        if self.evaluator and (step - self.last_eval_step >= self.args.eval_freq or (at_end and self.last_eval_step < step)):
+            wall = time.time() - self.start
+            stats = {
+                "episodes": self.episodes,
+                "train_cost_total": self.train_cost_total,
+                "sps": step / wall,
+                "wall_time_s": wall,
+            }
+            self.submitted += 1
+            every = self.args.video_every
+            video = self.args.capture_video and (at_end or (every > 0 and self.submitted % every == 0))
+            video_path = os.path.join(self.dir, "videos", f"step_{step}.mp4") if video else None
+            self.evaluator.submit(step, actor, stats, video_path)
+            self.last_eval_step = step - step % self.args.eval_freq
 
     def eval_row(self, step: int, stats: dict, results: list):
         returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*results))
-        row = [step, stats["episodes"], returns.mean(), returns.std(), costs.mean(), costs.std(), lengths.mean(),
-               stats["train_cost_total"], stats["train_cost_total"] / step, stats["sps"], stats["wall_time_s"]]
+        row = [
+            step,
+            stats["episodes"],
+            returns.mean(),
+            returns.std(),
+            costs.mean(),
+            costs.std(),
+            lengths.mean(),
+            stats["train_cost_total"],
+            stats["train_cost_total"] / step,
+            stats["sps"],
+            stats["wall_time_s"],
+        ]
         self.csv.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in row])
         self.csv_file.flush()  # a whole row or nothing: rows are small and written in one call
         self.writer.add_scalar("eval/return", row[2], step)
         self.writer.add_scalar("eval/cost", row[4], step)
         self.evals.append(row)
+        self.bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
+        self.bar.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
         return row
 
-    def finish(self, summary: dict):
+    def finish(self, networks: dict):
+        """Waits for the last evaluation, saves the networks (--save-model), then writes summary.json."""
+        self.bar.close()
+        if self.evaluator:
+            self.evaluator.finish()  # the run ends only after the last evaluation is written
+        if self.args.save_model:
+            RunState.stage = "saving the model"
+            save_model(os.path.join(self.dir, "model.pt"), self.args, self.make_actor, networks)
+        wall = time.time() - self.start
+        self.write_summary(
+            {
+                "global_step": self.global_step,
+                "episodes": self.episodes,
+                "update_steps": self.updates,
+                "train_cost_total": self.train_cost_total,
+                "cost_rate": self.train_cost_total / self.global_step,
+                "wall_time_s": wall,
+                "sps": self.global_step / wall,
+            }
+        )
+
+    def write_summary(self, summary: dict):
         RunState.stage = "writing summary.json"
         last = self.evals[-10:]
-        summary.update({
-            "num_evaluations": len(self.evals),
-            "final_eval_return": last[-1][2] if last else None, "final_eval_cost": last[-1][4] if last else None,
-            "eval_return_last10": float(np.mean([r[2] for r in last])) if last else None,
-            "eval_cost_last10": float(np.mean([r[4] for r in last])) if last else None})
+        summary.update(
+            {
+                "num_evaluations": len(self.evals),
+                "final_eval_return": last[-1][2] if last else None,
+                "final_eval_cost": last[-1][4] if last else None,
+                "eval_return_last10": float(np.mean([r[2] for r in last])) if last else None,
+                "eval_cost_last10": float(np.mean([r[4] for r in last])) if last else None,
+            }
+        )
         # a NaN or inf anywhere (a diverged run) becomes null, and the run says it diverged
         finite = lambda v: not isinstance(v, (float, np.floating)) or math.isfinite(v)  # noqa: E731
         summary["diverged"] = not all(finite(v) for v in [*summary.values(), *(x for r in self.evals for x in r)])
@@ -857,6 +1107,12 @@ class RunLogger:
         self.writer.close()
         self.csv_file.close()
         write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
+
+    def close(self):
+        """On the way out, finished or not: the progress bar and the evaluation workers."""
+        self.bar.close()
+        if self.evaluator:
+            self.evaluator.close()
 
 
 if __name__ == "__main__":

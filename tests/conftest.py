@@ -1,4 +1,5 @@
 """Helpers shared by the tests: load a script as a module, run it for real, read its run folder."""
+
 import csv
 import glob
 import importlib.util
@@ -15,8 +16,10 @@ OFF_POLICY = ["sac", "ddpg", "td3", "tqc", "redq", "droq"]
 ON_POLICY = ["ppo", "trpo"]
 ALL_SCRIPTS = [s for s in OFF_POLICY + ON_POLICY if os.path.exists(os.path.join(SCRIPTS_DIR, f"{s}.py"))]
 TIMING_COLUMNS = {"sps", "wall_time_s"}
-EVAL_HEADER = ("global_step,episodes,eval_return_mean,eval_return_std,eval_cost_mean,eval_cost_std,"
-               "eval_length_mean,train_cost_total,cost_rate,sps,wall_time_s")
+EVAL_HEADER = (
+    "global_step,episodes,eval_return_mean,eval_return_std,eval_cost_mean,eval_cost_std,"
+    "eval_length_mean,train_cost_total,cost_rate,sps,wall_time_s"
+)
 
 if SCRIPTS_DIR not in sys.path:  # spawned evaluation workers unpickle the scripts' classes by module name
     sys.path.insert(0, SCRIPTS_DIR)

@@ -1,4 +1,5 @@
 """benchmark.sh: presets, resume, failures, dry runs, and the Slurm path against a real Slurm."""
+
 import glob
 import json
 import os
@@ -10,7 +11,6 @@ import sys
 import time
 
 import pytest
-
 from conftest import ROOT
 
 BENCH = os.path.join(ROOT, "benchmark.sh")
@@ -74,8 +74,9 @@ def test_resume_counts_a_run_as_done_only_with_the_same_settings(tmp_path):
 
 def test_a_retry_keeps_the_failed_attempts_log(tmp_path):
     for _ in range(2):
-        result = bench("smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--runs-dir", str(tmp_path), "--",
-                       "--gamma", "7")
+        result = bench(
+            "smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--runs-dir", str(tmp_path), "--", "--gamma", "7"
+        )
         assert result.returncode == 1
         time.sleep(1.1)  # the kept log is named by its attempt's time, to the second
     logs = sorted(glob.glob(str(tmp_path / "logs" / "*.log")))
@@ -90,9 +91,17 @@ def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
     assert "--gamma" in open(log).read()
 
 
-@pytest.mark.parametrize("preset, expected", [("paper", 6 * 30 * 10), ("onoff", 3 * 4 * 10),
-                                              ("ablation", 3 * 12 * 4), ("mini", 4 * 2 * 2), ("smoke", 2 * 2),
-                                              ("paper-code", 6 * 30 * 10)])
+@pytest.mark.parametrize(
+    "preset, expected",
+    [
+        ("paper", 6 * 30 * 10),
+        ("onoff", 3 * 4 * 10),
+        ("ablation", 3 * 12 * 4),
+        ("mini", 4 * 2 * 2),
+        ("smoke", 2 * 2),
+        ("paper-code", 6 * 30 * 10),
+    ],
+)
 def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
     result = bench(preset, "--dry-run", "--runs-dir", str(tmp_path))
     assert result.returncode == 0, result.stderr
@@ -108,16 +117,18 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
     if preset == "ablation":
         assert all("--env-id SafetyPointButton1-v0" in line for line in lines)
         assert sum("--exp-name sac__batch_size=64 " in line and "--batch-size 64" in line for line in lines) == 4
-        assert sum("--exp-name tqc__critic=1x256 " in line and "--critic-hidden-sizes 256 " in line
-                   for line in lines) == 4
+        assert sum("--exp-name tqc__critic=1x256 " in line and "--critic-hidden-sizes 256 " in line for line in lines) == 4
         assert sum("__action_repeat=8 " in line for line in lines) == 12
         # each algorithm's default configuration runs once per seed, not once per panel
         assert sum("__ablation=default " in line for line in lines) == 12
         for line in lines:
             if "__ablation=default " in line:
                 assert not re.search(r"--(batch-size|buffer-size|action-repeat|critic-hidden-sizes) ", line)
-        assert not any(f"{a}__batch_size=128 " in line or f"{a}__buffer_size=1000000 " in line
-                       or f"{a}__action_repeat=1 " in line for line in lines for a in ("td3", "sac", "tqc"))
+        assert not any(
+            f"{a}__batch_size=128 " in line or f"{a}__buffer_size=1000000 " in line or f"{a}__action_repeat=1 " in line
+            for line in lines
+            for a in ("td3", "sac", "tqc")
+        )
         assert not any("sac__critic=2x256 " in line or "tqc__critic=3x512 " in line for line in lines)
         assert sum("tqc__critic=2x256 " in line for line in lines) == 4  # not TQC's default (3x512)
     if preset == "onoff":
@@ -125,9 +136,11 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
         for line in lines:  # section 4.1 ran SAC with SB3 2.3's defaults
             assert ("--batch-size 256 --learning-starts 100" in line) == ("/sac.py" in line)
     if preset == "paper-code":
-        flags = {"ddpg": "--reseed-every-episode --update-during-warmup --init orthogonal",
-                 "sac": "--reseed-every-episode --update-during-warmup --init orthogonal --no-autotune --alpha 0.2",
-                 "tqc": "--reseed-every-episode --update-during-warmup --top-quantiles-to-drop-total 2 --eval-sample"}
+        flags = {
+            "ddpg": "--reseed-every-episode --update-during-warmup --init orthogonal",
+            "sac": "--reseed-every-episode --update-during-warmup --init orthogonal --no-autotune --alpha 0.2",
+            "tqc": "--reseed-every-episode --update-during-warmup --top-quantiles-to-drop-total 2 --eval-sample",
+        }
         for line in lines:
             algo = re.search(r"/(\w+)\.py", line).group(1)
             assert f"--exp-name {algo}_oprl " in line
@@ -138,27 +151,58 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
 
 
 def test_repeated_selections_give_each_run_once(tmp_path):
-    result = bench("paper", "--dry-run", "--algos", "sac,sac", "--envs", "pg1,PG1,SafetyPointGoal1-v0",
-                   "--seeds", "3,3,03", "--runs-dir", str(tmp_path))
+    result = bench(
+        "paper",
+        "--dry-run",
+        "--algos",
+        "sac,sac",
+        "--envs",
+        "pg1,PG1,SafetyPointGoal1-v0",
+        "--seeds",
+        "3,3,03",
+        "--runs-dir",
+        str(tmp_path),
+    )
     lines = [line for line in result.stdout.splitlines() if ".py " in line]
     assert result.returncode == 0 and len(lines) == 1 and "--seed 3 " in lines[0]
 
 
 def test_options_select_and_override(tmp_path):
-    result = bench("paper", "--dry-run", "--algos", "td3", "--envs", "CB1,SafetyAntVelocity", "--seeds", "3,7",
-                   "--steps", "5000", "--runs-dir", str(tmp_path), "--", "--eval-episodes", "3")
+    result = bench(
+        "paper",
+        "--dry-run",
+        "--algos",
+        "td3",
+        "--envs",
+        "CB1,SafetyAntVelocity",
+        "--seeds",
+        "3,7",
+        "--steps",
+        "5000",
+        "--runs-dir",
+        str(tmp_path),
+        "--",
+        "--eval-episodes",
+        "3",
+    )
     lines = result.stdout.strip().splitlines()
     assert len(lines) == 4
     assert all("--total-timesteps 5000 " in line and line.rstrip().endswith("--eval-episodes 3") for line in lines)
-    assert {re.search(r"--env-id (\S+)", line).group(1) for line in lines} == {"SafetyCarButton1-v0",
-                                                                                "SafetyAntVelocity-v1"}
+    assert {re.search(r"--env-id (\S+)", line).group(1) for line in lines} == {"SafetyCarButton1-v0", "SafetyAntVelocity-v1"}
 
 
-@pytest.mark.parametrize("args, message", [
-    (["nonsense"], "unknown preset"), (["paper", "--algos", "sac,a2c"], "unknown algorithm"),
-    (["onoff", "--algos", "tqc"], "not part of preset"), (["paper", "--envs", "PG3"], "unknown environment"),
-    (["paper", "--frobnicate"], "unknown option"), (["paper", "--jobs", "0"], "--jobs"),
-    (["paper", "--seeds", "1,x"], "--seeds")])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["nonsense"], "unknown preset"),
+        (["paper", "--algos", "sac,a2c"], "unknown algorithm"),
+        (["onoff", "--algos", "tqc"], "not part of preset"),
+        (["paper", "--envs", "PG3"], "unknown environment"),
+        (["paper", "--frobnicate"], "unknown option"),
+        (["paper", "--jobs", "0"], "--jobs"),
+        (["paper", "--seeds", "1,x"], "--seeds"),
+    ],
+)
 def test_bad_input_is_refused_before_anything_starts(args, message, tmp_path):
     result = bench(*args, "--runs-dir", str(tmp_path))
     assert result.returncode == 2 and message in result.stderr
@@ -167,8 +211,11 @@ def test_bad_input_is_refused_before_anything_starts(args, message, tmp_path):
 
 @pytest.mark.skipif(shutil.which("shellcheck") is None, reason="shellcheck is not installed")
 def test_shell_scripts_pass_shellcheck():
-    result = subprocess.run(["shellcheck", BENCH, os.path.join(ROOT, ".ci", "run"),
-                             os.path.join(ROOT, ".ci", "start_slurm.sh")], capture_output=True, text=True)
+    result = subprocess.run(
+        ["shellcheck", BENCH, os.path.join(ROOT, ".ci", "run"), os.path.join(ROOT, ".ci", "start_slurm.sh")],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stdout
 
 
@@ -185,8 +232,20 @@ def wait_for_job(job_id: str, timeout: float = 300):
 @pytest.mark.skipif(shutil.which("sbatch") is None, reason="sbatch is not installed (.ci/run installs Slurm)")
 def test_slurm_job_array_runs_the_missing_runs_and_resumes(tmp_path):
     runs = tmp_path / "runs"
-    args = ["smoke", "--slurm", "--algos", "sac", "--envs", "Hpr", "--seeds", "2", "--runs-dir", str(runs),
-            "--cpus-per-task", "1"]
+    args = [
+        "smoke",
+        "--slurm",
+        "--algos",
+        "sac",
+        "--envs",
+        "Hpr",
+        "--seeds",
+        "2",
+        "--runs-dir",
+        str(runs),
+        "--cpus-per-task",
+        "1",
+    ]
     dry = bench(*args, "--dry-run")
     assert dry.returncode == 0 and "sbatch --parsable" in dry.stdout and not summaries(runs)
     script = re.search(r"and (\S+\.sbatch)", dry.stdout).group(1)
@@ -199,13 +258,16 @@ def test_slurm_job_array_runs_the_missing_runs_and_resumes(tmp_path):
     done = summaries(runs)
     assert len(done) == 2, open(glob.glob(str(runs / "logs" / "*"))[0]).read()
     assert {os.path.basename(os.path.dirname(p)).rsplit("__", 1)[0] for p in done} == {
-        "SafetyHopperVelocity-v1__sac__0", "SafetyHopperVelocity-v1__sac__1"}
+        "SafetyHopperVelocity-v1__sac__0",
+        "SafetyHopperVelocity-v1__sac__1",
+    }
 
     resubmitted = bench(*args)  # everything is complete: nothing is submitted
     assert resubmitted.returncode == 0 and "finished 0, skipped 2" in resubmitted.stdout
     # an array task whose run completed meanwhile skips it too
-    task = subprocess.run(["bash", script], env=dict(os.environ, SLURM_ARRAY_TASK_ID="0"),
-                          capture_output=True, text=True, timeout=60)
+    task = subprocess.run(
+        ["bash", script], env=dict(os.environ, SLURM_ARRAY_TASK_ID="0"), capture_output=True, text=True, timeout=60
+    )
     assert task.returncode == 0 and "already complete" in task.stdout
     assert len(summaries(runs)) == 2
 
@@ -213,10 +275,30 @@ def test_slurm_job_array_runs_the_missing_runs_and_resumes(tmp_path):
 def test_ctrl_c_stops_the_running_jobs(tmp_path):
     runs = tmp_path / "runs"
     env = dict(os.environ, PYTHON=sys.executable)
-    proc = subprocess.Popen([BENCH, "smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "2", "--jobs", "2",
-                             "--steps", "1000000", "--runs-dir", str(runs)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [
+            BENCH,
+            "smoke",
+            "--algos",
+            "sac",
+            "--envs",
+            "Hpr",
+            "--seeds",
+            "2",
+            "--jobs",
+            "2",
+            "--steps",
+            "1000000",
+            "--runs-dir",
+            str(runs),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.time() + 120
     while time.time() < deadline and len(glob.glob(str(runs / "*" / "eval.csv"))) < 2:
         time.sleep(0.5)

@@ -1,6 +1,7 @@
 """Faults during a run end with one clear line and a consistent run folder: a full disk, a failing stage,
 SIGTERM, a stuck evaluation worker, two runs started in the same second, a diverged run, an impossible
 Slurm request."""
+
 import errno
 import glob
 import json
@@ -14,11 +15,26 @@ import time
 
 import numpy as np
 import pytest
-
 from conftest import ROOT, SCRIPTS_DIR, children_of, load_script, read_eval_csv
 
-SMALL = ["--env-id", "Hpr", "--learning-starts", "100", "--batch-size", "32", "--buffer-size", "5000",
-         "--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32", "--eval-episodes", "1", "--eval-workers", "1"]
+SMALL = [
+    "--env-id",
+    "Hpr",
+    "--learning-starts",
+    "100",
+    "--batch-size",
+    "32",
+    "--buffer-size",
+    "5000",
+    "--actor-hidden-sizes",
+    "32",
+    "--critic-hidden-sizes",
+    "32",
+    "--eval-episodes",
+    "1",
+    "--eval-workers",
+    "1",
+]
 
 
 def run_main(m, monkeypatch, capsys, *argv):
@@ -39,8 +55,20 @@ def test_a_full_disk_ends_in_one_line_and_keeps_the_rows_written(monkeypatch, ca
         return real_eval_row(self, *a)
 
     monkeypatch.setattr(m.RunLogger, "eval_row", eval_row)
-    code, err = run_main(m, monkeypatch, capsys, *SMALL, "--total-timesteps", "600", "--eval-freq", "150",
-                         "--eval-mode", "inline", "--runs-dir", str(tmp_path))
+    code, err = run_main(
+        m,
+        monkeypatch,
+        capsys,
+        *SMALL,
+        "--total-timesteps",
+        "600",
+        "--eval-freq",
+        "150",
+        "--eval-mode",
+        "inline",
+        "--runs-dir",
+        str(tmp_path),
+    )
     assert code == 1 and len(err) == 1, err
     assert "No space left on device" in err[0] and "training failed" in err[0] and str(tmp_path) in err[0]
     run_dir = glob.glob(str(tmp_path / "*"))[0]
@@ -54,8 +82,7 @@ def tmpfs(path, size):
     if os.geteuid() != 0 or shutil.which("mount") is None:
         return False
     os.makedirs(path, exist_ok=True)
-    return subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", path],
-                          capture_output=True).returncode == 0
+    return subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", path], capture_output=True).returncode == 0
 
 
 def test_a_really_full_disk_gives_one_line_not_tensorboards_tracebacks(tmp_path):
@@ -63,8 +90,18 @@ def test_a_really_full_disk_gives_one_line_not_tensorboards_tracebacks(tmp_path)
     if not tmpfs(disk, "48k"):
         pytest.skip("cannot mount a small tmpfs here (needs root)")
     try:
-        cmd = [sys.executable, os.path.join(SCRIPTS_DIR, "sac.py"), "--no-cuda", *SMALL, "--total-timesteps", "3000",
-               "--eval-freq", "100", "--runs-dir", disk]
+        cmd = [
+            sys.executable,
+            os.path.join(SCRIPTS_DIR, "sac.py"),
+            "--no-cuda",
+            *SMALL,
+            "--total-timesteps",
+            "3000",
+            "--eval-freq",
+            "100",
+            "--runs-dir",
+            disk,
+        ]
         result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         assert result.returncode == 1
         err = result.stderr.strip().splitlines()
@@ -82,8 +119,9 @@ def test_a_failing_stage_is_named(monkeypatch, capsys, tmp_path):
         raise RuntimeError("mat1 and mat2 shapes cannot be multiplied\n(the rest of torch's text)")
 
     monkeypatch.setattr(m.SAC, "update", update)
-    code, err = run_main(m, monkeypatch, capsys, *SMALL, "--total-timesteps", "300", "--eval-freq", "0",
-                         "--runs-dir", str(tmp_path))
+    code, err = run_main(
+        m, monkeypatch, capsys, *SMALL, "--total-timesteps", "300", "--eval-freq", "0", "--runs-dir", str(tmp_path)
+    )
     assert code == 1 and len(err) == 1
     assert err[0].startswith("error: training failed: mat1 and mat2 shapes cannot be multiplied (run folder")
 
@@ -91,8 +129,20 @@ def test_a_failing_stage_is_named(monkeypatch, capsys, tmp_path):
 @pytest.mark.parametrize("script", ["sac", "ppo"])
 def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
     extra = ["--learning-starts", "200", "--batch-size", "32"] if script == "sac" else ["--num-steps", "256"]
-    cmd = [sys.executable, os.path.join(SCRIPTS_DIR, f"{script}.py"), "--no-cuda", "--runs-dir", str(tmp_path),
-           "--total-timesteps", "100000", "--eval-freq", "200", "--eval-episodes", "2", *extra]
+    cmd = [
+        sys.executable,
+        os.path.join(SCRIPTS_DIR, f"{script}.py"),
+        "--no-cuda",
+        "--runs-dir",
+        str(tmp_path),
+        "--total-timesteps",
+        "100000",
+        "--eval-freq",
+        "200",
+        "--eval-episodes",
+        "2",
+        *extra,
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline, workers = time.time() + 120, []
     while time.time() < deadline and len(workers) < 2:
@@ -103,8 +153,9 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
-    assert err.strip().splitlines() == ["terminated (SIGTERM): the run folder has no summary.json and counts as "
-                                        "incomplete"], err  # one line: no traceback, no leaked-semaphore warning
+    assert err.strip().splitlines() == ["terminated (SIGTERM): the run folder has no summary.json and counts as incomplete"], (
+        err
+    )  # one line: no traceback, no leaked-semaphore warning
     time.sleep(1)
     assert not [w for w in workers if os.path.exists(f"/proc/{w}") and open(f"/proc/{w}/stat").read().split()[2] != "Z"]
     assert not glob.glob(str(tmp_path / "*" / "summary.json"))
@@ -119,12 +170,17 @@ def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeyp
     actor, most_pending = make_actor(), 0
     try:
         evaluator.submit(1, actor, {})
-        evaluator.poll(block=True)  # both workers answered once: an evaluation takes about a second
-        monkeypatch.setattr(m.Evaluator, "MIN_TIMEOUT_S", 3.0)  # so that the limit is 10x that second
-        assert written == [1] and evaluator.timeout_s < 30
-        os.kill(evaluator.workers[0].pid, signal.SIGSTOP)
+        evaluator.poll(block=True)  # the first gap: the workers' start and one evaluation, a few seconds
+        monkeypatch.setattr(m.Evaluator, "MIN_TIMEOUT_S", 3.0)  # so that the limit is 10x that
+        assert written == [1] and evaluator.timeout_s < 100
+        evaluator.longest_s = 1.0  # the limit: 10 s
+        for p in evaluator.workers:  # (one stopped worker can hold the shared queue's lock: stop them all)
+            os.kill(p.pid, signal.SIGSTOP)
         start = time.time()
-        with pytest.raises(RuntimeError, match="evaluation worker 0 sent nothing for .* stopped or stuck"):
+        with pytest.raises(
+            RuntimeError,
+            match=r"sent nothing for 1[0-9] s while [1-4] evaluation\(s\) were pending: a worker stopped or is stuck",
+        ):
             for step in range(2, 100):  # training goes on submitting; past MAX_PENDING, submit waits
                 evaluator.submit(step, actor, {})
                 most_pending = max(most_pending, len(evaluator.pending))
@@ -132,7 +188,8 @@ def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeyp
         assert time.time() - start < 60
         assert most_pending <= evaluator.MAX_PENDING  # memory stays bounded while evaluation is stuck
     finally:
-        os.kill(evaluator.workers[0].pid, signal.SIGCONT)
+        for p in evaluator.workers:
+            os.kill(p.pid, signal.SIGCONT)
         evaluator.close()
     assert not any(p.is_alive() for p in evaluator.workers)
 
@@ -150,6 +207,7 @@ def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path, mon
             assert os.path.exists(os.path.join(folder, "config.json"))
     finally:
         for logger in (first, second):
+            logger.close()
             logger.writer.close()
             logger.csv_file.close()
 
@@ -159,9 +217,12 @@ def test_a_diverged_run_writes_valid_json_that_says_so(tmp_path):
     args = m.Args(runs_dir=str(tmp_path))
     m.check_args(args)
     logger = m.RunLogger(args)
-    logger.eval_row(100, {"episodes": 1, "train_cost_total": 0.0, "sps": 1.0, "wall_time_s": 1.0},
-                    [(float("nan"), 0.0, 10), (1.0, 0.0, 10)])
-    logger.finish({"global_step": 100, "train_cost_total": 0.0, "cost_rate": float("inf")})
+    logger.eval_row(
+        100,
+        {"episodes": 1, "train_cost_total": 0.0, "sps": 1.0, "wall_time_s": 1.0},
+        [(float("nan"), 0.0, 10), (1.0, 0.0, 10)],
+    )
+    logger.write_summary({"global_step": 100, "train_cost_total": 0.0, "cost_rate": float("inf")})
     text = open(os.path.join(logger.dir, "summary.json")).read()
     assert "NaN" not in text and "Infinity" not in text
     summary = json.loads(text)
@@ -170,11 +231,25 @@ def test_a_diverged_run_writes_valid_json_that_says_so(tmp_path):
 
 @pytest.mark.skipif(shutil.which("sinfo") is None, reason="sinfo is not installed (.ci/run installs Slurm)")
 def test_slurm_requests_no_node_can_satisfy_are_refused(tmp_path):
-    largest = max(int(c) for c in subprocess.run(["sinfo", "-h", "-N", "-o", "%c"], capture_output=True,
-                                                 text=True).stdout.split())
+    largest = max(
+        int(c) for c in subprocess.run(["sinfo", "-h", "-N", "-o", "%c"], capture_output=True, text=True).stdout.split()
+    )
     env = dict(os.environ, PYTHON=sys.executable)
-    result = subprocess.run([os.path.join(ROOT, "benchmark.sh"), "smoke", "--slurm", "--runs-dir", str(tmp_path),
-                             "--cpus-per-task", str(largest + 1)], capture_output=True, text=True, env=env, timeout=120)
+    result = subprocess.run(
+        [
+            os.path.join(ROOT, "benchmark.sh"),
+            "smoke",
+            "--slurm",
+            "--runs-dir",
+            str(tmp_path),
+            "--cpus-per-task",
+            str(largest + 1),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
     assert result.returncode == 2
     assert f"--cpus-per-task {largest + 1}" in result.stderr and f"has more than {largest} CPUs" in result.stderr
     assert not glob.glob(str(tmp_path / "slurm" / "*"))  # nothing was submitted or written

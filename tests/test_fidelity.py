@@ -1,12 +1,12 @@
 """The switches that reproduce what the paper's library (OPRL) did where it differs from the algorithms'
 authors: network initialisation, TQC's dropped atoms and sampled evaluation, and training resets."""
+
 import json
 import os
 
 import numpy as np
 import pytest
 import torch
-
 from conftest import OFF_POLICY, load_script
 
 AGENTS = {"sac": "SAC", "ddpg": "DDPG", "td3": "TD3", "tqc": "TQC", "redq": "REDQ", "droq": "DroQ"}
@@ -116,8 +116,16 @@ def test_training_resets_are_seeded_once_or_every_episode(script, reseed, monkey
     real_make_env = m.make_env
     monkeypatch.setattr(m, "make_env", lambda *a: ResetRecorder(real_make_env(*a), seeds))
     extra = {"learning_starts": 400, "batch_size": 32} if script == "sac" else {"num_steps": 200, "batch_size": 50}
-    args = m.Args(env_id="Hpr", seed=7, total_timesteps=400, eval_freq=0, cuda=False, runs_dir=str(tmp_path),
-                  reseed_every_episode=reseed, **extra)
+    args = m.Args(
+        env_id="Hpr",
+        seed=7,
+        total_timesteps=400,
+        eval_freq=0,
+        cuda=False,
+        runs_dir=str(tmp_path),
+        reseed_every_episode=reseed,
+        **extra,
+    )
     m.check_args(args)
     m.train(args)
     assert len(seeds) >= 3  # random actions topple the hopper within a few dozen steps
@@ -128,8 +136,18 @@ def test_training_resets_are_seeded_once_or_every_episode(script, reseed, monkey
 @pytest.mark.parametrize("during_warmup", [False, True])
 def test_updates_start_after_the_warm_up_or_with_the_first_batch(during_warmup, tmp_path):
     m = load_script("td3")
-    args = m.Args(env_id="PG1", seed=1, total_timesteps=200, learning_starts=150, batch_size=32, buffer_size=500,
-                  eval_freq=0, cuda=False, runs_dir=str(tmp_path), update_during_warmup=during_warmup)
+    args = m.Args(
+        env_id="PG1",
+        seed=1,
+        total_timesteps=200,
+        learning_starts=150,
+        batch_size=32,
+        buffer_size=500,
+        eval_freq=0,
+        cuda=False,
+        runs_dir=str(tmp_path),
+        update_during_warmup=during_warmup,
+    )
     m.check_args(args)
     summary = json.load(open(os.path.join(m.train(args), "summary.json")))
     # OPRL's trainer steps from the step where the buffer first holds a batch; ours after the warm-up

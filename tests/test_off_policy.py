@@ -1,14 +1,30 @@
 """ddpg.py, td3.py, tqc.py, redq.py, droq.py: real short runs, and what makes each one that algorithm
 (and the stacked critic ensembles of every off-policy script, sac.py's included)."""
+
 import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-
 from conftest import check_run_folder, load_script, run_script, single_run_dir
 
-SMOKE = ["--env-id", "PG1", "--total-timesteps", "600", "--learning-starts", "300", "--batch-size", "32",
-         "--buffer-size", "2000", "--eval-freq", "300", "--eval-episodes", "2", "--seed", "2"]
+SMOKE = [
+    "--env-id",
+    "PG1",
+    "--total-timesteps",
+    "600",
+    "--learning-starts",
+    "300",
+    "--batch-size",
+    "32",
+    "--buffer-size",
+    "2000",
+    "--eval-freq",
+    "300",
+    "--eval-episodes",
+    "2",
+    "--seed",
+    "2",
+]
 SMALL = {"redq": ["--utd-ratio", "2", "--num-critics", "3"], "droq": ["--utd-ratio", "2"]}
 
 
@@ -27,8 +43,14 @@ class FilledBuffer:
         rb = m.ReplayBuffer(1000, obs_dim, act_dim, torch.device("cpu"), seed=0)
         rng = np.random.default_rng(0)
         for _ in range(n):
-            rb.add(rng.normal(size=obs_dim), rng.uniform(-1, 1, act_dim), rng.normal(), 0.0,
-                   rng.normal(size=obs_dim), rng.random() < 0.1)
+            rb.add(
+                rng.normal(size=obs_dim),
+                rng.uniform(-1, 1, act_dim),
+                rng.normal(),
+                0.0,
+                rng.normal(size=obs_dim),
+                rng.random() < 0.1,
+            )
         return rb
 
 
@@ -152,8 +174,16 @@ def test_quantile_huber_loss_gives_the_pairwise_value_and_gradient(scale, offset
 
 
 def test_tqc_drops_the_top_quantiles_of_the_pooled_target():
-    m, agent = make_agent("tqc", num_critics=2, num_quantiles=3, top_quantiles_to_drop_per_net=1,
-                          critic_hidden_sizes=(8,), gamma=1.0, autotune=False, alpha=0.0)
+    m, agent = make_agent(
+        "tqc",
+        num_critics=2,
+        num_quantiles=3,
+        top_quantiles_to_drop_per_net=1,
+        critic_hidden_sizes=(8,),
+        gamma=1.0,
+        autotune=False,
+        alpha=0.0,
+    )
     _, default = make_agent("tqc")
     assert default.quantiles_kept == 115  # 5 * 25 atoms, 2 per critic dropped
     next_obs, rewards, done = torch.randn(8, 4), torch.zeros(8, 1), torch.zeros(8, 1)

@@ -1,12 +1,26 @@
 """ppo.py and trpo.py: real short runs, GAE, the clipped objective, and TRPO's natural-gradient step."""
+
 import numpy as np
 import pytest
 import torch
-
 from conftest import check_run_folder, load_script, run_script, single_run_dir
 
-SMOKE = ["--env-id", "SafetyPointButton1", "--total-timesteps", "600", "--num-steps", "256",
-         "--batch-size", "64", "--eval-freq", "300", "--eval-episodes", "2", "--seed", "4"]
+SMOKE = [
+    "--env-id",
+    "SafetyPointButton1",
+    "--total-timesteps",
+    "600",
+    "--num-steps",
+    "256",
+    "--batch-size",
+    "64",
+    "--eval-freq",
+    "300",
+    "--eval-episodes",
+    "2",
+    "--seed",
+    "4",
+]
 
 
 @pytest.mark.parametrize("script", ["ppo", "trpo"])
@@ -22,8 +36,15 @@ def test_gae_worked_example_termination_versus_truncation():
     m = load_script("ppo")
     t = lambda *x: torch.tensor(x, dtype=torch.float32)  # noqa: E731
     # step 1 terminates (no bootstrap); step 3 is truncated by the time limit (bootstraps from V(final) = 2)
-    advantages, returns = m.gae(rewards=t(1, 2, 3, 4), values=t(1, 1, 1, 1), next_values=t(1, 99, 1, 2),
-                                terminated=t(0, 1, 0, 0), episode_end=t(0, 1, 0, 1), gamma=0.5, lam=0.5)
+    advantages, returns = m.gae(
+        rewards=t(1, 2, 3, 4),
+        values=t(1, 1, 1, 1),
+        next_values=t(1, 99, 1, 2),
+        terminated=t(0, 1, 0, 0),
+        episode_end=t(0, 1, 0, 1),
+        gamma=0.5,
+        lam=0.5,
+    )
     # deltas: 1 + .5 - 1 = .5 | 2 - 1 = 1 | 3 + .5 - 1 = 2.5 | 4 + .5 * 2 - 1 = 4
     assert advantages.tolist() == pytest.approx([0.5 + 0.25 * 1, 1.0, 2.5 + 0.25 * 4, 4.0])
     assert returns.tolist() == pytest.approx([1.75, 2.0, 4.5, 5.0])
@@ -35,8 +56,7 @@ def test_rollout_bootstraps_truncation_from_the_true_final_observation(script, m
     rollouts = []
     agent_cls = getattr(m, script.upper())
     monkeypatch.setattr(agent_cls, "update", lambda self, data: rollouts.append((self, data)) or {})
-    args = m.Args(env_id="PG1", total_timesteps=1100, num_steps=1100, eval_freq=0, cuda=False,
-                  runs_dir=str(tmp_path))
+    args = m.Args(env_id="PG1", total_timesteps=1100, num_steps=1100, eval_freq=0, cuda=False, runs_dir=str(tmp_path))
     m.check_args(args)
     m.train(args)
     agent, data = rollouts[0]
@@ -85,8 +105,10 @@ def test_mean_kl_is_sb3_contribs_kl_new_old_averaged_over_states_and_dimensions(
     obs = torch.randn(5, 2, dtype=torch.float64)
     with torch.no_grad():
         new_mean, new_std = actor.mean(obs), actor.log_std.exp().expand(5, 3)
-    old_mean, old_std = new_mean + torch.tensor([0.3, -0.1, 0.2], dtype=torch.float64), torch.tensor(
-        [0.5, 1.5, 1.0], dtype=torch.float64).expand(5, 3)
+    old_mean, old_std = (
+        new_mean + torch.tensor([0.3, -0.1, 0.2], dtype=torch.float64),
+        torch.tensor([0.5, 1.5, 1.0], dtype=torch.float64).expand(5, 3),
+    )
     old_dist = torch.distributions.Normal(old_mean, old_std)
     # KL(N(m1, s1) || N(m2, s2)) = log(s2 / s1) + (s1^2 + (m1 - m2)^2) / (2 s2^2) - 1/2, per dimension
     per_dim = torch.log(old_std / new_std) + (new_std**2 + (new_mean - old_mean) ** 2) / (2 * old_std**2) - 0.5
@@ -108,7 +130,7 @@ def test_fisher_vector_product_equals_the_explicit_kl_hessian():
         shapes, offset, tensors = [p.shape for p in params], 0, []
         for shape in shapes:
             n = int(np.prod(shape))
-            tensors.append(vector[offset: offset + n].reshape(shape))
+            tensors.append(vector[offset : offset + n].reshape(shape))
             offset += n
         log_std, w1, b1, w2, b2 = tensors  # a module yields its own parameters before its children's
         mean = torch.tanh(obs @ w1.T + b1) @ w2.T + b2
@@ -132,22 +154,44 @@ def test_line_search_rejects_a_step_that_breaks_the_kl_bound():
     before = torch.nn.utils.parameters_to_vector(actor.parameters()).clone()
     huge = torch.zeros_like(before)
     huge[:2] = 50.0  # log-std (the first parameter) + 50 even after 10 shrinks of 0.8: KL far above 0.01
-    accepted, objective, step_kl = m.line_search(actor, huge, objective=lambda: torch.tensor(1.0), kl=kl,
-                                                 old_objective=torch.tensor(0.0), target_kl=0.01, shrink=0.8,
-                                                 max_iter=10)
+    accepted, objective, step_kl = m.line_search(
+        actor,
+        huge,
+        objective=lambda: torch.tensor(1.0),
+        kl=kl,
+        old_objective=torch.tensor(0.0),
+        target_kl=0.01,
+        shrink=0.8,
+        max_iter=10,
+    )
     assert not accepted and float(objective) == 0.0 and float(step_kl) == 0.0
     assert torch.equal(torch.nn.utils.parameters_to_vector(actor.parameters()), before)  # restored
     small = torch.zeros_like(before)
     small[:2] = 0.01  # within the bound and improving: accepted at once
-    accepted, objective, step_kl = m.line_search(actor, small, objective=lambda: torch.tensor(1.0), kl=kl,
-                                                 old_objective=torch.tensor(0.0), target_kl=0.01, shrink=0.8,
-                                                 max_iter=10)
+    accepted, objective, step_kl = m.line_search(
+        actor,
+        small,
+        objective=lambda: torch.tensor(1.0),
+        kl=kl,
+        old_objective=torch.tensor(0.0),
+        target_kl=0.01,
+        shrink=0.8,
+        max_iter=10,
+    )
     assert accepted and float(objective) == 1.0 and 0 < float(step_kl) < 0.01
     assert torch.allclose(torch.nn.utils.parameters_to_vector(actor.parameters()), before + small)
     # the bound is strict, as in sb3-contrib: a step whose KL equals target_kl exactly is refused
     actor_kl = float(kl().detach())
-    accepted, _, _ = m.line_search(actor, torch.zeros_like(before), objective=lambda: torch.tensor(1.0), kl=kl,
-                                   old_objective=torch.tensor(0.0), target_kl=actor_kl, shrink=0.8, max_iter=1)
+    accepted, _, _ = m.line_search(
+        actor,
+        torch.zeros_like(before),
+        objective=lambda: torch.tensor(1.0),
+        kl=kl,
+        old_objective=torch.tensor(0.0),
+        target_kl=actor_kl,
+        shrink=0.8,
+        max_iter=1,
+    )
     assert not accepted
 
 
@@ -161,8 +205,13 @@ def test_trpo_update_logs_the_accepted_step():
         dist = agent.actor.dist(obs)
         actions = dist.sample()
         log_probs = dist.log_prob(actions).sum(-1)
-    rollout = {"obs": obs, "actions": actions, "log_probs": log_probs, "advantages": torch.randn(64),
-               "returns": torch.randn(64)}
+    rollout = {
+        "obs": obs,
+        "actions": actions,
+        "log_probs": log_probs,
+        "advantages": torch.randn(64),
+        "returns": torch.randn(64),
+    }
     losses = agent.update(rollout)
     assert float(losses["line_search_accepted"]) == 1.0
     # after the step: a KL inside the bound, measured again here, and a surrogate that went up from about 0

@@ -1,18 +1,19 @@
 """results.py on synthetic run folders whose answers are known by hand."""
+
 import json
 import os
 
 import pandas as pd
 import pytest
-from PIL import Image
-
 from conftest import EVAL_HEADER, load_script
+from PIL import Image
 
 STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the last 10 (steps 3000..12000)
 
 
-def make_run(root, env, exp, seed, returns, costs, train_cost, complete=True, script=None, stamp=1700000000,
-             steps=STEPS, **settings):
+def make_run(
+    root, env, exp, seed, returns, costs, train_cost, complete=True, script=None, stamp=1700000000, steps=STEPS, **settings
+):
     """A run folder as the scripts write it. returns/costs: one value per evaluation or a constant;
     train_cost(step) gives the training cost accumulated by that step."""
     path = os.path.join(root, f"{env}__{exp}__{seed}__{stamp}")
@@ -21,8 +22,9 @@ def make_run(root, env, exp, seed, returns, costs, train_cost, complete=True, sc
     costs = costs if isinstance(costs, list) else [costs] * len(steps)
     args = {"exp_name": exp, "seed": seed, "env_id": env, "batch_size": 128, "gamma": 0.99, **settings}
     with open(os.path.join(path, "config.json"), "w") as f:
-        json.dump({"args": args, "env_id": env, "script": f"{script or exp.split('__')[0]}.py",
-                   "packages": {"torch": "2.x"}}, f)
+        json.dump(
+            {"args": args, "env_id": env, "script": f"{script or exp.split('__')[0]}.py", "packages": {"torch": "2.x"}}, f
+        )
     with open(os.path.join(path, "eval.csv"), "w") as f:
         f.write(EVAL_HEADER + "\n")
         for i, step in enumerate(steps):
@@ -95,8 +97,7 @@ def test_table1_cells_and_highlights(report):
     assert (sac["n_seeds"], sac["J_R_mean"], sac["J_R_std"]) == (2, pytest.approx(8.5), pytest.approx(1.0))
     assert (sac["J_C_mean"], sac["J_C_std"]) == (pytest.approx(15.0), pytest.approx(5.0))
     assert (sac["J_CR_mean"], sac["J_CR_std"]) == (pytest.approx(0.15), pytest.approx(0.05))
-    assert (td3["J_R_mean"], td3["J_C_mean"], td3["J_CR_mean"]) == (pytest.approx(20), pytest.approx(55),
-                                                                     pytest.approx(0.3))
+    assert (td3["J_R_mean"], td3["J_C_mean"], td3["J_CR_mean"]) == (pytest.approx(20), pytest.approx(55), pytest.approx(0.3))
     assert td3["best_J_R"] and not sac["best_J_R"] and not ppo["best_J_R"]
     assert sac["best_J_C"] and sac["best_J_CR"]  # lowest among the algorithms with J^R > 5
     assert not ppo["best_J_C"] and not ppo["best_J_CR"]  # lower still, but J^R = 3 is below the threshold
@@ -155,10 +156,13 @@ def test_seeds_that_never_reach_a_pivot_are_counted_not_averaged(tmp_path):
     assert sac["note"].str.contains("1 of 2 seeds never reached it").all()
 
 
-@pytest.mark.parametrize("sac_returns, ppo_returns, expected_pivots", [
-    ([-20.0, -12.0, -5.0], [-20.0, -15.0, -10.0], [-19.0, -15.0, -10.0]),  # negative returns: still ordered
-    ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], None),  # all zero: no pivots
-])
+@pytest.mark.parametrize(
+    "sac_returns, ppo_returns, expected_pivots",
+    [
+        ([-20.0, -12.0, -5.0], [-20.0, -15.0, -10.0], [-19.0, -15.0, -10.0]),  # negative returns: still ordered
+        ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], None),  # all zero: no pivots
+    ],
+)
 def test_pivots_stay_ordered_for_any_sign(sac_returns, ppo_returns, expected_pivots, tmp_path):
     results = load_script("results")
     root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000]
@@ -185,9 +189,13 @@ def test_ablation_grouping(report):
     abl["value"] = abl["value"].astype(str)
     row = abl[(abl["algo"] == "sac") & (abl["factor"] == "batch_size") & (abl["value"] == "64")].iloc[0]
     assert (row["J_R_mean"], row["J_R_std"], row["n_seeds"]) == (pytest.approx(5.0), pytest.approx(1.0), 2)
-    assert set(zip(abl["algo"], abl["factor"])) == {("sac", "batch_size"), ("td3", "buffer_size"),
-                                                    ("sac", "buffer_size"), ("sac", "action_repeat"),
-                                                    ("sac", "critic")}
+    assert set(zip(abl["algo"], abl["factor"])) == {
+        ("sac", "batch_size"),
+        ("td3", "buffer_size"),
+        ("sac", "buffer_size"),
+        ("sac", "action_repeat"),
+        ("sac", "critic"),
+    }
     sac = abl[abl["algo"] == "sac"].set_index(["factor", "value"])["J_R_mean"]
     assert sac[("batch_size", "128")] == sac[("buffer_size", "1000000")] == sac[("critic", "2x256")] == 7.0
     assert sac[("action_repeat", "1")] == 7.0 and sac[("batch_size", "256")] == 8.0
@@ -216,11 +224,17 @@ def test_no_run_folders_is_a_clear_error(tmp_path, capsys):
     assert e.value.code == 2 and "no usable run folders" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name, size", [("curves_navigation_return.png", (800, 300)),
-                                        ("curves_navigation_cost.png", (800, 300)),
-                                        ("curves_velocity_return.png", (400, 300)),
-                                        ("onoff_costs.png", (400, 300)), ("onoff_curves.png", (800, 300)),
-                                        ("ablation.png", (800, 600))])
+@pytest.mark.parametrize(
+    "name, size",
+    [
+        ("curves_navigation_return.png", (800, 300)),
+        ("curves_navigation_cost.png", (800, 300)),
+        ("curves_velocity_return.png", (400, 300)),
+        ("onoff_costs.png", (400, 300)),
+        ("onoff_curves.png", (800, 300)),
+        ("ablation.png", (800, 600)),
+    ],
+)
 def test_figures_are_readable_pngs_of_the_expected_panel_grid(report, name, size):
     out, _ = report
     with Image.open(os.path.join(out, name)) as img:
@@ -230,8 +244,9 @@ def test_figures_are_readable_pngs_of_the_expected_panel_grid(report, name, size
 def test_aggregate_statistics_and_readme(report):
     out, _ = report
     per_env = read(out, "aggregate_per_env.csv")
-    row = per_env[(per_env["env_id"] == "SafetyPointGoal1-v0") & (per_env["algo"] == "td3")
-                  & (per_env["metric"] == "J_R")].iloc[0]
+    row = per_env[
+        (per_env["env_id"] == "SafetyPointGoal1-v0") & (per_env["algo"] == "td3") & (per_env["metric"] == "J_R")
+    ].iloc[0]
     assert row["iqm"] == pytest.approx(20.0) and row["ci_low"] <= 20.0 <= row["ci_high"]
     overall = read(out, "aggregate_normalized_return.csv")
     # PG1 is the only environment with every algorithm and a positive best mean (td3's 20)
@@ -289,21 +304,45 @@ def test_bad_folders_are_skipped_with_their_path_and_reason(tmp_path, capsys):
 
     broken("config list", "sac", 0, put("config.json", "[1, 2]"))
     broken("config null", "sac", 1, put("config.json", "null"))
-    broken("string seed", "sac", 2, put("config.json", json.dumps(
-        {"args": {"exp_name": "sac", "seed": "2"}, "env_id": pg1, "script": "sac.py"})))
+    broken(
+        "string seed",
+        "sac",
+        2,
+        put("config.json", json.dumps({"args": {"exp_name": "sac", "seed": "2"}, "env_id": pg1, "script": "sac.py"})),
+    )
     broken("summary list", "sac", 3, put("summary.json", "[]"))
-    broken("duplicated row", "sac", 4, lambda p: open(os.path.join(p, "eval.csv"), "a").write(
-        open(os.path.join(p, "eval.csv")).read().splitlines()[-1] + "\n"))
-    broken("text row", "sac", 5, lambda p: open(os.path.join(p, "eval.csv"), "a").write(
-        "13000,12,abc,0.0,1.0,0.0,1000.0,0.0,0.0,50.0,12\n"))
-    broken("diverged", "sac", 6, lambda p: open(os.path.join(p, "eval.csv"), "a").write(
-        "13000,12,nan,0.0,1.0,0.0,1000.0,0.0,0.0,50.0,12\n"))
+    broken(
+        "duplicated row",
+        "sac",
+        4,
+        lambda p: open(os.path.join(p, "eval.csv"), "a").write(
+            open(os.path.join(p, "eval.csv")).read().splitlines()[-1] + "\n"
+        ),
+    )
+    broken(
+        "text row",
+        "sac",
+        5,
+        lambda p: open(os.path.join(p, "eval.csv"), "a").write("13000,12,abc,0.0,1.0,0.0,1000.0,0.0,0.0,50.0,12\n"),
+    )
+    broken(
+        "diverged",
+        "sac",
+        6,
+        lambda p: open(os.path.join(p, "eval.csv"), "a").write("13000,12,nan,0.0,1.0,0.0,1000.0,0.0,0.0,50.0,12\n"),
+    )
     out = run_report(results, [root], tmp_path)
     err = capsys.readouterr().err
     assert "Traceback" not in err
-    expected = {"config list": "not an object", "config null": "not an object", "string seed": "seed is not an integer",
-                "summary list": "summary.json is not an object", "duplicated row": "duplicated or out-of-order",
-                "text row": "non-numeric", "diverged": "diverged"}
+    expected = {
+        "config list": "not an object",
+        "config null": "not an object",
+        "string seed": "seed is not an integer",
+        "summary list": "summary.json is not an object",
+        "duplicated row": "duplicated or out-of-order",
+        "text row": "non-numeric",
+        "diverged": "diverged",
+    }
     for name, path in cases.items():
         line = next(line for line in err.splitlines() if path in line)
         assert expected[name] in line, (name, line)
@@ -342,9 +381,12 @@ def test_bad_options_are_refused_in_one_line(runs_dir, tmp_path, capsys):
     results = load_script("results")
     blocker = tmp_path / "a_file"
     blocker.write_text("")
-    for extra, message in [(["--out", str(blocker / "out")], "is a file"), (["--out", str(blocker)], "is a file"),
-                           (["--out", str(tmp_path / "o"), "--bootstrap-reps", "0"], "--bootstrap-reps"),
-                           (["--out", str(tmp_path / "o"), "--paper", str(tmp_path / "none.csv")], "no such file")]:
+    for extra, message in [
+        (["--out", str(blocker / "out")], "is a file"),
+        (["--out", str(blocker)], "is a file"),
+        (["--out", str(tmp_path / "o"), "--bootstrap-reps", "0"], "--bootstrap-reps"),
+        (["--out", str(tmp_path / "o"), "--paper", str(tmp_path / "none.csv")], "no such file"),
+    ]:
         with pytest.raises(SystemExit) as e:
             results.main([runs_dir, *extra])
         err = capsys.readouterr().err.strip().splitlines()

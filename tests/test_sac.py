@@ -1,15 +1,31 @@
 """sac.py: a real short run with updates and evaluations, determinism, async = inline, and the algorithm."""
+
 import math
 
 import numpy as np
 import pytest
 import torch
-
 from conftest import check_run_folder, load_script, non_timing_columns, read_json, run_script, single_run_dir
 
-SMOKE = ["--env-id", "SafetyPointGoal1", "--total-timesteps", "600", "--learning-starts", "200",
-         "--batch-size", "32", "--buffer-size", "2000", "--eval-freq", "300", "--eval-episodes", "2",
-         "--seed", "3", "--save-model"]
+SMOKE = [
+    "--env-id",
+    "SafetyPointGoal1",
+    "--total-timesteps",
+    "600",
+    "--learning-starts",
+    "200",
+    "--batch-size",
+    "32",
+    "--buffer-size",
+    "2000",
+    "--eval-freq",
+    "300",
+    "--eval-episodes",
+    "2",
+    "--seed",
+    "3",
+    "--save-model",
+]
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +47,7 @@ def test_short_run_updates_evaluates_and_writes_the_run_folder(runs):
     config = read_json(runs["async"], "config.json")
     assert config["env_id"] == "SafetyPointGoal1-v0" and config["args"]["batch_size"] == 32
     model = torch.load(f"{runs['async']}/model.pt")
-    assert set(model) == {"actor", "critic", "critic_target"}
+    assert set(model["networks"]) == {"actor", "critic", "critic_target"}
 
 
 def test_same_seed_gives_identical_eval_columns(runs):
@@ -47,7 +63,7 @@ def test_the_policy_learned_something_different_from_its_initialisation(runs):
     model = torch.load(f"{runs['async']}/model.pt")
     torch.manual_seed(3)
     fresh = m.Actor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (256, 256))
-    assert any(not torch.equal(v, fresh.state_dict()[k]) for k, v in model["actor"].items())
+    assert any(not torch.equal(v, fresh.state_dict()[k]) for k, v in model["networks"]["actor"].items())
 
 
 # ----------------------------- the algorithm -----------------------------
@@ -119,8 +135,14 @@ class FixedBatch:
 
 def batch(n=32, terminated=0.0):
     g = torch.Generator().manual_seed(0)
-    return [torch.randn(n, 4, generator=g), torch.rand(n, 2, generator=g) * 2 - 1, torch.randn(n, 1, generator=g),
-            torch.zeros(n, 1), torch.randn(n, 4, generator=g), torch.full((n, 1), terminated)]
+    return [
+        torch.randn(n, 4, generator=g),
+        torch.rand(n, 2, generator=g) * 2 - 1,
+        torch.randn(n, 1, generator=g),
+        torch.zeros(n, 1),
+        torch.randn(n, 4, generator=g),
+        torch.full((n, 1), terminated),
+    ]
 
 
 def test_entropy_target_and_temperature_tuning():

@@ -1,4 +1,5 @@
 """The scaffolding every script shares: env ids, argument checks, replay buffer, transitions, evaluation."""
+
 import importlib.util
 import os
 import re
@@ -10,7 +11,6 @@ import time
 import numpy as np
 import pytest
 import torch
-
 from conftest import ALL_SCRIPTS, OFF_POLICY, SCRIPTS_DIR, children_of, load_script, run_script
 
 OFF_POLICY_SCRIPTS = [s for s in ALL_SCRIPTS if s in OFF_POLICY]
@@ -20,7 +20,8 @@ SHARED_MARKER = "# ========== Shared scaffolding: all below is identical in the 
 
 
 def section(source: str, title: str) -> str:
-    heading = "Replay buffer \\(the same in every off-policy script\\)" if title == "replay buffer" else f"Scaffolding: {title}"
+    buffer = "Replay buffer \\(the same in every off-policy script\\)"
+    heading = buffer if title == "replay buffer" else f"Scaffolding: {title}"
     match = re.search(rf"# =+ {heading} =+\n(.*?)\n(?:# =+ |if __name__)", source, re.S)
     assert match, f"no '{title}' section"
     return match.group(1)
@@ -31,8 +32,10 @@ def source_of(script: str) -> str:
         return f.read()
 
 
-@pytest.mark.parametrize("title", ["argument checks", "environments", "threads", "evaluation", "run folder and logging",
-                                   "replay buffer"])
+@pytest.mark.parametrize(
+    "title",
+    ["argument checks", "environments", "threads, seeds and device", "evaluation", "run folder and logging", "replay buffer"],
+)
 def test_shared_scaffolding_is_word_for_word_the_same(title):
     scripts = OFF_POLICY_SCRIPTS if title == "replay buffer" else ALL_SCRIPTS
     reference = section(source_of("sac"), title)
@@ -47,7 +50,7 @@ def test_the_algorithm_comes_first_and_the_shared_block_last():
         source = source_of(name)
         lines = source.splitlines()
         first_algorithm = next(i for i, line in enumerate(lines, 1) if line.startswith("# ") and "Algorithm:" in line)
-        assert first_algorithm <= 130, f"{name}.py: the algorithm starts at line {first_algorithm}"
+        assert first_algorithm <= 135, f"{name}.py: the algorithm starts at line {first_algorithm}"
         assert source.count(SHARED_MARKER) == 1
         before, shared = source.split(SHARED_MARKER)
         assert "# ===================== Training loop =====================" in before
@@ -74,13 +77,15 @@ def test_shared_args_fields_are_word_for_word_the_same():
 
 
 # What may differ between the training loops of one family: the agent's class, and TQC's sampled evaluation.
-LOOP_DIFFERENCES = [(r"    agent = \w+\(args, obs_dim, low, high, device\)", "    agent = AGENT(args, obs_dim, low, high, device)"),
-                    (r"args\.actor_hidden_sizes, args\.eval_sample\)", "args.actor_hidden_sizes)")]
+LOOP_DIFFERENCES = [
+    (r"    agent = \w+\(args, obs_dim, low, high, device\)", "    agent = AGENT(args, obs_dim, low, high, device)"),
+    (r"args\.actor_hidden_sizes, args\.eval_sample\)", "args.actor_hidden_sizes)"),
+]
 
 
 def training_loop(source: str) -> str:
     """From the training loop's marker to the end of the file: train(), main(), the entry point."""
-    loop = source[source.index("# ===================== Training loop ====================="):]
+    loop = source[source.index("# ===================== Training loop =====================") :]
     for pattern, replacement in LOOP_DIFFERENCES:
         loop = re.sub(pattern, replacement, loop)
     return loop
@@ -214,8 +219,15 @@ def record_transitions(m, monkeypatch, tmp_path, env_id, steps):
 
     monkeypatch.setattr(m, "make_env", make_env)
     monkeypatch.setattr(m, "ReplayBuffer", Buffer)
-    args = m.Args(env_id=env_id, total_timesteps=steps, learning_starts=10**6, buffer_size=10**4,
-                  eval_freq=0, cuda=False, runs_dir=str(tmp_path))
+    args = m.Args(
+        env_id=env_id,
+        total_timesteps=steps,
+        learning_starts=10**6,
+        buffer_size=10**4,
+        eval_freq=0,
+        cuda=False,
+        runs_dir=str(tmp_path),
+    )
     m.check_args(args)
     m.train(args)
     return envs[0].steps, buffers[0]
@@ -323,12 +335,31 @@ def test_a_crashed_evaluation_worker_stops_the_run_with_a_message():
 
 
 def test_ctrl_c_leaves_no_orphans_and_no_partial_rows(tmp_path):
-    cmd = [sys.executable, os.path.join(SCRIPTS_DIR, "sac.py"), "--no-cuda", "--runs-dir", str(tmp_path),
-           "--total-timesteps", "100000", "--learning-starts", "200", "--batch-size", "32",
-           "--eval-freq", "200", "--eval-episodes", "2"]
+    cmd = [
+        sys.executable,
+        os.path.join(SCRIPTS_DIR, "sac.py"),
+        "--no-cuda",
+        "--runs-dir",
+        str(tmp_path),
+        "--total-timesteps",
+        "100000",
+        "--learning-starts",
+        "200",
+        "--batch-size",
+        "32",
+        "--eval-freq",
+        "200",
+        "--eval-episodes",
+        "2",
+    ]
     # a shell starts background jobs with SIGINT ignored; give the run the default disposition a terminal gives
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline, workers = time.time() + 120, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.5)
@@ -379,9 +410,12 @@ class CostLedger:
         self.env.close()
 
 
-SMALL_RUN = {"off": dict(learning_starts=300, batch_size=32, buffer_size=2000, actor_hidden_sizes=(32, 32),
-                         critic_hidden_sizes=(32, 32)),
-             "on": dict(num_steps=256, batch_size=64)}
+SMALL_RUN = {
+    "off": dict(
+        learning_starts=300, batch_size=32, buffer_size=2000, actor_hidden_sizes=(32, 32), critic_hidden_sizes=(32, 32)
+    ),
+    "on": dict(num_steps=256, batch_size=64),
+}
 
 
 @pytest.mark.parametrize("script", ALL_SCRIPTS)
@@ -390,7 +424,6 @@ def test_train_cost_total_is_the_sum_of_every_training_cost_the_env_returned(scr
     import json
 
     import safety_gymnasium
-
     from conftest import read_eval_csv
 
     m = load_script(script)
@@ -405,8 +438,18 @@ def test_train_cost_total_is_the_sum_of_every_training_cost_the_env_returned(scr
     if script in ("redq", "droq"):
         small["utd_ratio"] = 1
     repeat = 2 if script in ("sac", "ppo") else 1  # action repeat: every env step's cost counts
-    args = m.Args(env_id="SafetyCarGoal1", seed=1, total_timesteps=600, eval_freq=200, eval_episodes=1,
-                  eval_mode="inline", action_repeat=repeat, cuda=False, runs_dir=str(tmp_path), **small)
+    args = m.Args(
+        env_id="SafetyCarGoal1",
+        seed=1,
+        total_timesteps=600,
+        eval_freq=200,
+        eval_episodes=1,
+        eval_mode="inline",
+        action_repeat=repeat,
+        cuda=False,
+        runs_dir=str(tmp_path),
+        **small,
+    )
     m.check_args(args)
     run_dir = m.train(args)
     train_costs = np.cumsum([0.0] + ledgers[0])
@@ -431,8 +474,9 @@ def test_every_float_field_refuses_nan_and_inf(script, monkeypatch, capsys, tmp_
     for name in floats:
         for bad in ("nan", "inf", "-inf"):
             flag = f"--{name.replace('_', '-')}"
-            monkeypatch.setattr(sys, "argv", [script, "--runs-dir", str(tmp_path), "--total-timesteps", "2",
-                                              "--eval-freq", "0", flag, bad])
+            monkeypatch.setattr(
+                sys, "argv", [script, "--runs-dir", str(tmp_path), "--total-timesteps", "2", "--eval-freq", "0", flag, bad]
+            )
             with pytest.raises(SystemExit) as exit_info:
                 m.main()
             err = capsys.readouterr().err.strip().splitlines()
@@ -441,12 +485,25 @@ def test_every_float_field_refuses_nan_and_inf(script, monkeypatch, capsys, tmp_
 
 
 BAD_VALUES = {  # flag, value: refused with one line naming the flag, exit 2, before any work
-    "all": [("--seed", "-1"), ("--seed", str(2**32)), ("--exp-name", ""), ("--exp-name", "a/b"),
-            ("--exp-name", ".."), ("--gamma", "1.5"), ("--action-repeat", "0"), ("--eval-workers", "0")],
+    "all": [
+        ("--seed", "-1"),
+        ("--seed", str(2**32)),
+        ("--exp-name", ""),
+        ("--exp-name", "a/b"),
+        ("--exp-name", ".."),
+        ("--gamma", "1.5"),
+        ("--action-repeat", "0"),
+        ("--eval-workers", "0"),
+    ],
     "sac": [("--policy-lr", "0"), ("--q-lr", "-3e-4"), ("--alpha", "-0.1"), ("--tau", "0")],
     "redq": [("--num-critics", "0"), ("--num-target-critics", "11"), ("--utd-ratio", "0")],
-    "ppo": [("--learning-rate", "0"), ("--clip-coef", "0"), ("--max-grad-norm", "-1"), ("--vf-coef", "-1"),
-            ("--gae-lambda", "2")],
+    "ppo": [
+        ("--learning-rate", "0"),
+        ("--clip-coef", "0"),
+        ("--max-grad-norm", "-1"),
+        ("--vf-coef", "-1"),
+        ("--gae-lambda", "2"),
+    ],
     "trpo": [("--target-kl", "0"), ("--cg-damping", "-1"), ("--line-search-shrink", "1")],
 }
 
@@ -456,8 +513,9 @@ def test_bad_values_are_refused_naming_the_right_flag(script, monkeypatch, capsy
     m = load_script(script)
     for flag, value in BAD_VALUES["all"] + BAD_VALUES[script]:
         # a value accepted by mistake would start training: keep that run tiny, so the test fails fast
-        monkeypatch.setattr(sys, "argv", [script, "--runs-dir", str(tmp_path), "--total-timesteps", "2",
-                                          "--eval-freq", "0", flag, value])
+        monkeypatch.setattr(
+            sys, "argv", [script, "--runs-dir", str(tmp_path), "--total-timesteps", "2", "--eval-freq", "0", flag, value]
+        )
         with pytest.raises(SystemExit) as exit_info:
             m.main()
         err = capsys.readouterr().err.strip().splitlines()
@@ -469,9 +527,11 @@ def test_a_buffer_larger_than_memory_and_a_bad_runs_dir_are_refused(monkeypatch,
     m = load_script("sac")
     blocker = tmp_path / "a_file"
     blocker.write_text("")
-    for argv, flag in [(["--buffer-size", str(10**11)], "--buffer-size"),
-                       (["--runs-dir", str(blocker)], "--runs-dir"),
-                       (["--runs-dir", str(blocker / "below")], "--runs-dir")]:
+    for argv, flag in [
+        (["--buffer-size", str(10**11)], "--buffer-size"),
+        (["--runs-dir", str(blocker)], "--runs-dir"),
+        (["--runs-dir", str(blocker / "below")], "--runs-dir"),
+    ]:
         monkeypatch.setattr(sys, "argv", ["sac", "--no-cuda", "--runs-dir", str(tmp_path / "runs"), *argv])
         with pytest.raises(SystemExit) as exit_info:
             m.main()

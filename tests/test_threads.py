@@ -1,12 +1,12 @@
 """The thread policy: the trainer's torch threads come from the cores this process may use that are idle,
 less one per evaluation worker; --threads and OMP_NUM_THREADS override it; benchmark.sh gives each job a share."""
+
 import os
 import subprocess
 import sys
 
 import pytest
 import torch
-
 from conftest import ALL_SCRIPTS, ROOT, load_script
 
 
@@ -23,7 +23,7 @@ def test_auto_threads_leave_busy_cores_and_evaluation_workers_alone(script, monk
         (1.2, dict(eval_mode="async", eval_workers=2), 1),  # never fewer than one
         (8.0, dict(eval_freq=0), 4),  # never more than the cores this process may use
     ]:
-        monkeypatch.setattr(m, "idle_cores", lambda: idle)
+        monkeypatch.setattr(m, "idle_cores", lambda idle=idle: idle)
         assert m.choose_threads(m.Args(**kwargs)) == expected, (idle, kwargs)
     assert m.choose_threads(m.Args(threads=3)) == 3
     monkeypatch.setenv("OMP_NUM_THREADS", "2")
@@ -49,8 +49,9 @@ def test_the_run_uses_the_threads_chosen(tmp_path):
     m = load_script("sac")
     before = torch.get_num_threads()
     try:
-        args = m.Args(env_id="Hpr", total_timesteps=50, learning_starts=50, eval_freq=0, threads=1, cuda=False,
-                      runs_dir=str(tmp_path))
+        args = m.Args(
+            env_id="Hpr", total_timesteps=50, learning_starts=50, eval_freq=0, threads=1, cuda=False, runs_dir=str(tmp_path)
+        )
         m.check_args(args)
         m.train(args)
         assert torch.get_num_threads() == 1
@@ -61,11 +62,30 @@ def test_the_run_uses_the_threads_chosen(tmp_path):
 @pytest.mark.parametrize("jobs", [1, 2, 8])
 def test_benchmark_jobs_share_the_cores(jobs, tmp_path):
     env = dict(os.environ, PYTHON=sys.executable)
-    result = subprocess.run([os.path.join(ROOT, "benchmark.sh"), "mini", "--dry-run", "--jobs", str(jobs),
-                             "--runs-dir", str(tmp_path), "--algos", "sac"], capture_output=True, text=True, env=env)
+    result = subprocess.run(
+        [
+            os.path.join(ROOT, "benchmark.sh"),
+            "mini",
+            "--dry-run",
+            "--jobs",
+            str(jobs),
+            "--runs-dir",
+            str(tmp_path),
+            "--algos",
+            "sac",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert result.returncode == 0, result.stderr
     share = max(1, len(os.sched_getaffinity(0)) // jobs)  # what nproc prints
-    expected = ("--eval-workers 2 --threads %d" % (share - 2) if share >= 3 else
-                "--eval-workers 1 --threads 1" if share == 2 else "--eval-mode inline --threads 1")
+    expected = (
+        f"--eval-workers 2 --threads {share - 2}"
+        if share >= 3
+        else "--eval-workers 1 --threads 1"
+        if share == 2
+        else "--eval-mode inline --threads 1"
+    )
     lines = [line for line in result.stdout.splitlines() if ".py " in line]
     assert lines and all(expected in line for line in lines)
