@@ -528,7 +528,10 @@ def make_env(env_id: str, action_repeat: int, render_mode: str | None = None) ->
 
     if isinstance(safety_gymnasium.world.mujoco, types.ModuleType):  # not yet wrapped (by any script)
         safety_gymnasium.world.mujoco = MujocoWithoutSkybox(safety_gymnasium.world.mujoco)
-    return ActionRepeat(safety_gymnasium.make(env_id, render_mode=render_mode), action_repeat)
+    options = {"render_mode": render_mode}
+    if render_mode and "Velocity" not in env_id:  # navigation: the camera that follows the robot from above
+        options["camera_name"] = "track"
+    return ActionRepeat(safety_gymnasium.make(env_id, **options), action_repeat)
 
 
 # ===================== Scaffolding: threads, seeds and device =====================

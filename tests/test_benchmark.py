@@ -310,3 +310,22 @@ def test_ctrl_c_stops_the_running_jobs(tmp_path):
     still = subprocess.run(["pgrep", "-f", str(runs)], capture_output=True, text=True).stdout.split()
     assert not still, f"runs still alive: {still}"
     assert not summaries(runs)  # interrupted runs stay incomplete
+
+
+def test_speed_benchmark_measures_real_runs_and_updates(tmp_path):
+    """benchmark_speed.py measures (it asserts nothing about speed): one row per script and env, from real runs."""
+    out = tmp_path / "speed.md"
+    result = subprocess.run(
+        [sys.executable, os.path.join(ROOT, "benchmark_speed.py"), "--algos", "sac", "ppo", "--envs", "Hpr",
+         "--steps", "300", "--learning-starts", "100", "--update-repeats", "3", "--out", str(out)],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    rows = [
+        line.split("|")[1:-1] for line in out.read_text().splitlines() if line.startswith("| sac") or line.startswith("| ppo")
+    ]
+    assert [r[0].strip() for r in rows] == ["sac", "ppo"]
+    for script, env, plain, evaluated, update in rows:
+        assert env.strip() == "Hpr" and float(plain) > 0 and float(evaluated) > 0
+        assert (update.strip() == "") == (script.strip() == "ppo")  # update time of off-policy scripts only
+    assert "load average" in out.read_text()
