@@ -89,7 +89,7 @@ def update_ms(script: str, env_id: str, repeats: int) -> float:
     for _ in range(repeats):
         start = time.perf_counter()
         losses = agent.update(rb)
-        float(next(iter(losses.values())))  # wait for the result
+        float(next(iter(losses.values())).detach())  # wait for the result
         times.append(time.perf_counter() - start)
     return 1000 * statistics.median(times)
 
