@@ -971,7 +971,7 @@ class RunLogger:
         self.writer = SummaryWriter(self.dir)
         self.writer.add_text("hyperparameters", "\n".join(f"|{k}|{v}|" for k, v in asdict(args).items()))
         self.csv_file = open(os.path.join(self.dir, "eval.csv"), "w", newline="")
-        self.csv = csv.writer(self.csv_file)
+        self.csv = csv.writer(self.csv_file, lineterminator="\n")  # plain lines for cut, awk and pandas alike
         self.csv.writerow(EVAL_HEADER)
         self.csv_file.flush()
         if args.track:

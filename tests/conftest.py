@@ -78,6 +78,8 @@ def check_run_folder(run_dir: str, expected_steps: list, total_timesteps: int):
     """The run-folder contract (README.md, "Run folder"), checked on a finished run."""
     header, rows = read_eval_csv(run_dir)
     assert header == EVAL_HEADER
+    with open(os.path.join(run_dir, "eval.csv"), "rb") as f:
+        assert b"\r" not in f.read()  # plain "\n" line ends
     assert [int(r["global_step"]) for r in rows] == expected_steps
     for r in rows:
         assert float(r["cost_rate"]) == pytest.approx(float(r["train_cost_total"]) / int(r["global_step"]))
