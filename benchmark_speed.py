@@ -13,7 +13,6 @@ only on a quiet machine (check `uptime` and `ps` first), so it prints the load a
 
 import argparse
 import glob
-import importlib.util
 import json
 import os
 import platform
@@ -23,17 +22,11 @@ import sys
 import tempfile
 import time
 
+from benchmark_resume import load_script  # the scripts import without side effects
+
 ROOT = os.path.dirname(os.path.abspath(__file__))
 SCRIPTS = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo"]
 ON_POLICY = {"ppo", "trpo"}
-
-
-def load_script(name: str):
-    spec = importlib.util.spec_from_file_location(name, os.path.join(ROOT, "oprl_cleanrl", f"{name}.py"))
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def machine() -> str:
@@ -69,7 +62,7 @@ def update_ms(script: str, env_id: str, repeats: int) -> float:
     import numpy as np
     import torch
 
-    m = load_script(script)
+    m = load_script(os.path.join(ROOT, "oprl_cleanrl", f"{script}.py"))
     args = m.Args(env_id=env_id, cuda=False)
     m.check_args(args)
     torch.set_num_threads(m.choose_threads(args))

@@ -792,7 +792,7 @@ def save_model(path: str, args, make_actor: ActorFactory, networks: dict) -> Non
     os.replace(f"{path}.tmp", path)
 
 
-def evaluate_saved_model(args) -> dict:
+def evaluate_saved_model(args) -> None:
     """--load-model: the paper's evaluation of a saved actor, printed (J^R and J^C, mean and std over episodes).
     Nothing is trained, and nothing is written but the video, with --capture-video."""
     torch.set_num_threads(1)
@@ -814,7 +814,6 @@ def evaluate_saved_model(args) -> dict:
         path = os.path.join(os.path.dirname(os.path.abspath(args.load_model)), "videos", f"load_model__seed{args.seed}.mp4")
         record_video(args.env_id, args.action_repeat, seeds[0], actor, path)
         print(f"video of the first test episode: {path}")
-    return {"returns": returns, "costs": costs, "lengths": lengths}
 
 
 def eval_worker(env_id, action_repeat, seeds, make_actor, tasks, results, parent_pid):
@@ -837,7 +836,7 @@ def eval_worker(env_id, action_repeat, seeds, make_actor, tasks, results, parent
             actor.load_state_dict(weights)
             episodes = env.run(actor)
             if video_path:
-                signs_of_life = lambda: results.put(("alive", None, None))  # noqa: E731 (see check_workers)
+                signs_of_life = functools.partial(results.put, ("alive", None, None))  # see check_workers
                 record_video(env_id, action_repeat, seeds[0], actor, video_path, signs_of_life)
             results.put(("ok", step, episodes))
     except Exception:
