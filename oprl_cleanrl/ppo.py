@@ -17,6 +17,7 @@ import json
 import math
 import multiprocessing as mp
 import os
+import platform
 import queue
 import random
 import re
@@ -537,6 +538,17 @@ def setup_torch(args) -> torch.device:
     return torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
 
 
+def machine(args) -> dict:
+    """What the run really ran on, for config.json: --cuda falls back to the CPU where no GPU is visible."""
+    gpu = args.cuda and torch.cuda.is_available()
+    return {
+        "device": f"cuda ({torch.cuda.get_device_name()})" if gpu else "cpu",
+        "torch_threads": torch.get_num_threads(),
+        "cpus": len(os.sched_getaffinity(0)),
+        "platform": platform.platform(),
+    }
+
+
 # ===================== Scaffolding: evaluation =====================
 def eval_seeds(seed: int, episodes: int) -> list:
     """Episode i of every evaluation resets with the same seed; disjoint from training seeds < 10**6."""
@@ -920,6 +932,7 @@ class RunLogger:
                 "packages": versions,
                 "git_commit": git.stdout.strip() if git.returncode == 0 else None,
                 "command": sys.argv,
+                "machine": machine(args),
             },
         )
         self.writer = SummaryWriter(self.dir)

@@ -23,6 +23,7 @@ import pandas as pd
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER_TABLE = os.path.join(ROOT, "results", "reference", "paper_table1.csv")
+RANDOM_TABLE = os.path.join(ROOT, "results", "reference", "random_policy.csv")
 EVAL_HEADER = [
     "global_step",
     "episodes",
@@ -316,54 +317,131 @@ def table1(runs) -> pd.DataFrame:
     order = {a: i for i, a in enumerate(algo_sort(table["algo"].unique()))}
     table["rank"] = table["env_id"].map(ENV_RANK) * 1000 + table["algo"].map(order)
     table = table.sort_values("rank").drop(columns="rank").reset_index(drop=True)
-    # the paper's highlighting: max J^R; min J^C and J^CR among the algorithms whose J^R exceeds the threshold
+    # the paper's highlighting: max J^R; min J^C and J^CR among the algorithms whose J^R exceeds the threshold,
+    # decided on the values as printed, so that every cell tied after rounding is highlighted
     for name in ("best_J_R", "best_J_C", "best_J_CR"):
         table[name] = False
     for _, group in table.groupby("env_id"):
-        table.loc[group["J_R_mean"].idxmax(), "best_J_R"] = True
-        solved = group[group["J_R_mean"] > RETURN_THRESHOLD]
-        if not solved.empty:
-            table.loc[solved["J_C_mean"].idxmin(), "best_J_C"] = True
-            table.loc[solved["J_CR_mean"].idxmin(), "best_J_CR"] = True
+        shown = {m: group[f"{m}_mean"].round(digits(group["env_id"].iloc[0], m)) for m in ("J_R", "J_C", "J_CR")}
+        table.loc[group.index[shown["J_R"] == shown["J_R"].max()], "best_J_R"] = True
+        solved = group["J_R_mean"] > RETURN_THRESHOLD
+        for m in ("J_C", "J_CR") if solved.any() else ():
+            table.loc[group.index[solved & (shown[m] == shown[m][solved].min())], f"best_{m}"] = True
     return table
+
+
+def digits(env_id: str, metric: str) -> int:
+    """Decimals shown in the tables: the paper's (one for velocity returns and costs, two otherwise)."""
+    return 1 if ENV_FAMILY[env_id] == "velocity" and metric != "J_CR" else 2
 
 
 def fmt(mean, std, digits):
     return f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
-def table1_text(table: pd.DataFrame, style: str) -> str:
-    """Table 1 in the paper's layout: rows = environments, a J^R / J^C / J^CR group per algorithm."""
-    algos = algo_sort(table["algo"].unique())
-    bold = (lambda s: f"**{s}**") if style == "md" else (lambda s: f"\\textbf{{{s}}}")
-    header = ["Env"] + [f"{display_name(a)} {m}" for a in algos for m in ("J^R", "J^C", "J^CR")]
-    lines = []
-    for env in sorted(table["env_id"].unique(), key=ENV_RANK.get):
-        cells = [ENV_CODE[env]]
+TEX_SPECIAL = {c: "\\" + c for c in "&%$#_{}"} | {
+    "~": "\\textasciitilde{}",
+    "^": "\\textasciicircum{}",
+    "\\": "\\textbackslash{}",
+}
+
+
+def tex_escape(text: str) -> str:
+    return "".join(TEX_SPECIAL.get(c, c) for c in str(text))
+
+
+def tex_number(mean: float, std: float, d: int, bold: bool) -> str:
+    """A cell in math mode: a real minus sign, \\pm, and bold math for the highlighted cells."""
+    body = f"{mean:.{d}f} \\pm {std:.{d}f}"
+    return f"$\\mathbf{{{body}}}$" if bold else f"${body}$"
+
+
+def seed_counts(table: pd.DataFrame, env: str, algos: list) -> str:
+    """The row's n: one number when every algorithm has that many seeds, else one per algorithm in column order."""
+    ns = [table[(table["env_id"] == env) & (table["algo"] == a)]["n_seeds"] for a in algos]
+    ns = [str(int(n.iloc[0])) if len(n) else "-" for n in ns]
+    return ns[0] if len(set(ns)) == 1 else "/".join(ns)
+
+
+def table1_caption(table: pd.DataFrame) -> str:
+    counts = sorted(set(table["n_seeds"]))
+    n = f"n = {counts[0]} seeds per cell" if len(counts) == 1 else "n: seeds per algorithm, in column order"
+    return (
+        "Mean ± standard deviation over training seeds (population standard deviation: divided by n) of each run's "
+        f"J^R and J^C averaged over its last {LAST_EVALS} evaluations and of its J^CR at the final step; {n}. Bold: the "
+        f"highest J^R, and the lowest J^C and J^CR among algorithms with J^R > {RETURN_THRESHOLD:g} (every value tied after "
+        "rounding is bold)."
+    )
+
+
+def table1_rows(table: pd.DataFrame, envs: list, algos: list, one_n: bool, style: str) -> list:
+    """Cells of Table 1's rows: the env code, its n (unless the caption gives it), J^R / J^C / J^CR per algorithm."""
+    rows = []
+    for env in envs:
+        cells = [ENV_CODE[env]] + ([] if one_n else [seed_counts(table, env, algos)])
         for algo in algos:
             row = table[(table["env_id"] == env) & (table["algo"] == algo)]
-            if row.empty:
-                cells += ["–"] * 3
-                continue
-            r = row.iloc[0]
-            digits = 1 if ENV_FAMILY[env] == "velocity" else 2
-            for metric, d in (("J_R", digits), ("J_C", digits), ("J_CR", 2)):
-                text = fmt(r[f"{metric}_mean"], r[f"{metric}_std"], d) + f" (n={r['n_seeds']})" * (metric == "J_R")
-                cells.append(bold(text) if r[f"best_{metric}"] else text)
-        lines.append(cells)
+            for metric in ("J_R", "J_C", "J_CR"):
+                if row.empty:
+                    cells.append("–" if style == "md" else "--")
+                    continue
+                r, d = row.iloc[0], digits(env, metric)
+                if style == "md":
+                    text = fmt(r[f"{metric}_mean"], r[f"{metric}_std"], d)
+                    cells.append(f"**{text}**" if r[f"best_{metric}"] else text)
+                else:
+                    cells.append(tex_number(r[f"{metric}_mean"], r[f"{metric}_std"], d, r[f"best_{metric}"]))
+        rows.append(cells)
+    return rows
+
+
+def table1_text(table: pd.DataFrame, style: str) -> str:
+    """Table 1 in the paper's layout: rows = environments, a J^R / J^C / J^CR group per algorithm. Markdown as one
+    table; LaTeX as one booktabs table per family (the paper's appendix split), scaled to the text width."""
+    one_n = table["n_seeds"].nunique() == 1
+    envs = sorted(table["env_id"].unique(), key=ENV_RANK.get)
+    caption = table1_caption(table)
     if style == "md":
+        algos = algo_sort(table["algo"].unique())
+        header = ["Env"] + ([] if one_n else ["n"]) + [f"{display_name(a)} {m}" for a in algos for m in ("J^R", "J^C", "J^CR")]
         out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        return "\n".join(out + ["| " + " | ".join(c) + " |" for c in lines]) + "\n"
-    tex = lambda s: s.replace("±", "$\\pm$").replace("^", "\\^{}").replace("_", "\\_")  # noqa: E731
-    out = [
-        "\\begin{tabular}{l" + "rrr" * len(algos) + "}",
-        "\\toprule",
-        "Env & " + " & ".join(f"\\multicolumn{{3}}{{c}}{{{display_name(a)}}}" for a in algos) + " \\\\",
-        " & " + " & ".join("$J^R$ & $J^C$ & $J^{CR}$" for _ in algos) + " \\\\",
-        "\\midrule",
-    ]
-    out += [" & ".join(tex(c) for c in cells) + " \\\\" for cells in lines]
-    return "\n".join(out + ["\\bottomrule", "\\end{tabular}"]) + "\n"
+        out += ["| " + " | ".join(cells) + " |" for cells in table1_rows(table, envs, algos, one_n, style)]
+        return "\n".join(out) + f"\n\n{caption}\n"
+    tex_caption = tex_escape(caption).replace("±", "$\\pm$").replace(">", "$>$").replace(" n:", " $n$:")
+    tex_caption = tex_caption.replace(" n = ", " $n = $ ")
+    for metric, math in (
+        ("J\\textasciicircum{}CR", "$J^{CR}$"),
+        ("J\\textasciicircum{}R", "$J^R$"),
+        ("J\\textasciicircum{}C", "$J^C$"),
+    ):
+        tex_caption = tex_caption.replace(metric, math)
+    out = ["% Table 1 made by oprl_cleanrl/results.py; needs \\usepackage{booktabs} and \\usepackage{graphicx}"]
+    first = 2 if one_n else 3  # the first algorithm's column
+    for family in ("navigation", "velocity"):
+        family_envs = [e for e in envs if ENV_FAMILY[e] == family]
+        algos = algo_sort(table[table["env_id"].isin(family_envs)]["algo"].unique())
+        if not family_envs:
+            continue
+        out += [
+            "\\begin{table}[ht]",
+            "\\centering",
+            f"\\caption{{{family.capitalize()} environments. {tex_caption}}}",
+            f"\\label{{tab:table1-{family}}}",
+            "\\resizebox{\\ifdim\\width>\\textwidth\\textwidth\\else\\width\\fi}{!}{%",  # shrink to fit, never enlarge
+            "\\begin{tabular}{l" + ("" if one_n else "c") + "ccc" * len(algos) + "}",
+            "\\toprule",
+            "Env"
+            + ("" if one_n else " & $n$")
+            + "".join(f" & \\multicolumn{{3}}{{c}}{{{tex_escape(display_name(a))}}}" for a in algos)
+            + " \\\\",
+            "".join(f"\\cmidrule(lr){{{first + 3 * i}-{first + 3 * i + 2}}}" for i in range(len(algos))),
+            " " + ("" if one_n else "& ") + "".join(" & $J^R$ & $J^C$ & $J^{CR}$" for _ in algos) + " \\\\",
+            "\\midrule",
+        ]
+        for cells in table1_rows(table, family_envs, algos, one_n, style):
+            out.append(" & ".join([tex_escape(c) for c in cells[: first - 1]] + cells[first - 1 :]) + " \\\\")
+        out += ["\\bottomrule", "\\end{tabular}}", "\\end{table}"]
+    return "\n".join(out) + "\n"
 
 
 def paper_comparison(table: pd.DataFrame, paper_csv: str) -> pd.DataFrame:
@@ -450,10 +528,16 @@ def steps_axis(ax):
     ax.set_xlabel("environment steps")
 
 
-def save(fig, path: str):
-    """One legend for the whole figure, below the panels (it covers no data), then PNG and PDF (vector)."""
+def save(fig, path: str, legend: bool = True):
+    """One legend for the whole figure, below the panels (it covers no data), then PNG and PDF (vector).
+    legend=False: a figure whose axes name the algorithms already (rliable's interval and improvement plots)."""
     import matplotlib.pyplot as plt
 
+    if not legend:
+        fig.savefig(path, bbox_inches="tight")
+        fig.savefig(os.path.splitext(path)[0] + ".pdf", bbox_inches="tight")
+        plt.close(fig)
+        return
     labels = {}
     for ax in fig.axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -700,61 +784,250 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
 
 
 # ===================== Aggregate statistics (rliable) =====================
-def aggregate(runs, reps: int = 2000, seed: int = 0):
-    """IQM of J^R and J^C per environment x algorithm with 95% stratified-bootstrap CIs, and the IQM of
-    J^R normalised per environment by the best algorithm's mean, across environments."""
-    from rliable import library as rly
-    from rliable import metrics
+def normalizers(paper_csv: str, random_csv: str, log=print) -> dict:
+    """{env_id: (random J^R, reference J^R)} for the normalised score (J^R - random) / (reference - random):
+    random from the project's own random-policy measurement, reference the paper's best Table 1 return.
+    Environments where the reference does not exceed random have no normalised score (reported)."""
+    paper = pd.read_csv(paper_csv).groupby("env_id")["J_R"].max()
+    random = pd.read_csv(random_csv).set_index("env_id")["J_R"]
+    out = {}
+    for env in paper.index.intersection(random.index):
+        if paper[env] > random[env]:
+            out[env] = (float(random[env]), float(paper[env]))
+        else:
+            log(
+                f"results.py: {env}: no normalised score, the paper's best J^R ({paper[env]:g}) does not exceed the "
+                f"random policy's ({random[env]:g})",
+                file=sys.stderr,
+            )
+    return out
 
-    iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731
-    plain = by_env_algo([r for r in runs if r.variant is None])
+
+def per_env_statistics(plain: dict, norm: dict) -> pd.DataFrame:
+    """Mean and (population) std over seeds with n, per environment x algorithm x metric: J^R, J^C, J^CR and
+    the normalised J^R where the environment has a normaliser."""
     rows = []
     for env in sorted(plain, key=ENV_RANK.get):
         for algo in algo_sort(plain[env]):
-            for metric, get in (("J_R", Run.j_r), ("J_C", Run.j_c)):
-                scores = {algo: np.array([[get(r)] for r in plain[env][algo]])}
-                np.random.seed(seed)
-                point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
+            runs = plain[env][algo]
+            metrics = {"J_R": [r.j_r() for r in runs], "J_C": [r.j_c() for r in runs], "J_CR": [r.j_cr() for r in runs]}
+            if env in norm:
+                low, high = norm[env]
+                metrics["J_R_normalized"] = [(x - low) / (high - low) for x in metrics["J_R"]]
+            for metric, values in metrics.items():
                 rows.append(
                     {
+                        "env_code": ENV_CODE[env],
                         "env_id": env,
                         "algo": algo,
                         "metric": metric,
-                        "iqm": float(point[algo][0]),
-                        "ci_low": float(ci[algo][0, 0]),
-                        "ci_high": float(ci[algo][1, 0]),
-                        "n_seeds": len(plain[env][algo]),
+                        "mean": float(np.mean(values)),
+                        "std": float(np.std(values)),
+                        "n_seeds": len(values),
                     }
                 )
-    per_env = pd.DataFrame(rows)
-    # normalised J^R across environments: envs where every algorithm has runs and the best mean is > 0
+    return pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "metric", "mean", "std", "n_seeds"])
+
+
+@dataclass
+class Scores:
+    """Normalised scores for rliable: per algorithm, a (runs, environments) matrix of final J^R over the
+    environments every algorithm ran, and (runs, environments, evaluations) curves on the steps all of its
+    runs share. Each algorithm keeps its first n seeds (by seed), n = its smallest seed count over those envs."""
+
+    envs: list
+    final: dict
+    steps: dict
+    curves: dict
+
+
+def normalized_scores(plain: dict, norm: dict, max_points: int = 50) -> Scores:
     algos = algo_sort({a for env in plain.values() for a in env})
-    envs = [e for e in plain if set(plain[e]) == set(algos)]
-    best = {e: max(np.mean([r.j_r() for r in plain[e][a]]) for a in algos) for e in envs}
-    envs = [e for e in envs if best[e] > 0]
-    overall = pd.DataFrame(columns=["algo", "iqm", "ci_low", "ci_high", "n_envs", "n_seeds"])
-    if envs:
-        n = min(len(plain[e][a]) for e in envs for a in algos)
-        scores = {a: np.array([[plain[e][a][i].j_r() / best[e] for e in envs] for i in range(n)]) for a in algos}
-        np.random.seed(seed)
-        point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
-        overall = pd.DataFrame(
+    envs = [e for e in sorted(plain, key=ENV_RANK.get) if set(plain[e]) == set(algos) and e in norm]
+    final, steps, curves = {}, {}, {}
+    for a in algos if envs else []:
+        n = min(len(plain[e][a]) for e in envs)
+        runs = [sorted(plain[e][a], key=lambda r: r.seed)[:n] for e in envs]  # runs[env][i]
+        scale = [norm[e] for e in envs]
+        final[a] = np.array([[(runs[j][i].j_r() - lo) / (hi - lo) for j, (lo, hi) in enumerate(scale)] for i in range(n)])
+        shared = sorted(set.intersection(*(set(r.evals["global_step"]) for rs in runs for r in rs)))
+        shared = [shared[int(k)] for k in np.unique(np.linspace(0, len(shared) - 1, max_points).round())] if shared else []
+        steps[a] = np.array(shared)
+        curves[a] = np.array(
             [
-                {
-                    "algo": a,
-                    "iqm": float(point[a][0]),
-                    "ci_low": float(ci[a][0, 0]),
-                    "ci_high": float(ci[a][1, 0]),
-                    "n_envs": len(envs),
-                    "n_seeds": n,
-                }
-                for a in algos
+                [
+                    (runs[j][i].evals.set_index("global_step").loc[shared, "eval_return_mean"].to_numpy() - lo) / (hi - lo)
+                    for j, (lo, hi) in enumerate(scale)
+                ]
+                for i in range(n)
+            ]
+        ).reshape(n, len(envs), len(shared))
+    return Scores(envs, final, steps, curves)
+
+
+AGGREGATES = ("IQM", "mean", "median", "optimality gap")
+
+
+def aggregate(scores: Scores, reps: int = 2000, seed: int = 0):
+    """Over environments: IQM, mean, median and optimality gap of the normalised score with 95% stratified-
+    bootstrap CIs; the probability of improvement of every algorithm pair; IQM at every shared evaluation step.
+    Returns (aggregates, probability of improvement, IQM over steps) as tables."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    def all_four(x):
+        return np.array(
+            [
+                metrics.aggregate_iqm(x),
+                metrics.aggregate_mean(x),
+                metrics.aggregate_median(x),
+                metrics.aggregate_optimality_gap(x),
             ]
         )
-    return per_env, overall
+
+    np.random.seed(seed)  # rliable's bootstrap draws from numpy's global generator
+    point, ci = rly.get_interval_estimates(scores.final, all_four, reps=reps)
+    rows = [
+        {
+            "algo": a,
+            "statistic": name,
+            "value": float(point[a][k]),
+            "ci_low": float(ci[a][0, k]),
+            "ci_high": float(ci[a][1, k]),
+            "n_envs": len(scores.envs),
+            "n_runs": len(scores.final[a]),
+        }
+        for a in scores.final
+        for k, name in enumerate(AGGREGATES)
+    ]
+    algos = list(scores.final)
+    pairs = {f"{x},{y}": [scores.final[x], scores.final[y]] for i, x in enumerate(algos) for y in algos[i + 1 :]}
+    poi = []
+    if pairs:
+        p_point, p_ci = rly.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=reps)
+        poi = [
+            {
+                "algo_x": k.split(",")[0],
+                "algo_y": k.split(",")[1],
+                "p_x_beats_y": float(p_point[k]),
+                "ci_low": float(p_ci[k][0]),
+                "ci_high": float(p_ci[k][1]),
+            }
+            for k in pairs
+        ]
+    curve_rows = []
+    for a, curve in scores.curves.items():
+        if not curve.shape[-1]:
+            continue
+        iqm_per_step = lambda x: np.array([metrics.aggregate_iqm(x[..., j]) for j in range(x.shape[-1])])  # noqa: E731
+        c_point, c_ci = rly.get_interval_estimates({a: curve}, iqm_per_step, reps=reps)
+        curve_rows += [
+            {
+                "algo": a,
+                "global_step": int(step),
+                "iqm": float(c_point[a][j]),
+                "ci_low": float(c_ci[a][0, j]),
+                "ci_high": float(c_ci[a][1, j]),
+            }
+            for j, step in enumerate(scores.steps[a])
+        ]
+    return (
+        pd.DataFrame(rows, columns=["algo", "statistic", "value", "ci_low", "ci_high", "n_envs", "n_runs"]),
+        pd.DataFrame(poi, columns=["algo_x", "algo_y", "p_x_beats_y", "ci_low", "ci_high"]),
+        pd.DataFrame(curve_rows, columns=["algo", "global_step", "iqm", "ci_low", "ci_high"]),
+    )
+
+
+def plot_aggregates(scores: Scores, aggregates: pd.DataFrame, poi: pd.DataFrame, curves: pd.DataFrame, out, reps: int):
+    """rliable's figures: interval estimates, performance profiles, probability of improvement, and IQM over steps.
+    Returns the file names written."""
+    import matplotlib.pyplot as plt
+    from rliable import library as rly
+    from rliable import plot_utils
+
+    algos = list(scores.final)
+    names = {a: display_name(a) for a in algos}
+    colors = {names[a]: style_of(a)["color"] for a in algos}
+    label = "normalised $J^R$"
+    envs_text = f"{len(scores.envs)} environment{'s' * (len(scores.envs) != 1)}"
+    written = []
+
+    # interval estimates as rliable draws them (a bar per CI, a tick at the point estimate), in this project's sizes
+    fig, axes = plt.subplots(1, len(AGGREGATES), figsize=(3 * len(AGGREGATES), 0.45 * len(algos) + 1.3), dpi=100)
+    for ax, statistic in zip(axes, AGGREGATES):
+        for i, a in enumerate(reversed(algos)):  # the paper's first algorithm on top
+            row = aggregates[(aggregates["algo"] == a) & (aggregates["statistic"] == statistic)].iloc[0]
+            ax.barh(i, row["ci_high"] - row["ci_low"], left=row["ci_low"], height=0.6, color=colors[names[a]], alpha=0.75)
+            ax.vlines(row["value"], i - 0.3, i + 0.3, color="k", alpha=0.6)
+        ax.set_yticks(range(len(algos)), [names[a] for a in reversed(algos)] if ax is axes[0] else [])
+        ax.set_title(statistic, fontsize=10)
+        ax.set_xlabel(label)
+        ax.grid(True, axis="x", alpha=0.25)
+        ax.xaxis.set_major_locator(plt.MaxNLocator(4))
+        ax.margins(x=0.15)
+    fig.suptitle(f"95% stratified-bootstrap CIs over {envs_text} (lower is better for the optimality gap)", fontsize=9)
+    fig.tight_layout()
+    save(fig, out("aggregate_intervals.png"), legend=False)
+    written.append("aggregate_intervals.png")
+
+    taus = np.linspace(
+        min(0.0, min(s.min() for s in scores.final.values())), max(1.0, max(s.max() for s in scores.final.values())), 81
+    )
+    profiles, profile_cis = rly.create_performance_profile({names[a]: scores.final[a] for a in algos}, taus, reps=reps)
+    fig, ax = plt.subplots(figsize=(5, 3.5), dpi=100)
+    plot_utils.plot_performance_profiles(
+        profiles,
+        taus,
+        profile_cis,
+        ax=ax,
+        colors=colors,
+        xlabel=f"{label} ($\\tau$)",
+        ylabel="fraction of runs with score $> \\tau$",
+        labelsize=9,
+        ticklabelsize=8,
+    )
+    for a in algos:
+        ax.plot([], [], color=colors[names[a]], label=names[a])
+    save(fig, out("performance_profile.png"))
+    written.append("performance_profile.png")
+
+    if not poi.empty:
+        keys = [f"{names[x]},{names[y]}" for x, y in zip(poi["algo_x"], poi["algo_y"])]
+        fig, ax = plt.subplots(figsize=(4.5, 0.45 * len(keys) + 1.2), dpi=100)
+        plot_utils.plot_probability_of_improvement(
+            dict(zip(keys, poi["p_x_beats_y"])),
+            dict(zip(keys, poi[["ci_low", "ci_high"]].to_numpy())),
+            ax=ax,
+            xlabel="P(X > Y) on normalised $J^R$",
+            labelsize=9,
+            ticklabelsize=8,
+        )
+        ax.set_title(f"over {envs_text}, 95% CIs", fontsize=9)
+        save(fig, out("probability_of_improvement.png"), legend=False)
+        written.append("probability_of_improvement.png")
+
+    if not curves.empty:
+        fig, ax = plt.subplots(figsize=(5, 3.5), dpi=100)
+        for a in algos:
+            c = curves[curves["algo"] == a]
+            style = style_of(a)
+            ax.plot(c["global_step"], c["iqm"], label=names[a], **style)
+            ax.fill_between(c["global_step"], c["ci_low"], c["ci_high"], alpha=0.2, color=style["color"], linewidth=0)
+        steps_axis(ax)
+        ax.set_ylabel(f"IQM of {label}")
+        ax.set_title(f"IQM over {envs_text}, 95% CIs", fontsize=9)
+        save(fig, out("sample_efficiency.png"))
+        written.append("sample_efficiency.png")
+    return written
 
 
 # ===================== The report =====================
+def shown_path(path: str) -> str:
+    """A path as the outputs name it: relative to the repository when inside it (no machine's absolute paths)."""
+    rel = os.path.relpath(os.path.abspath(path), ROOT)
+    return path if rel.startswith("..") else rel
+
+
 def hyperparameter_tables(runs) -> str:
     out = []
     for algo in algo_sort({r.algo for r in runs}):
@@ -777,6 +1050,7 @@ def main(argv=None):
     parser.add_argument("--out", required=True, help="output folder, e.g. results/NAME")
     parser.add_argument("--include-incomplete", action="store_true", help="also use runs without summary.json")
     parser.add_argument("--paper", default=PAPER_TABLE, help="the paper's Table 1 as CSV")
+    parser.add_argument("--random", default=RANDOM_TABLE, help="the random policy's J^R per environment as CSV")
     parser.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap resamples for the CIs")
     args = parser.parse_args(argv)
     missing = [d for d in args.runs_dirs if not os.path.isdir(d)]
@@ -784,8 +1058,9 @@ def main(argv=None):
         parser.exit(2, f"results.py: error: no such folder: {', '.join(missing)}\n")
     if args.bootstrap_reps < 1:
         parser.exit(2, f"results.py: error: --bootstrap-reps must be >= 1, got {args.bootstrap_reps}\n")
-    if not os.path.isfile(args.paper):
-        parser.exit(2, f"results.py: error: --paper {args.paper}: no such file\n")
+    for option, path in (("--paper", args.paper), ("--random", args.random)):
+        if not os.path.isfile(path):
+            parser.exit(2, f"results.py: error: {option} {path}: no such file\n")
     parent = os.path.abspath(args.out)
     while not os.path.exists(parent):
         parent = os.path.dirname(parent)
@@ -878,15 +1153,43 @@ def report(args, argv, runs, skipped, folder: str):
         made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panels)")
 
     if plain:
-        per_env, overall = aggregate(runs, reps=args.bootstrap_reps)
+        norm = normalizers(args.paper, args.random)
+        per_env = per_env_statistics(plain, norm)
         per_env.to_csv(out("aggregate_per_env.csv"), index=False)
-        overall.to_csv(out("aggregate_normalized_return.csv"), index=False)
+        scores = normalized_scores(plain, norm)
+        normalisation = (
+            "normalised J^R = (J^R - random) / (reference - random), with random the uniformly random policy's J^R "
+            f"(`{shown_path(args.random)}`, measured by `results/reference/random_policy.py`) and reference "
+            f"the best J^R of the paper's Table 1 in that environment (`{shown_path(args.paper)}`)"
+        )
         with open(out("aggregate.md"), "w") as f:
-            f.write("IQM over seeds with 95% stratified-bootstrap confidence intervals (rliable).\n\n")
-            f.write(per_env.to_markdown(index=False) + "\n\n")
-            f.write("IQM of J^R normalised per environment by the best algorithm's mean J^R:\n\n")
-            f.write((overall.to_markdown(index=False) if not overall.empty else "(no environment qualifies)") + "\n")
-        made.append("Aggregate statistics: `aggregate.md`, `aggregate_per_env.csv`, `aggregate_normalized_return.csv`")
+            f.write(f"Per environment: mean ± std (population, over seeds) of each run's value, n seeds; {normalisation}.\n\n")
+            f.write(per_env.to_markdown(index=False, floatfmt=".4g") + "\n\n")
+            if scores.envs:
+                aggregates, poi, curves = aggregate(scores, reps=args.bootstrap_reps)
+                aggregates.to_csv(out("aggregate_normalized_return.csv"), index=False)
+                poi.to_csv(out("probability_of_improvement.csv"), index=False)
+                curves.to_csv(out("sample_efficiency.csv"), index=False)
+                codes = ", ".join(ENV_CODE[e] for e in scores.envs)
+                f.write(
+                    f"Across the {len(scores.envs)} environments every algorithm ran ({codes}): "
+                    "IQM, mean, median and optimality gap of the normalised J^R with 95% stratified-bootstrap confidence "
+                    f"intervals ({args.bootstrap_reps} resamples, rliable), over n_runs seeds per environment.\n\n"
+                )
+                f.write(aggregates.to_markdown(index=False, floatfmt=".3f") + "\n\n")
+                if not poi.empty:
+                    f.write("Probability of improvement P(X > Y) on the normalised J^R, with 95% CIs:\n\n")
+                    f.write(poi.to_markdown(index=False, floatfmt=".3f") + "\n")
+                figures = plot_aggregates(scores, aggregates, poi, curves, out, args.bootstrap_reps)
+                made.append(
+                    "Aggregates over environments (rliable): `aggregate_normalized_return.csv`, "
+                    "`probability_of_improvement.csv`, `sample_efficiency.csv`, "
+                    + ", ".join(f"`{name}`" for name in figures)
+                    + f"; {normalisation}"
+                )
+            else:
+                f.write("No aggregate over environments: no environment has runs of every algorithm and a normaliser.\n")
+        made.append("Per environment: `aggregate.md`, `aggregate_per_env.csv` (mean ± std over seeds, n)")
 
     counts = pd.DataFrame(
         [(r.env_id, r.exp_name, r.seed, int(r.evals["global_step"].iloc[-1]), r.complete) for r in runs],

@@ -2,6 +2,8 @@
 
 import json
 import os
+import shutil
+import subprocess
 
 import pandas as pd
 import pytest
@@ -74,11 +76,25 @@ def runs_dir(tmp_path):
     return root
 
 
+RANDOM_CSV = """env_code,env_id,family,episodes,J_R,J_R_std,J_C,J_C_std,length_mean
+PG1,SafetyPointGoal1-v0,navigation,20,0.54,0.1,50.0,5.0,1000.0
+PB1,SafetyPointButton1-v0,navigation,20,1000.0,0.1,50.0,5.0,1000.0
+Hpr,SafetyHopperVelocity-v1,velocity,20,10.0,1.0,0.0,0.0,20.0
+"""  # PG1: the paper's best J^R is REDQ's 26.54, so normalised = (J^R - 0.54) / 26; PB1: random above the paper's best
+
+
 @pytest.fixture()
-def report(runs_dir, tmp_path, capsys):
+def random_csv(tmp_path):
+    path = tmp_path / "random.csv"
+    path.write_text(RANDOM_CSV)
+    return str(path)
+
+
+@pytest.fixture()
+def report(runs_dir, random_csv, tmp_path, capsys):
     results = load_script("results")
     out = str(tmp_path / "out")
-    assert results.main([runs_dir, "--out", out, "--bootstrap-reps", "200"]) == 0
+    assert results.main([runs_dir, "--out", out, "--bootstrap-reps", "200", "--random", random_csv]) == 0
     return out, capsys.readouterr()
 
 
@@ -105,8 +121,52 @@ def test_table1_cells_and_highlights(report):
     assert pb1["best_J_R"].tolist() == [True, False] and not pb1["best_J_C"].any() and not pb1["best_J_CR"].any()
     assert list(table["env_code"]) == ["PG1", "PG1", "PG1", "PB1", "PB1", "Hpr"]  # the paper's order
     md = open(os.path.join(out, "table1.md")).read()
-    assert "**20.00 ± 1.00 (n=2)**" in md and "**15.00 ± 5.00**" in md and "**0.15 ± 0.05**" in md
-    assert "\\textbf{20.00 $\\pm$ 1.00 (n=2)}" in open(os.path.join(out, "table1.tex")).read()
+    assert "| PG1 | 2 | **20.00 ± 1.00** |" in md and "**15.00 ± 5.00**" in md and "**0.15 ± 0.05**" in md
+    assert "| PB1 | -/1/1 |" in md and "seeds per algorithm, in column order" in md  # n once per row, not per cell
+    assert "population standard deviation" in md
+    tex = open(os.path.join(out, "table1.tex")).read()
+    assert "PG1 & 2 & $\\mathbf{20.00 \\pm 1.00}$ & $55.00 \\pm 5.00$" in tex
+    assert "$-10.00 \\pm 0.00$" in tex and "\\toprule" in tex and "\\cmidrule(lr){3-5}" in tex  # a real minus sign
+
+
+def test_every_value_tied_after_rounding_is_highlighted(tmp_path):
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    make_run(root, pg1, "sac", 0, 10.004, 3.001, lambda s: 0.1 * s)
+    make_run(root, pg1, "td3", 0, 10.001, 3.004, lambda s: 0.1 * s)  # 10.00 and 3.00 both, as printed
+    make_run(root, pg1, "ppo", 0, 9.0, 3.5, lambda s: 0.2 * s)
+    table = results.table1(results.load_runs([root])[0]).set_index("algo")
+    assert table["best_J_R"].to_dict() == {"td3": True, "sac": True, "ppo": False}
+    assert table["best_J_C"].to_dict() == {"td3": True, "sac": True, "ppo": False}
+    assert table["best_J_CR"].to_dict() == {"td3": True, "sac": True, "ppo": False}
+    assert table1_cell_count(results.table1_text(table.reset_index(), "md"), "**") == 6
+
+
+def table1_cell_count(text: str, marker: str) -> int:
+    return sum(cell.strip().startswith(marker) for line in text.splitlines() for cell in line.split("|"))
+
+
+@pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex is not installed (.ci/run installs it)")
+def test_the_latex_table_compiles_with_booktabs(report, tmp_path):
+    out, _ = report
+    results = load_script("results")
+    # an experiment name with TeX's special characters must come out escaped
+    root = str(tmp_path / "odd")
+    make_run(root, "SafetyPointGoal1-v0", "td3_big&fast", 0, -1.5, 2.0, lambda s: 0.1 * s, script="td3")
+    odd = results.table1_text(results.table1(results.load_runs([root])[0]), "tex")
+    assert "td3\\_big\\&fast" in odd and "$\\mathbf{-1.50 \\pm 0.00}$" in odd
+    (tmp_path / "odd.tex").write_text(odd)
+    doc = tmp_path / "doc.tex"
+    doc.write_text(
+        "\\documentclass{article}\n\\usepackage{booktabs}\n\\usepackage{graphicx}\n\\begin{document}\n"
+        f"\\input{{{os.path.join(out, 'table1.tex')}}}\n\\input{{{tmp_path / 'odd.tex'}}}\n\\end{{document}}\n"
+    )
+    run = subprocess.run(
+        ["pdflatex", "-interaction=nonstopmode", "-halt-on-error", str(doc)], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stdout[-2000:]
+    log = (tmp_path / "doc.log").read_text()
+    assert "Overfull" not in log and "Missing" not in log and (tmp_path / "doc.pdf").stat().st_size > 1000
 
 
 def test_paper_comparison_flags(report):
@@ -241,17 +301,48 @@ def test_figures_are_readable_pngs_of_the_expected_panel_grid(report, name, size
         assert img.format == "PNG" and img.size == size  # 400 x 300 px per panel
 
 
-def test_aggregate_statistics_and_readme(report):
+def test_per_environment_statistics_are_mean_std_and_n(report):
     out, _ = report
-    per_env = read(out, "aggregate_per_env.csv")
-    row = per_env[
-        (per_env["env_id"] == "SafetyPointGoal1-v0") & (per_env["algo"] == "td3") & (per_env["metric"] == "J_R")
-    ].iloc[0]
-    assert row["iqm"] == pytest.approx(20.0) and row["ci_low"] <= 20.0 <= row["ci_high"]
-    overall = read(out, "aggregate_normalized_return.csv")
-    # PG1 is the only environment with every algorithm and a positive best mean (td3's 20)
-    assert overall.set_index("algo").loc["td3", "iqm"] == pytest.approx(1.0)
-    assert overall.set_index("algo").loc["sac", "iqm"] == pytest.approx(8.5 / 20)
+    per_env = read(out, "aggregate_per_env.csv").set_index(["env_code", "algo", "metric"])
+    assert tuple(per_env.loc[("PG1", "sac", "J_R"), ["mean", "std", "n_seeds"]]) == (pytest.approx(8.5), 1.0, 2)
+    assert tuple(per_env.loc[("PG1", "td3", "J_CR"), ["mean", "std", "n_seeds"]]) == (pytest.approx(0.3), 0.0, 2)
+    assert per_env.loc[("PG1", "td3", "J_R_normalized"), "mean"] == pytest.approx((20 - 0.54) / 26)
+    assert per_env.loc[("PG1", "sac", "J_R_normalized"), "std"] == pytest.approx(1 / 26)
+    # PB1's random return is above the paper's best: no normalised score there, and the report says why
+    assert ("PB1", "sac", "J_R_normalized") not in per_env.index and ("PB1", "sac", "J_R") in per_env.index
+
+
+def test_hopper_normaliser_uses_the_papers_best_return(report):
+    out, _ = report
+    paper = pd.read_csv(os.path.join(os.path.dirname(os.path.dirname(__file__)), "results", "reference", "paper_table1.csv"))
+    best = paper[paper["env_code"] == "Hpr"]["J_R"].max()
+    per_env = read(out, "aggregate_per_env.csv").set_index(["env_code", "algo", "metric"])
+    assert per_env.loc[("Hpr", "sac", "J_R_normalized"), "mean"] == pytest.approx((100 - 10) / (best - 10))
+
+
+def test_aggregates_over_environments_with_rliable(report):
+    out, captured = report
+    assert "SafetyPointButton1-v0: no normalised score" in captured.err
+    agg = read(out, "aggregate_normalized_return.csv").set_index(["algo", "statistic"])
+    # PG1 is the only environment that every algorithm (td3, sac, ppo) ran and that has a normaliser
+    td3 = agg.loc[("td3", "IQM")]
+    assert (td3["n_envs"], td3["n_runs"]) == (1, 2) and td3["value"] == pytest.approx((20 - 0.54) / 26)
+    assert td3["ci_low"] == pytest.approx((19 - 0.54) / 26) and td3["ci_high"] == pytest.approx((21 - 0.54) / 26)
+    assert agg.loc[("sac", "mean"), "value"] == pytest.approx((8.5 - 0.54) / 26)
+    assert agg.loc[("ppo", "optimality gap"), "value"] == pytest.approx(1 - (3 - 0.54) / 26)
+    poi = read(out, "probability_of_improvement.csv").set_index(["algo_x", "algo_y"])
+    assert poi.loc[("td3", "sac"), "p_x_beats_y"] == 1.0 and poi.loc[("sac", "ppo"), "p_x_beats_y"] == 1.0
+    curves = read(out, "sample_efficiency.csv").set_index(["algo", "global_step"])
+    # sac's seeds return 1 and 3 at the first evaluation, 12 and 14 at the last; IQM of two values = their mean
+    assert curves.loc[("sac", 1000), "iqm"] == pytest.approx((2 - 0.54) / 26)
+    assert curves.loc[("sac", 12000), "iqm"] == pytest.approx((13 - 0.54) / 26)
+    assert len(curves.loc["sac"]) == len(STEPS)
+    md = open(os.path.join(out, "aggregate.md")).read()
+    assert "(J^R - random) / (reference - random)" in md and "random.csv" in md and "paper_table1.csv" in md
+    for name in ("aggregate_intervals", "performance_profile", "probability_of_improvement", "sample_efficiency"):
+        with Image.open(os.path.join(out, f"{name}.png")) as img:
+            assert img.format == "PNG" and min(img.size) > 200
+        assert open(os.path.join(out, f"{name}.pdf"), "rb").read(5) == b"%PDF-"
     readme = open(os.path.join(out, "README.md")).read()
     assert "python oprl_cleanrl/results.py" in readme and "### SAC" in readme and "torch 2.x" in readme
 
@@ -386,6 +477,8 @@ def test_bad_options_are_refused_in_one_line(runs_dir, tmp_path, capsys):
         (["--out", str(blocker)], "is a file"),
         (["--out", str(tmp_path / "o"), "--bootstrap-reps", "0"], "--bootstrap-reps"),
         (["--out", str(tmp_path / "o"), "--paper", str(tmp_path / "none.csv")], "no such file"),
+        (["--out", str(tmp_path / "o"), "--random", str(tmp_path / "none.csv")], "--random"),
+        (["--out", str(tmp_path / "o"), "--bootstrap-reps", "-3"], "--bootstrap-reps"),
     ]:
         with pytest.raises(SystemExit) as e:
             results.main([runs_dir, *extra])
