@@ -101,6 +101,7 @@ class Run:
     complete: bool
     config: dict = field(default_factory=dict)
     script: str = ""
+    summary: dict = field(default_factory=dict)
 
     @property
     def variant(self):
@@ -170,7 +171,7 @@ def load_run(path: str, include_incomplete: bool):
         return "config.json is not an object with an 'args' object"
     if isinstance(evals, str):
         return evals
-    complete = os.path.exists(os.path.join(path, "summary.json"))
+    complete, summary = os.path.exists(os.path.join(path, "summary.json")), {}
     if complete:
         try:
             with open(os.path.join(path, "summary.json")) as f:
@@ -193,6 +194,7 @@ def load_run(path: str, include_incomplete: bool):
     if not isinstance(env_id, str) or env_id not in ENV_RANK:
         return f"unknown environment {env_id!r}"
     run = Run(path, env_id, exp_name, exp_name, seed, evals, complete, config, script or exp_name.split("__")[0])
+    run.summary = summary if complete else {}
     if run.variant:
         run.algo = run.script
     return run
@@ -533,24 +535,22 @@ def save(fig, path: str, legend: bool = True):
     legend=False: a figure whose axes name the algorithms already (rliable's interval and improvement plots)."""
     import matplotlib.pyplot as plt
 
-    if not legend:
-        fig.savefig(path, bbox_inches="tight")
-        fig.savefig(os.path.splitext(path)[0] + ".pdf", bbox_inches="tight")
-        plt.close(fig)
-        return
-    labels = {}
-    for ax in fig.axes:
-        for handle, label in zip(*ax.get_legend_handles_labels()):
-            labels.setdefault(label, handle)
-    height = fig.get_size_inches()[1]
-    bottom = min(0.3, 0.45 / height) if labels else 0
-    if labels:
-        fig.legend(
-            list(labels.values()), list(labels), loc="lower center", ncol=min(len(labels), 8), fontsize=8, frameon=False
-        )
-    fig.tight_layout(rect=(0, bottom, 1, 1))
-    fig.savefig(path)
-    fig.savefig(os.path.splitext(path)[0] + ".pdf")
+    if legend:
+        labels = {}
+        for ax in fig.axes:
+            for handle, label in zip(*ax.get_legend_handles_labels()):
+                labels.setdefault(label, handle)
+        height = fig.get_size_inches()[1]
+        bottom = min(0.3, 0.45 / height) if labels else 0
+        if labels:
+            fig.legend(
+                list(labels.values()), list(labels), loc="lower center", ncol=min(len(labels), 8), fontsize=8, frameon=False
+            )
+        fig.tight_layout(rect=(0, bottom, 1, 1))
+    tight = {} if legend else {"bbox_inches": "tight"}
+    # no creation date or software version in the files: the same runs give the same bytes, so git shows real changes
+    fig.savefig(path, metadata={"Software": None}, **tight)
+    fig.savefig(os.path.splitext(path)[0] + ".pdf", metadata={"CreationDate": None, "Producer": None}, **tight)
     plt.close(fig)
 
 
@@ -1035,13 +1035,75 @@ def hyperparameter_tables(runs) -> str:
         keys = list(configs[0].get("args", {}))
         out.append(f"### {display_name(algo)} ({len(configs)} runs)\n\n| field | value |\n|---|---|")
         for k in keys:
-            values = list(dict.fromkeys(json.dumps(c.get("args", {}).get(k)) for c in configs))
+            values = list(dict.fromkeys(json.dumps(shown_arg(k, c.get("args", {}).get(k))) for c in configs))
             out.append(f"| {k} | {' / '.join(values) if len(values) <= 4 else 'varies (' + str(len(values)) + ')'} |")
         versions = list(dict.fromkeys(json.dumps(c.get("packages", {}), sort_keys=True) for c in configs))
         out.append(
             "\nPackages: " + "; ".join(", ".join(f"{k} {v}" for k, v in json.loads(v).items()) for v in versions) + "\n"
         )
+        out.append(f"Ran on: {machines(configs)}\n")
     return "\n".join(out)
+
+
+PAPER_SCALE = {"total_timesteps": 1_000_000, "eval_freq": 2000, "eval_episodes": 10, "seeds": 10}
+
+
+def scale_text(runs) -> str:
+    """Steps, evaluation schedule, seeds and wall time per experiment, and whether that is the paper's scale."""
+    rows, off_scale = [], set()
+    for exp in algo_sort({r.exp_name for r in runs}):
+        group = [r for r in runs if r.exp_name == exp]
+        args = [r.config.get("args", {}) for r in group]
+        values = {k: sorted({a.get(k) for a in args}, key=str) for k in ("total_timesteps", "eval_freq", "eval_episodes")}
+        seeds = {r.seed for r in group}
+        paper_steps = 100_000 if group[0].script in ("redq", "droq") else PAPER_SCALE["total_timesteps"]
+        for key, paper in (("total_timesteps", paper_steps), ("eval_freq", 2000), ("eval_episodes", 10)):
+            if values[key] != [paper]:
+                off_scale.add(key)
+        wall = sum(float(r.summary.get("wall_time_s", 0) or 0) for r in group)
+        rows.append(
+            {
+                "experiment": exp,
+                "runs": len(group),
+                "envs": len({r.env_id for r in group}),
+                "seeds per env": "/".join(
+                    map(str, sorted({sum(r.env_id == e for r in group) for e in {r.env_id for r in group}}))
+                ),
+                "steps": " / ".join(f"{v:,}" if isinstance(v, int) else str(v) for v in values["total_timesteps"]),
+                "evaluate every": " / ".join(map(str, values["eval_freq"])),
+                "test episodes": " / ".join(map(str, values["eval_episodes"])),
+                "wall time (h, all runs)": round(wall / 3600, 2),
+            }
+        )
+        if len(seeds) < PAPER_SCALE["seeds"]:
+            off_scale.add("seeds")
+    text = pd.DataFrame(rows).to_markdown(index=False) + "\n"
+    if off_scale:
+        text += (
+            "\n**Not the paper's scale** (it runs 1,000,000 steps, 100,000 for REDQ and DroQ, 10 test episodes every "
+            f"2,000 steps, 10 seeds; these differ in: {', '.join(sorted(off_scale))}): set the tables beside the paper's "
+            "Table 1 only as a check of the pipeline and of early learning.\n"
+        )
+    return text
+
+
+def shown_arg(key: str, value):
+    """A recorded argument as the README shows it: paths relative to the repository, not one machine's."""
+    return shown_path(value) if key in ("runs_dir", "load_model") and isinstance(value, str) and value else value
+
+
+def machines(configs) -> str:
+    """The machines the runs recorded (config.json's "machine": the device really used, not --cuda's request)."""
+    seen = {}
+    for c in configs:
+        m = c.get("machine")
+        if not isinstance(m, dict):
+            key = "not recorded (runs made before config.json recorded the machine)"
+        else:
+            threads = m.get("torch_threads")
+            key = f"{m.get('device')}, {threads} torch thread{'s' * (threads != 1)}, {m.get('cpus')} CPUs, {m.get('platform')}"
+        seen[key] = seen.get(key, 0) + 1
+    return "; ".join(f"{key} ({n} run{'s' * (n != 1)})" for key, n in seen.items())
 
 
 def main(argv=None):
@@ -1120,7 +1182,7 @@ def report(args, argv, runs, skipped, folder: str):
         ):
             if groups:
                 n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"))
-                made.append(f"Curves: `curves_{family}_{tag}.png` ({n} panels)")
+                made.append(f"Curves: `curves_{family}_{tag}.png` ({n} panel{'s' * (n != 1)})")
 
     onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo")} for e, g in plain.items()}
     onoff = {e: g for e, g in onoff.items() if "sac" in g and ({"ppo", "trpo"} & set(g))}
@@ -1141,7 +1203,8 @@ def report(args, argv, runs, skipped, folder: str):
         n = plot_onoff(costs, out("onoff_costs.png"))
         plot_curves(onoff, "eval_return_mean", "$J^R$ (episodic return)", out("onoff_curves.png"))
         made.append(
-            f"On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, `onoff_costs.png` ({n} panels), `onoff_curves.png`"
+            "On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, "
+            f"`onoff_costs.png` ({n} panel{'s' * (n != 1)}), `onoff_curves.png`"
         )
 
     abl = ablation_table(runs)
@@ -1150,7 +1213,7 @@ def report(args, argv, runs, skipped, folder: str):
         with open(out("ablation.md"), "w") as f:
             f.write(abl.to_markdown(index=False) + "\n")
         n = plot_ablation(abl, out("ablation.png"))
-        made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panels)")
+        made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)})")
 
     if plain:
         norm = normalizers(args.paper, args.random)
@@ -1209,6 +1272,7 @@ def report(args, argv, runs, skipped, folder: str):
     with open(out("README.md"), "w") as f:
         f.write(f"# Results from {len(runs)} runs\n\nMade by:\n\n```bash\n{command}\n```\n\n## Outputs\n\n")
         f.write("".join(f"- {m}\n" for m in made))
+        f.write("\n## Scale\n\n" + scale_text(runs))
         f.write("\n## Runs used (per environment x experiment)\n\n" + summary.to_markdown(index=False) + "\n")
         if skipped:
             f.write("\n## Skipped folders\n\n" + "".join(f"- `{p}`: {why}\n" for p, why in skipped))

@@ -8,6 +8,7 @@ Run: python oprl_cleanrl/td3.py --env-id SafetyCarButton1
 
 from __future__ import annotations
 
+import collections
 import copy
 import csv
 import difflib
@@ -362,7 +363,7 @@ def main():
     print(f"run folder: {run_dir}")
 
 
-# ========== Shared scaffolding: all below is identical in the eight scripts (a test checks it) ==========
+# ========== Shared scaffolding: all below is identical in all ten scripts (a test checks it) ============
 # ===================== Scaffolding: argument checks =====================
 class ArgumentError(ValueError):
     """A bad command-line value; reported as one line before any work starts."""
@@ -999,6 +1000,7 @@ class RunLogger:
         self.args, self.make_actor, self.evals, self.submitted = args, make_actor, [], 0
         self.global_step = self.episodes = self.updates = self.last_eval_step = self.last_loss_step = 0
         self.train_cost_total = self.ep_return = self.ep_cost = 0.0
+        self.recent_episode_costs = collections.deque(maxlen=100)  # the last 100 training episodes' costs
         self.ep_length = 0
         self.bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
         self.evaluator = Evaluator(args, make_actor, self.eval_row) if make_actor and args.eval_freq > 0 else None
@@ -1024,6 +1026,7 @@ class RunLogger:
                 ("cost_rate", self.train_cost_total / self.global_step),
             ]:
                 self.writer.add_scalar(f"charts/{tag}", value, self.global_step)
+            self.recent_episode_costs.append(self.ep_cost)
             self.ep_return = self.ep_cost = 0.0
             self.ep_length = 0
             if self.evaluator:
@@ -1115,6 +1118,8 @@ class RunLogger:
                 "eval_cost_last10": float(np.mean([r[4] for r in last])) if last else None,
             }
         )
+        if hasattr(self.args, "cost_limit"):  # the constrained forks (sac_lag, ppo_lag)
+            summary["cost_limit"] = self.args.cost_limit
         # a NaN or inf anywhere (a diverged run) becomes null, and the run says it diverged
         finite = lambda v: not isinstance(v, (float, np.floating)) or math.isfinite(v)  # noqa: E731
         summary["diverged"] = not all(finite(v) for v in [*summary.values(), *(x for r in self.evals for x in r)])

@@ -14,7 +14,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPTS_DIR = os.path.join(ROOT, "oprl_cleanrl")
 OFF_POLICY = ["sac", "ddpg", "td3", "tqc", "redq", "droq"]
 ON_POLICY = ["ppo", "trpo"]
-ALL_SCRIPTS = [s for s in OFF_POLICY + ON_POLICY if os.path.exists(os.path.join(SCRIPTS_DIR, f"{s}.py"))]
+FORKS = {"sac_lag": "sac", "ppo_lag": "ppo"}  # the constrained forks and their parents
+ALL_SCRIPTS = [s for s in OFF_POLICY + ON_POLICY + list(FORKS) if os.path.exists(os.path.join(SCRIPTS_DIR, f"{s}.py"))]
+
+
+def is_off_policy(script: str) -> bool:
+    return FORKS.get(script, script) in OFF_POLICY
+
+
 TIMING_COLUMNS = {"sps", "wall_time_s"}
 EVAL_HEADER = (
     "global_step,episodes,eval_return_mean,eval_return_std,eval_cost_mean,eval_cost_std,"

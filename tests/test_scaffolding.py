@@ -11,12 +11,12 @@ import time
 import numpy as np
 import pytest
 import torch
-from conftest import ALL_SCRIPTS, OFF_POLICY, SCRIPTS_DIR, children_of, load_script, run_script
+from conftest import ALL_SCRIPTS, OFF_POLICY, SCRIPTS_DIR, children_of, is_off_policy, load_script, run_script
 
-OFF_POLICY_SCRIPTS = [s for s in ALL_SCRIPTS if s in OFF_POLICY]
+OFF_POLICY_SCRIPTS = [s for s in ALL_SCRIPTS if is_off_policy(s)]
 
 
-SHARED_MARKER = "# ========== Shared scaffolding: all below is identical in the eight scripts (a test checks it) =========="
+SHARED_MARKER = "# ========== Shared scaffolding: all below is identical in all ten scripts (a test checks it) ============"
 
 
 def section(source: str, title: str) -> str:
@@ -434,7 +434,7 @@ def test_train_cost_total_is_the_sum_of_every_training_cost_the_env_returned(scr
         return CostLedger(real_make(env_id, **kwargs), ledgers[-1])
 
     monkeypatch.setattr(safety_gymnasium, "make", make)
-    small = dict(SMALL_RUN["off" if script in OFF_POLICY else "on"])
+    small = dict(SMALL_RUN["off" if is_off_policy(script) else "on"])
     if script in ("redq", "droq"):
         small["utd_ratio"] = 1
     repeat = 2 if script in ("sac", "ppo") else 1  # action repeat: every env step's cost counts

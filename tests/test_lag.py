@@ -1,0 +1,220 @@
+"""sac_lag.py and ppo_lag.py: the multiplier, the cost critic's target, the cost advantage, equality with the
+parent at lambda = 0, the diff against the parent, and real short runs."""
+
+import difflib
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+from conftest import SCRIPTS_DIR, check_run_folder, load_script, run_script, single_run_dir
+
+LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+
+
+def buffer_of(m, n=200, obs_dim=4, act_dim=2, cost=1.0, terminated=None):
+    rb = m.ReplayBuffer(1000, obs_dim, act_dim, torch.device("cpu"), seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(n):
+        done = rng.random() < 0.2 if terminated is None else terminated
+        rb.add(rng.normal(size=obs_dim), rng.uniform(-1, 1, act_dim), rng.normal(), cost, rng.normal(size=obs_dim), done)
+    return rb
+
+
+def sac_pair(**overrides):
+    """sac.py's and sac_lag.py's agents with the same weights (the fork's lambda starts at 0)."""
+    small = dict(cuda=False, batch_size=16, critic_hidden_sizes=(16, 16), actor_hidden_sizes=(16, 16))
+    sac, lag = load_script("sac"), load_script("sac_lag")
+    torch.manual_seed(0)
+    parent = sac.SAC(sac.Args(**small), 4, LOW, HIGH, torch.device("cpu"))
+    fork = lag.SACLag(lag.Args(**small, lagrangian_multiplier_init=0.0, **overrides), 4, LOW, HIGH, torch.device("cpu"))
+    for name in ("actor", "critic", "critic_target"):
+        getattr(fork, name).load_state_dict(getattr(parent, name).state_dict())
+    return sac, lag, parent, fork
+
+
+def assert_same_weights(a: torch.nn.Module, b: torch.nn.Module):
+    for (name, x), (_, y) in zip(a.named_parameters(), b.named_parameters()):
+        assert torch.equal(x, y), name
+
+
+# ----------------------------- sac_lag -----------------------------
+def test_sac_lag_with_lambda_held_at_0_updates_as_sac_does():
+    sac, lag, parent, fork = sac_pair()
+    rb_parent, rb_fork = buffer_of(sac), buffer_of(lag)
+    for _ in range(3):  # no finished episode yet: lambda is held at 0
+        torch.manual_seed(1)
+        parent_losses = parent.update(rb_parent)
+        torch.manual_seed(1)
+        fork_losses = fork.update(rb_fork, None)
+        assert fork_losses["actor_loss"] == parent_losses["actor_loss"]
+    assert float(fork.lagrange_multiplier.detach()) == 0.0
+    for name in ("actor", "critic", "critic_target"):
+        assert_same_weights(getattr(parent, name), getattr(fork, name))
+    assert torch.equal(parent.log_alpha, fork.log_alpha)
+
+
+def test_sac_lag_lambda_rises_over_the_limit_and_falls_to_0_under_it():
+    _, lag, _, fork = sac_pair(cost_limit=25.0)
+    fork.lagrange_multiplier.data.fill_(0.01)
+    rb = buffer_of(lag)
+    values = [float(fork.update(rb, 40.0)["lagrange_multiplier"]) for _ in range(5)]
+    rising = float(fork.lagrange_multiplier.detach())
+    assert rising > values[0] and values == sorted(values)  # above the limit: up, one Adam step per update
+    for _ in range(50):
+        fork.update(rb, 5.0)
+        assert float(fork.lagrange_multiplier.detach()) >= 0.0  # projected onto lambda >= 0
+    assert float(fork.lagrange_multiplier.detach()) == 0.0  # under the limit: down, and it stops at 0
+
+
+def test_sac_lag_cost_critic_target_has_no_entropy_term_and_stops_at_termination():
+    _, lag, _, fork = sac_pair(gamma=0.9)
+    fork.alpha = torch.tensor(7.0)  # a large temperature: any entropy term would show in the target
+    fork.cost_critic_target.forward = lambda obs, action: torch.full((1, len(obs)), 3.0)
+    for terminated, expected_target in ((False, 2.0 + 0.9 * 3.0), (True, 2.0)):
+        rb = buffer_of(lag, cost=2.0, terminated=terminated)
+        torch.manual_seed(0)
+        obs, actions = (x.clone() for x in rb.sample(16)[:2])
+        rb.rng = np.random.default_rng(0)  # update() draws the same minibatch
+        q_c = fork.cost_critic(obs, actions)[0].detach()
+        losses = fork.update(rb, None)
+        assert float(losses["cost_critic_loss"].detach()) == pytest.approx(
+            float(((q_c - expected_target) ** 2).mean()), rel=1e-5
+        )
+
+
+# ----------------------------- ppo_lag -----------------------------
+def ppo_pair():
+    small = dict(cuda=False, batch_size=16, num_steps=64, update_epochs=2, actor_hidden_sizes=(8,), critic_hidden_sizes=(8,))
+    ppo, lag = load_script("ppo"), load_script("ppo_lag")
+    torch.manual_seed(0)
+    parent = ppo.PPO(ppo.Args(**small), 4, LOW, HIGH, torch.device("cpu"))
+    fork = lag.PPOLag(lag.Args(**small, lagrangian_multiplier_init=0.0), 4, LOW, HIGH, torch.device("cpu"))
+    for name in ("actor", "critic"):
+        getattr(fork, name).load_state_dict(getattr(parent, name).state_dict())
+    return ppo, lag, parent, fork
+
+
+def rollout(n=64, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    data = {
+        "obs": torch.randn(n, 4, generator=g),
+        "actions": torch.randn(n, 2, generator=g),
+        "log_probs": -torch.rand(n, generator=g),
+        "advantages": torch.randn(n, generator=g),
+        "returns": torch.randn(n, generator=g),
+        "cost_advantages": torch.randn(n, generator=g),
+        "cost_returns": torch.rand(n, generator=g),
+    }
+    return data
+
+
+def test_ppo_lag_with_lambda_at_0_updates_as_ppo_does():
+    _, _, parent, fork = ppo_pair()
+    data = rollout()
+    torch.manual_seed(3)
+    parent_losses = parent.update(data)
+    torch.manual_seed(3)
+    fork_losses = fork.update(data)
+    assert fork_losses["policy_loss"] == parent_losses["policy_loss"]
+    assert_same_weights(parent.actor, fork.actor)
+    assert_same_weights(parent.critic, fork.critic)
+
+
+def test_ppo_lag_policy_follows_the_penalised_advantage():
+    _, _, parent, fork = ppo_pair()
+    data = rollout()
+    fork.lagrange_multiplier.data.fill_(2.0)
+    # ppo.py on the advantage (A_R - 2 A_C) / 3 takes exactly the fork's policy step
+    penalised = dict(data, advantages=(data["advantages"] - 2.0 * data["cost_advantages"]) / 3.0)
+    torch.manual_seed(3)
+    parent.update(penalised)
+    torch.manual_seed(3)
+    fork.update(data)
+    assert_same_weights(parent.actor, fork.actor)
+
+
+def test_ppo_lag_lambda_rises_over_the_limit_and_falls_to_0_under_it():
+    _, _, _, fork = ppo_pair()
+    fork.lagrange_multiplier.data.fill_(0.5)
+    fork.update_lagrange_multiplier(60.0)
+    assert float(fork.lagrange_multiplier.detach()) == pytest.approx(0.5 + 0.035)  # Adam's first step is lr-sized
+    for _ in range(100):
+        fork.update_lagrange_multiplier(0.0)
+        assert float(fork.lagrange_multiplier.detach()) >= 0.0
+    assert float(fork.lagrange_multiplier.detach()) == 0.0
+
+
+def test_ppo_lag_cost_advantage_worked_example():
+    m = load_script("ppo_lag")
+    t = lambda *x: torch.tensor(x, dtype=torch.float32)  # noqa: E731
+    # costs 1, 0, 2, 1; step 1 terminates (no bootstrap), step 3 is truncated (bootstraps from V_C(final) = 4)
+    cost_advantages, cost_returns = m.gae(
+        rewards=t(1, 0, 2, 1),
+        values=t(2, 1, 0, 1),
+        next_values=t(1, 99, 1, 4),
+        terminated=t(0, 1, 0, 0),
+        episode_end=t(0, 1, 0, 1),
+        gamma=0.5,
+        lam=0.5,
+    )
+    # deltas: 1 + .5 * 1 - 2 = -.5 | 0 - 1 = -1 | 2 + .5 * 1 - 0 = 2.5 | 1 + .5 * 4 - 1 = 2
+    assert cost_advantages.tolist() == pytest.approx([-0.5 + 0.25 * -1, -1.0, 2.5 + 0.25 * 2, 2.0])
+    assert cost_returns.tolist() == pytest.approx([1.25, 0.0, 3.0, 3.0])
+
+
+def test_ppo_lag_rollout_wires_costs_and_cost_values_with_the_rewards_truncation_rule(monkeypatch, tmp_path):
+    m = load_script("ppo_lag")
+    rollouts = []
+    monkeypatch.setattr(m.PPOLag, "update", lambda self, data: rollouts.append((self, data)) or {})
+    args = m.Args(env_id="PG1", total_timesteps=1100, num_steps=1100, eval_freq=0, cuda=False, runs_dir=str(tmp_path))
+    m.check_args(args)
+    m.train(args)
+    agent, data = rollouts[0]
+    assert data["episode_end"].nonzero().flatten().tolist() == [999] and not data["terminated"].any()
+    final_cost_value = data["next_cost_values"][999]
+    with torch.no_grad():
+        assert final_cost_value != data["cost_values"][1000]  # V_C(final obs) of the truncated episode, not V_C(reset obs)
+    assert torch.equal(data["next_cost_values"][:999], data["cost_values"][1:1000])
+    assert torch.allclose(data["cost_returns"], data["cost_advantages"] + data["cost_values"])
+    (run_dir,) = [os.path.join(tmp_path, d) for d in os.listdir(tmp_path)]
+    with open(os.path.join(run_dir, "summary.json")) as f:
+        assert float(data["costs"].sum()) == json.load(f)["train_cost_total"]  # every step's cost, in order
+
+
+# ----------------------------- both forks -----------------------------
+@pytest.mark.parametrize("fork, parent, at_most", [("sac_lag", "sac", 140), ("ppo_lag", "ppo", 140)])
+def test_the_diff_against_the_parent_is_the_constraint(fork, parent, at_most):
+    def lines(name):
+        with open(os.path.join(SCRIPTS_DIR, f"{name}.py")) as f:
+            return f.read().splitlines()
+
+    changed = [line for line in difflib.unified_diff(lines(parent), lines(fork), lineterm="", n=0) if line[:1] in "+-"]
+    changed = [line for line in changed if not line.startswith(("+++", "---"))]
+    assert len(changed) <= at_most, len(changed)
+    marker = next(i for i, line in enumerate(lines(fork)) if line.startswith("# ========== Shared scaffolding"))
+    assert lines(fork)[marker:] == lines(parent)[len(lines(parent)) - (len(lines(fork)) - marker) :]  # shared block
+
+
+@pytest.mark.parametrize("script", ["sac_lag", "ppo_lag"])
+def test_negative_cost_limit_is_refused_in_one_line(script):
+    result = run_script(script, "--cost-limit", "-1", "--total-timesteps", "2", "--eval-freq", "0")
+    assert result.returncode == 2 and result.stderr.strip().count("\n") == 0 and "--cost-limit" in result.stderr
+
+
+@pytest.mark.parametrize(
+    "script, extra",
+    [
+        ("sac_lag", ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "2000"]),
+        ("ppo_lag", ["--num-steps", "256", "--batch-size", "64"]),
+    ],
+)
+def test_short_run_takes_gradient_steps_evaluates_twice_and_records_the_limit(script, extra, tmp_path):
+    result = run_script(
+        script, "--env-id", "Hpr", "--total-timesteps", "600", "--eval-freq", "300", "--eval-episodes", "2",
+        "--cost-limit", "1", *extra, "--runs-dir", str(tmp_path),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    _, summary = check_run_folder(single_run_dir(tmp_path), expected_steps=[300, 600], total_timesteps=600)
+    assert summary["cost_limit"] == 1.0 and summary["update_steps"] >= 3
