@@ -29,6 +29,10 @@ Presets:
             default configuration runs once (exp name sac__ablation=default) and serves every panel:
             144 runs. The paper names batch 64 and 128, repeat 1 and 2 and the four critic sizes; the
             other values (batch 256, 512; buffers 1e4, 1e5, 1e6; repeat 4, 8) are our choice.
+  lag       The on/off question under a cost limit: sac sac_lag ppo ppo_lag x the onoff tasks x 10 seeds
+            x 1M steps, cost limit 25 (the forks' default; another limit: --algos sac_lag,ppo_lag -- --cost-limit X).
+            sac and sac_lag get SB3 2.3's SAC defaults as in onoff (--batch-size 256 --learning-starts 100),
+            so that each fork differs from its parent by the constraint alone.
   mini      A laptop-sized slice of paper and onoff (under 40 minutes on 2 CPU cores): sac td3 ppo trpo
             on SafetyHopperVelocity-v1 and SafetyPointGoal1-v0, 2 seeds, 30k steps, 5 test episodes
             every 3000 steps. Not the paper's scale.
@@ -89,14 +93,14 @@ resolve_env() {  # any accepted form -> full id, or fail
   return 1
 }
 
-ALL_ALGOS=(ddpg td3 sac tqc redq droq ppo trpo)
+ALL_ALGOS=(ddpg td3 sac tqc redq droq ppo trpo sac_lag ppo_lag)
 
 # ---- command line ----
 [[ $# -ge 1 ]] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 PRESET="$1"; shift
-case "$PRESET" in paper|paper-code|onoff|ablation|mini|smoke) ;;
-  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, ablation, mini, smoke)" ;; esac
+case "$PRESET" in paper|paper-code|onoff|lag|ablation|mini|smoke) ;;
+  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, lag, ablation, mini, smoke)" ;; esac
 
 ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
 RUNS_DIR="runs" DRY_RUN=0 SLURM=0 PARTITION="" TIME_LIMIT="2-00:00:00" CPUS_PER_TASK=3 GPUS_PER_TASK=0 MAX_CONCURRENT=""
@@ -131,6 +135,7 @@ PRESET_ARGS=()  # arguments every run of the preset gets (before per-variant one
 case "$PRESET" in
   paper|paper-code) ALGOS=(ddpg td3 sac tqc redq droq); ENVS=("${ENV_ORDER[@]}") ;;
   onoff) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
+  lag) ALGOS=(sac sac_lag ppo ppo_lag); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
   ablation) ALGOS=(td3 sac tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2 3) ;;
   mini) ALGOS=(sac td3 ppo trpo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0 1)
         PRESET_ARGS=(--eval-freq 3000 --eval-episodes 5) ;;
@@ -176,7 +181,7 @@ steps_of() {  # the preset's total steps for one algorithm
   if [[ -n "$STEPS_OPT" ]]; then echo "$STEPS_OPT"; return; fi
   case "$PRESET:$1" in
     paper:redq|paper:droq|paper-code:redq|paper-code:droq) echo 100000 ;;
-    paper:*|paper-code:*|onoff:*|ablation:*) echo 1000000 ;;
+    paper:*|paper-code:*|onoff:*|lag:*|ablation:*) echo 1000000 ;;
     mini:*) echo 30000 ;;
     smoke:*) echo 300 ;;
   esac
@@ -186,7 +191,7 @@ OPRL_ALL="--reseed-every-episode --update-during-warmup"  # OPRL's env wrapper a
 
 algo_args() {  # per-algorithm arguments of a preset (fields differ between off- and on-policy scripts)
   case "$PRESET:$1" in
-    onoff:sac) echo "--batch-size 256 --learning-starts 100" ;;  # SB3 2.3's SAC defaults (paper, sec. 4.1)
+    onoff:sac|lag:sac|lag:sac_lag) echo "--batch-size 256 --learning-starts 100" ;;  # SB3 2.3's SAC defaults (paper, sec. 4.1)
     paper-code:sac) echo "$OPRL_ALL --init orthogonal --no-autotune --alpha 0.2" ;;
     paper-code:ddpg|paper-code:td3) echo "$OPRL_ALL --init orthogonal" ;;
     paper-code:tqc) echo "$OPRL_ALL --top-quantiles-to-drop-total 2 --eval-sample" ;;
@@ -194,6 +199,7 @@ algo_args() {  # per-algorithm arguments of a preset (fields differ between off-
     smoke:ppo|smoke:trpo) echo "--num-steps 128 --batch-size 32" ;;
     smoke:redq|smoke:droq) echo "--learning-starts 100 --batch-size 32 --buffer-size 1000 --utd-ratio 1" ;;
     smoke:*) echo "--learning-starts 100 --batch-size 32 --buffer-size 1000" ;;
+    lag:*) echo "" ;;
     mini:redq|mini:droq) echo "--learning-starts 5000 --utd-ratio 5" ;;
     mini:ppo|mini:trpo) echo "" ;;
     mini:*) echo "--learning-starts 5000" ;;

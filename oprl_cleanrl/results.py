@@ -37,7 +37,7 @@ EVAL_HEADER = [
     "sps",
     "wall_time_s",
 ]
-ALGO_ORDER = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo"]
+ALGO_ORDER = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo", "sac_lag", "ppo_lag"]
 ALGO_NAMES = {
     "ddpg": "DDPG",
     "td3": "TD3",
@@ -47,6 +47,8 @@ ALGO_NAMES = {
     "droq": "DroQ",
     "ppo": "PPO",
     "trpo": "TRPO",
+    "sac_lag": "SAC-Lag",
+    "ppo_lag": "PPO-Lag",
 }
 RETURN_THRESHOLD = 5.0  # the paper highlights J^C and J^CR only among algorithms with J^R above this
 LAST_EVALS = 10  # Table values: mean over the last 10 evaluations
@@ -516,8 +518,10 @@ ALGO_COLORS = {a: f"C{i}" for i, a in enumerate(ALGO_ORDER)}  # one colour per a
 
 def style_of(label: str) -> dict:
     """Colour and line style of an experiment: its algorithm's colour; dashed when it is a variant (sac_oprl)."""
-    base = label.split("_")[0].split("__")[0]
-    return {"color": ALGO_COLORS.get(base, "C9"), "linestyle": "-" if label in ALGO_COLORS else "--"}
+    base = (
+        label if label in ALGO_COLORS else label.split("__")[0] if label.split("__")[0] in ALGO_COLORS else label.split("_")[0]
+    )
+    return {"color": ALGO_COLORS.get(base, "0.4"), "linestyle": "-" if label in ALGO_COLORS else "--"}
 
 
 def steps_axis(ax):
@@ -571,6 +575,16 @@ def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
                 color=style["color"],
                 linewidth=0,
             )
+        limits = {r.config.get("args", {}).get("cost_limit") for rs in groups[env].values() for r in rs} - {None}
+        if column == "eval_cost_mean":  # the constrained forks' cost limit, where any ran
+            for limit in sorted(limits):
+                ax.axhline(
+                    limit,
+                    color="k",
+                    linestyle=":",
+                    linewidth=1,
+                    label="cost limit" + (f" {limit:g}" if len(limits) > 1 else ""),
+                )
         ax.set_title(ENV_CODE[env], fontsize=10)
         steps_axis(ax)
         ax.set_ylabel(ylabel)
@@ -1184,8 +1198,8 @@ def report(args, argv, runs, skipped, folder: str):
                 n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"))
                 made.append(f"Curves: `curves_{family}_{tag}.png` ({n} panel{'s' * (n != 1)})")
 
-    onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo")} for e, g in plain.items()}
-    onoff = {e: g for e, g in onoff.items() if "sac" in g and ({"ppo", "trpo"} & set(g))}
+    onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo", "sac_lag", "ppo_lag")} for e, g in plain.items()}
+    onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
     costs = onoff_costs(onoff) if onoff else pd.DataFrame()
     if not costs.empty:
         costs.to_csv(out("onoff_costs.csv"), index=False)

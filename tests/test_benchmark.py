@@ -96,6 +96,7 @@ def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
     [
         ("paper", 6 * 30 * 10),
         ("onoff", 3 * 4 * 10),
+        ("lag", 4 * 4 * 10),
         ("ablation", 3 * 12 * 4),
         ("mini", 4 * 2 * 2),
         ("smoke", 2 * 2),
@@ -135,6 +136,11 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
         assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "ppo", "trpo"}
         for line in lines:  # section 4.1 ran SAC with SB3 2.3's defaults
             assert ("--batch-size 256 --learning-starts 100" in line) == ("/sac.py" in line)
+    if preset == "lag":  # each fork beside its parent, with the parent's settings
+        assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "sac_lag", "ppo", "ppo_lag"}
+        for line in lines:
+            assert ("--batch-size 256 --learning-starts 100" in line) == ("/sac" in line)
+            assert "--total-timesteps 1000000 " in line
     if preset == "paper-code":
         flags = {
             "ddpg": "--reseed-every-episode --update-during-warmup --init orthogonal",

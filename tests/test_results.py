@@ -485,3 +485,27 @@ def test_bad_options_are_refused_in_one_line(runs_dir, tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert e.value.code == 2 and len(err) == 1 and message in err[0], (extra, err)
     assert not (tmp_path / "o").exists()
+
+
+def test_constrained_forks_join_the_tables_the_pivots_and_the_cost_plots(tmp_path, random_csv, monkeypatch):
+    import matplotlib.axes
+
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    for seed in (0, 1):
+        make_run(root, pg1, "sac", seed, [float(i) for i in range(1, 13)], 40.0, lambda s: s / 10)
+        make_run(root, pg1, "sac_lag", seed, [float(i) for i in range(1, 13)], 20.0, lambda s: s / 20, cost_limit=25.0)
+        make_run(root, pg1, "ppo_lag", seed, 2.0, 10.0, lambda s: s / 50, cost_limit=25.0)
+    lines = []
+    real = matplotlib.axes.Axes.axhline
+    monkeypatch.setattr(
+        matplotlib.axes.Axes, "axhline", lambda ax, y, **kw: lines.append((y, kw.get("label"))) or real(ax, y, **kw)
+    )
+    out = run_report(results, [root], tmp_path, "--random", random_csv)
+    assert lines == [(25.0, "cost limit")]  # on the J^C panel only, once
+    table = read(out, "table1.csv")
+    assert list(table["algo"]) == ["sac", "sac_lag", "ppo_lag"]
+    assert "SAC-Lag J^R" in open(os.path.join(out, "table1.md")).read()
+    assert {"sac", "sac_lag", "ppo_lag"} == set(read(out, "onoff_costs.csv")["algo"])
+    assert {"sac", "sac_lag", "ppo_lag"} == set(read(out, "aggregate_normalized_return.csv")["algo"])
+    assert results.style_of("sac_lag") != results.style_of("sac")
