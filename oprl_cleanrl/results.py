@@ -1016,6 +1016,8 @@ def plot_aggregates(scores: Scores, aggregates: pd.DataFrame, poi: pd.DataFrame,
             labelsize=9,
             ticklabelsize=8,
         )
+        ax.set_xlim(0, 1)  # 0.5: neither is better
+        ax.axvline(0.5, color="0.6", linewidth=0.8, linestyle=":")
         ax.set_title(f"over {envs_text}, 95% CIs", fontsize=9)
         save(fig, out("probability_of_improvement.png"), legend=False)
         written.append("probability_of_improvement.png")
@@ -1196,7 +1198,7 @@ def report(args, argv, runs, skipped, folder: str):
         ):
             if groups:
                 n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"))
-                made.append(f"Curves: `curves_{family}_{tag}.png` ({n} panel{'s' * (n != 1)})")
+                made.append(f"Curves: `curves_{family}_{tag}.png` and `.pdf` ({n} panel{'s' * (n != 1)})")
 
     onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo", "sac_lag", "ppo_lag")} for e, g in plain.items()}
     onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
@@ -1262,6 +1264,7 @@ def report(args, argv, runs, skipped, folder: str):
                     "Aggregates over environments (rliable): `aggregate_normalized_return.csv`, "
                     "`probability_of_improvement.csv`, `sample_efficiency.csv`, "
                     + ", ".join(f"`{name}`" for name in figures)
+                    + " (every figure also as PDF)"
                     + f"; {normalisation}"
                 )
             else:
