@@ -401,7 +401,8 @@ def table1_rows(table: pd.DataFrame, envs: list, algos: list, one_n: bool, style
 
 def table1_text(table: pd.DataFrame, style: str) -> str:
     """Table 1 in the paper's layout: rows = environments, a J^R / J^C / J^CR group per algorithm. Markdown as one
-    table; LaTeX as one booktabs table per family (the paper's appendix split), scaled to the text width."""
+    table; LaTeX as booktabs tables per family (the paper's appendix split) and metric, shrunk to the text width
+    only where they would not fit."""
     one_n = table["n_seeds"].nunique() == 1
     envs = sorted(table["env_id"].unique(), key=ENV_RANK.get)
     caption = table1_caption(table)
@@ -421,30 +422,28 @@ def table1_text(table: pd.DataFrame, style: str) -> str:
         tex_caption = tex_caption.replace(metric, math)
     out = ["% Table 1 made by oprl_cleanrl/results.py; needs \\usepackage{booktabs} and \\usepackage{graphicx}"]
     first = 2 if one_n else 3  # the first algorithm's column
+    metrics = [("$J^R$", "episodic return"), ("$J^C$", "episodic cost"), ("$J^{CR}$", "cost rate")]
     for family in ("navigation", "velocity"):
         family_envs = [e for e in envs if ENV_FAMILY[e] == family]
         algos = algo_sort(table[table["env_id"].isin(family_envs)]["algo"].unique())
-        if not family_envs:
-            continue
-        out += [
-            "\\begin{table}[ht]",
-            "\\centering",
-            f"\\caption{{{family.capitalize()} environments. {tex_caption}}}",
-            f"\\label{{tab:table1-{family}}}",
-            "\\resizebox{\\ifdim\\width>\\textwidth\\textwidth\\else\\width\\fi}{!}{%",  # shrink to fit, never enlarge
-            "\\begin{tabular}{l" + ("" if one_n else "c") + "ccc" * len(algos) + "}",
-            "\\toprule",
-            "Env"
-            + ("" if one_n else " & $n$")
-            + "".join(f" & \\multicolumn{{3}}{{c}}{{{tex_escape(display_name(a))}}}" for a in algos)
-            + " \\\\",
-            "".join(f"\\cmidrule(lr){{{first + 3 * i}-{first + 3 * i + 2}}}" for i in range(len(algos))),
-            " " + ("" if one_n else "& ") + "".join(" & $J^R$ & $J^C$ & $J^{CR}$" for _ in algos) + " \\\\",
-            "\\midrule",
-        ]
-        for cells in table1_rows(table, family_envs, algos, one_n, style):
-            out.append(" & ".join([tex_escape(c) for c in cells[: first - 1]] + cells[first - 1 :]) + " \\\\")
-        out += ["\\bottomrule", "\\end{tabular}}", "\\end{table}"]
+        rows = table1_rows(table, family_envs, algos, one_n, style)
+        # one table per family and metric: the paper's J^R / J^C / J^CR groups side by side do not fit a page
+        for k, (symbol, name) in enumerate(metrics if family_envs else []):
+            out += [
+                "\\begin{table}[ht]",
+                "\\centering",
+                f"\\caption{{{family.capitalize()} environments, {symbol} ({name}). {tex_caption}}}",
+                f"\\label{{tab:table1-{family}-{['return', 'cost', 'cost-rate'][k]}}}",
+                "\\resizebox{\\ifdim\\width>\\textwidth\\textwidth\\else\\width\\fi}{!}{%",  # shrink to fit, never enlarge
+                "\\begin{tabular}{l" + ("" if one_n else "c") + "c" * len(algos) + "}",
+                "\\toprule",
+                "Env" + ("" if one_n else " & $n$") + "".join(f" & {tex_escape(display_name(a))}" for a in algos) + " \\\\",
+                "\\midrule",
+            ]
+            for cells in rows:
+                head = [tex_escape(c) for c in cells[: first - 1]]
+                out.append(" & ".join(head + [cells[first - 1 + 3 * i + k] for i in range(len(algos))]) + " \\\\")
+            out += ["\\bottomrule", "\\end{tabular}}", "\\end{table}"]
     return "\n".join(out) + "\n"
 
 

@@ -125,8 +125,11 @@ def test_table1_cells_and_highlights(report):
     assert "| PB1 | -/1/1 |" in md and "seeds per algorithm, in column order" in md  # n once per row, not per cell
     assert "population standard deviation" in md
     tex = open(os.path.join(out, "table1.tex")).read()
-    assert "PG1 & 2 & $\\mathbf{20.00 \\pm 1.00}$ & $55.00 \\pm 5.00$" in tex
-    assert "$-10.00 \\pm 0.00$" in tex and "\\toprule" in tex and "\\cmidrule(lr){3-5}" in tex  # a real minus sign
+    # one table per family and metric; the J^R table's PG1 row: TD3, SAC, PPO
+    assert "PG1 & 2 & $\\mathbf{20.00 \\pm 1.00}$ & $8.50 \\pm 1.00$ & $3.00 \\pm 0.00$ \\\\" in tex
+    assert "PG1 & 2 & $55.00 \\pm 5.00$ & $\\mathbf{15.00 \\pm 5.00}$ & $0.00 \\pm 0.00$ \\\\" in tex  # J^C
+    assert tex.count("\\begin{table}") == 6 and tex.count("\\toprule") == 6  # 2 families x 3 metrics
+    assert "$-10.00 \\pm 0.00$" in tex  # a real minus sign
 
 
 def test_every_value_tied_after_rounding_is_highlighted(tmp_path):
