@@ -4,8 +4,10 @@
 
 Reads only the run-folder files (config.json, eval.csv, summary.json; see README.md) and writes into --out:
 Table 1 (Markdown, CSV, LaTeX), the paper comparison, learning and cost curves, the on- vs off-policy cost
-comparison, the ablation plots, aggregate statistics (IQM with stratified-bootstrap CIs, via rliable) and
-a README.md saying what was made from which runs.
+comparison, the ablation plots, per-environment mean ± std with n, the normalised return
+(J^R - random) / (paper's best - random) aggregated over environments with rliable (IQM, mean, median and
+optimality gap with stratified-bootstrap CIs, performance profiles, probability of improvement, IQM over
+steps), and a README.md saying what was made from which runs, at what scale, on which machine.
 """
 
 import argparse
