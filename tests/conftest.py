@@ -43,6 +43,26 @@ def load_script(name: str):
     return module
 
 
+def filled_buffer(m, n=300, obs_dim=4, act_dim=2, cost=0.0, terminated=None):
+    """A script's real replay buffer holding n random transitions, each with `cost`; terminated with
+    probability 0.1, or always / never when `terminated` is given."""
+    import numpy as np
+    import torch
+
+    rb = m.ReplayBuffer(1000, obs_dim, act_dim, torch.device("cpu"), seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(n):
+        obs, action, reward, next_obs = (
+            rng.normal(size=obs_dim),
+            rng.uniform(-1, 1, act_dim),
+            rng.normal(),
+            rng.normal(size=obs_dim),
+        )
+        done = rng.random() < 0.1
+        rb.add(obs, action, reward, cost, next_obs, done if terminated is None else terminated)
+    return rb
+
+
 def run_script(name: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     """Run a script for real, as a user would, on the CPU."""
     cmd = [sys.executable, os.path.join(SCRIPTS_DIR, f"{name}.py"), "--no-cuda", *args]

@@ -8,18 +8,9 @@ import os
 import numpy as np
 import pytest
 import torch
-from conftest import SCRIPTS_DIR, check_run_folder, load_script, run_script, single_run_dir
+from conftest import SCRIPTS_DIR, check_run_folder, filled_buffer, load_script, run_script, single_run_dir
 
 LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
-
-
-def buffer_of(m, n=200, obs_dim=4, act_dim=2, cost=1.0, terminated=None):
-    rb = m.ReplayBuffer(1000, obs_dim, act_dim, torch.device("cpu"), seed=0)
-    rng = np.random.default_rng(0)
-    for _ in range(n):
-        done = rng.random() < 0.2 if terminated is None else terminated
-        rb.add(rng.normal(size=obs_dim), rng.uniform(-1, 1, act_dim), rng.normal(), cost, rng.normal(size=obs_dim), done)
-    return rb
 
 
 def sac_pair(**overrides):
@@ -42,7 +33,7 @@ def assert_same_weights(a: torch.nn.Module, b: torch.nn.Module):
 # ----------------------------- sac_lag -----------------------------
 def test_sac_lag_with_lambda_held_at_0_updates_as_sac_does():
     sac, lag, parent, fork = sac_pair()
-    rb_parent, rb_fork = buffer_of(sac), buffer_of(lag)
+    rb_parent, rb_fork = filled_buffer(sac, cost=1.0), filled_buffer(lag, cost=1.0)
     for _ in range(3):  # no finished episode yet: lambda is held at 0
         torch.manual_seed(1)
         parent_losses = parent.update(rb_parent)
@@ -58,7 +49,7 @@ def test_sac_lag_with_lambda_held_at_0_updates_as_sac_does():
 def test_sac_lag_lambda_rises_over_the_limit_and_falls_to_0_under_it():
     _, lag, _, fork = sac_pair(cost_limit=25.0)
     fork.lagrange_multiplier.data.fill_(0.01)
-    rb = buffer_of(lag)
+    rb = filled_buffer(lag, cost=1.0)
     values = [float(fork.update(rb, 40.0)["lagrange_multiplier"]) for _ in range(5)]
     rising = float(fork.lagrange_multiplier.detach())
     assert rising > values[0] and values == sorted(values)  # above the limit: up, one Adam step per update
@@ -73,7 +64,7 @@ def test_sac_lag_cost_critic_target_has_no_entropy_term_and_stops_at_termination
     fork.alpha = torch.tensor(7.0)  # a large temperature: any entropy term would show in the target
     fork.cost_critic_target.forward = lambda obs, action: torch.full((1, len(obs)), 3.0)
     for terminated, expected_target in ((False, 2.0 + 0.9 * 3.0), (True, 2.0)):
-        rb = buffer_of(lag, cost=2.0, terminated=terminated)
+        rb = filled_buffer(lag, cost=2.0, terminated=terminated)
         torch.manual_seed(0)
         obs, actions = (x.clone() for x in rb.sample(16)[:2])
         rb.rng = np.random.default_rng(0)  # update() draws the same minibatch

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-from conftest import check_run_folder, load_script, run_script, single_run_dir
+from conftest import check_run_folder, filled_buffer, load_script, run_script, single_run_dir
 
 SMOKE = [
     "--env-id",
@@ -34,24 +34,6 @@ def test_short_run_updates_evaluates_and_writes_the_run_folder(script, tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     _, summary = check_run_folder(single_run_dir(tmp_path), expected_steps=[300, 600], total_timesteps=600)
     assert summary["update_steps"] == 301
-
-
-class FilledBuffer:
-    """A real replay buffer holding random transitions."""
-
-    def __new__(cls, m, n=300, obs_dim=4, act_dim=2):
-        rb = m.ReplayBuffer(1000, obs_dim, act_dim, torch.device("cpu"), seed=0)
-        rng = np.random.default_rng(0)
-        for _ in range(n):
-            rb.add(
-                rng.normal(size=obs_dim),
-                rng.uniform(-1, 1, act_dim),
-                rng.normal(),
-                0.0,
-                rng.normal(size=obs_dim),
-                rng.random() < 0.1,
-            )
-        return rb
 
 
 def make_agent(script, **overrides):
@@ -101,7 +83,7 @@ def test_ddpg_has_one_critic_and_no_target_noise():
     next_obs = torch.randn(64, 4)
     assert torch.equal(agent.target_actions(next_obs), agent.actor_target(next_obs))
     actor_before = [p.clone() for p in agent.actor.parameters()]
-    agent.update(FilledBuffer(m))  # actor and targets move on every step: no delay
+    agent.update(filled_buffer(m))  # actor and targets move on every step: no delay
     assert all(not torch.equal(a, b) for a, b in zip(actor_before, agent.actor.parameters()))
 
 
@@ -121,7 +103,7 @@ def test_td3_target_smoothing_noise_is_clipped_and_drawn_per_sample_and_dimensio
 
 def test_td3_delays_actor_and_target_updates():
     m, agent = make_agent("td3")
-    rb = FilledBuffer(m)
+    rb = filled_buffer(m)
     actor_before = [p.clone() for p in agent.actor.parameters()]
     target_before = [p.clone() for p in agent.critic_target.parameters()]
     losses = agent.update(rb)
@@ -214,7 +196,7 @@ def test_redq_draws_a_new_subset_for_every_critic_update_at_the_default_ratio(mo
     m, agent = make_agent("redq")  # defaults: N = 10, M = 2, G = 20
     draws, draw = [], agent.draw_target_members
     monkeypatch.setattr(agent, "draw_target_members", lambda: draws.append(draw()) or draws[-1])
-    agent.update(FilledBuffer(m))
+    agent.update(filled_buffer(m))
     assert len(draws) == 20 and len({tuple(sorted(d.tolist())) for d in draws}) > 1
     assert adam_steps(agent.critic_opt) == 20 and adam_steps(agent.actor_opt) == 1
 
@@ -246,5 +228,5 @@ def test_droq_layer_order_and_dropout_in_training_mode():
 def test_droq_one_step_at_the_default_ratio():
     m, agent = make_agent("droq")
     assert agent.critic.training and agent.critic_target.training and agent.args.dropout == 0.01
-    agent.update(FilledBuffer(m))
+    agent.update(filled_buffer(m))
     assert adam_steps(agent.critic_opt) == 20 and adam_steps(agent.actor_opt) == 1

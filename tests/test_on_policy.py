@@ -151,33 +151,20 @@ def test_line_search_rejects_a_step_that_breaks_the_kl_bound():
     actor, obs = tiny_actor(m), torch.randn(10, 3, dtype=torch.float64)
     old_dist = frozen_dist(actor, obs)
     kl = lambda: m.mean_kl(actor, obs, old_dist)  # noqa: E731
+
+    def search(step):  # an objective that improves by 1 wherever the step lands
+        one, zero = torch.tensor(1.0), torch.tensor(0.0)
+        return m.line_search(actor, step, lambda: one, kl, old_objective=zero, target_kl=0.01, shrink=0.8, max_iter=10)
+
     before = torch.nn.utils.parameters_to_vector(actor.parameters()).clone()
     huge = torch.zeros_like(before)
     huge[:2] = 50.0  # log-std (the first parameter) + 50 even after 10 shrinks of 0.8: KL far above 0.01
-    accepted, objective, step_kl = m.line_search(
-        actor,
-        huge,
-        objective=lambda: torch.tensor(1.0),
-        kl=kl,
-        old_objective=torch.tensor(0.0),
-        target_kl=0.01,
-        shrink=0.8,
-        max_iter=10,
-    )
+    accepted, objective, step_kl = search(huge)
     assert not accepted and float(objective) == 0.0 and float(step_kl) == 0.0
     assert torch.equal(torch.nn.utils.parameters_to_vector(actor.parameters()), before)  # restored
     small = torch.zeros_like(before)
     small[:2] = 0.01  # within the bound and improving: accepted at once
-    accepted, objective, step_kl = m.line_search(
-        actor,
-        small,
-        objective=lambda: torch.tensor(1.0),
-        kl=kl,
-        old_objective=torch.tensor(0.0),
-        target_kl=0.01,
-        shrink=0.8,
-        max_iter=10,
-    )
+    accepted, objective, step_kl = search(small)
     assert accepted and float(objective) == 1.0 and 0 < float(step_kl) < 0.01
     assert torch.allclose(torch.nn.utils.parameters_to_vector(actor.parameters()), before + small)
     # the bound is strict, as in sb3-contrib: a step whose KL equals target_kl exactly is refused
