@@ -197,8 +197,7 @@ def load_run(path: str, include_incomplete: bool):
     env_id = config.get("env_id", args.get("env_id"))
     if not isinstance(env_id, str) or env_id not in ENV_RANK:
         return f"unknown environment {env_id!r}"
-    run = Run(path, env_id, exp_name, exp_name, seed, evals, complete, config, script or exp_name.split("__")[0])
-    run.summary = summary if complete else {}
+    run = Run(path, env_id, exp_name, exp_name, seed, evals, complete, config, script or exp_name.split("__")[0], summary)
     if run.variant:
         run.algo = run.script
     return run
@@ -369,14 +368,18 @@ def seed_counts(table: pd.DataFrame, env: str, algos: list) -> str:
     return ns[0] if len(set(ns)) == 1 else "/".join(ns)
 
 
-def table1_caption(table: pd.DataFrame) -> str:
+def table1_caption(table: pd.DataFrame, tex: bool) -> str:
+    """The caption, in Markdown's plain text or in LaTeX's math for the symbols."""
+    jr, jc, jcr, pm, gt, n = (
+        ("$J^R$", "$J^C$", "$J^{CR}$", "$\\pm$", "$>$", "$n$") if tex else ("J^R", "J^C", "J^CR", "±", ">", "n")
+    )
     counts = sorted(set(table["n_seeds"]))
-    n = f"n = {counts[0]} seeds per cell" if len(counts) == 1 else "n: seeds per algorithm, in column order"
+    seeds = f"{n} = {counts[0]} seeds per cell" if len(counts) == 1 else f"{n}: seeds per algorithm, in column order"
     return (
-        "Mean ± standard deviation over training seeds (population standard deviation: divided by n) of each run's "
-        f"J^R and J^C averaged over its last {LAST_EVALS} evaluations and of its J^CR at the final step; {n}. Bold: the "
-        f"highest J^R, and the lowest J^C and J^CR among algorithms with J^R > {RETURN_THRESHOLD:g} (every value tied after "
-        "rounding is bold)."
+        f"Mean {pm} standard deviation over training seeds (population standard deviation: divided by {n}) of each "
+        f"run's {jr} and {jc} averaged over its last {LAST_EVALS} evaluations and of its {jcr} at the final step; "
+        f"{seeds}. Bold: the highest {jr}, and the lowest {jc} and {jcr} among algorithms with {jr} {gt} "
+        f"{RETURN_THRESHOLD:g} (every value tied after rounding is bold)."
     )
 
 
@@ -407,21 +410,13 @@ def table1_text(table: pd.DataFrame, style: str) -> str:
     only where they would not fit."""
     one_n = table["n_seeds"].nunique() == 1
     envs = sorted(table["env_id"].unique(), key=ENV_RANK.get)
-    caption = table1_caption(table)
     if style == "md":
         algos = algo_sort(table["algo"].unique())
         header = ["Env"] + ([] if one_n else ["n"]) + [f"{display_name(a)} {m}" for a in algos for m in ("J^R", "J^C", "J^CR")]
         out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(cells) + " |" for cells in table1_rows(table, envs, algos, one_n, style)]
-        return "\n".join(out) + f"\n\n{caption}\n"
-    tex_caption = tex_escape(caption).replace("±", "$\\pm$").replace(">", "$>$").replace(" n:", " $n$:")
-    tex_caption = tex_caption.replace(" n = ", " $n = $ ")
-    for metric, math in (
-        ("J\\textasciicircum{}CR", "$J^{CR}$"),
-        ("J\\textasciicircum{}R", "$J^R$"),
-        ("J\\textasciicircum{}C", "$J^C$"),
-    ):
-        tex_caption = tex_caption.replace(metric, math)
+        return "\n".join(out) + f"\n\n{table1_caption(table, tex=False)}\n"
+    tex_caption = table1_caption(table, tex=True)
     out = ["% Table 1 made by oprl_cleanrl/results.py; needs \\usepackage{booktabs} and \\usepackage{graphicx}"]
     first = 2 if one_n else 3  # the first algorithm's column
     metrics = [("$J^R$", "episodic return"), ("$J^C$", "episodic cost"), ("$J^{CR}$", "cost rate")]
@@ -519,10 +514,8 @@ ALGO_COLORS = {a: f"C{i}" for i, a in enumerate(ALGO_ORDER)}  # one colour per a
 
 def style_of(label: str) -> dict:
     """Colour and line style of an experiment: its algorithm's colour; dashed when it is a variant (sac_oprl)."""
-    base = (
-        label if label in ALGO_COLORS else label.split("__")[0] if label.split("__")[0] in ALGO_COLORS else label.split("_")[0]
-    )
-    return {"color": ALGO_COLORS.get(base, "0.4"), "linestyle": "-" if label in ALGO_COLORS else "--"}
+    own = next((c for c in (label, label.split("__")[0], label.split("_")[0]) if c in ALGO_COLORS), None)
+    return {"color": ALGO_COLORS.get(own, "0.4"), "linestyle": "-" if label in ALGO_COLORS else "--"}
 
 
 def steps_axis(ax):
@@ -576,8 +569,8 @@ def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
                 color=style["color"],
                 linewidth=0,
             )
-        limits = {r.config.get("args", {}).get("cost_limit") for rs in groups[env].values() for r in rs} - {None}
         if column == "eval_cost_mean":  # the constrained forks' cost limit, where any ran
+            limits = {r.config.get("args", {}).get("cost_limit") for rs in groups[env].values() for r in rs} - {None}
             for limit in sorted(limits):
                 ax.axhline(
                     limit,
@@ -818,29 +811,28 @@ def normalizers(paper_csv: str, random_csv: str, log=print) -> dict:
     return out
 
 
-def per_env_statistics(plain: dict, norm: dict) -> pd.DataFrame:
-    """Mean and (population) std over seeds with n, per environment x algorithm x metric: J^R, J^C, J^CR and
-    the normalised J^R where the environment has a normaliser."""
+def per_env_statistics(table: pd.DataFrame, norm: dict) -> pd.DataFrame:
+    """Table 1's mean and (population) std over seeds with n, one row per environment x algorithm x metric,
+    and the normalised J^R where the environment has a normaliser (an affine map of J^R: its mean maps, its
+    std scales)."""
     rows = []
-    for env in sorted(plain, key=ENV_RANK.get):
-        for algo in algo_sort(plain[env]):
-            runs = plain[env][algo]
-            metrics = {"J_R": [r.j_r() for r in runs], "J_C": [r.j_c() for r in runs], "J_CR": [r.j_cr() for r in runs]}
-            if env in norm:
-                low, high = norm[env]
-                metrics["J_R_normalized"] = [(x - low) / (high - low) for x in metrics["J_R"]]
-            for metric, values in metrics.items():
-                rows.append(
-                    {
-                        "env_code": ENV_CODE[env],
-                        "env_id": env,
-                        "algo": algo,
-                        "metric": metric,
-                        "mean": float(np.mean(values)),
-                        "std": float(np.std(values)),
-                        "n_seeds": len(values),
-                    }
-                )
+    for _, r in table.iterrows():
+        values = {m: (r[f"{m}_mean"], r[f"{m}_std"]) for m in ("J_R", "J_C", "J_CR")}
+        if r["env_id"] in norm:
+            low, high = norm[r["env_id"]]
+            values["J_R_normalized"] = ((r["J_R_mean"] - low) / (high - low), r["J_R_std"] / (high - low))
+        for metric, (mean, std) in values.items():
+            rows.append(
+                {
+                    "env_code": r["env_code"],
+                    "env_id": r["env_id"],
+                    "algo": r["algo"],
+                    "metric": metric,
+                    "mean": float(mean),
+                    "std": float(std),
+                    "n_seeds": r["n_seeds"],
+                }
+            )
     return pd.DataFrame(rows, columns=["env_code", "env_id", "algo", "metric", "mean", "std", "n_seeds"])
 
 
@@ -1234,7 +1226,7 @@ def report(args, argv, runs, skipped, folder: str):
 
     if plain:
         norm = normalizers(args.paper, args.random)
-        per_env = per_env_statistics(plain, norm)
+        per_env = per_env_statistics(table, norm)
         per_env.to_csv(out("aggregate_per_env.csv"), index=False)
         scores = normalized_scores(plain, norm)
         normalisation = (

@@ -60,19 +60,16 @@ def main(argv=None):
     parser.add_argument("--episodes", type=int, default=10, help="test episodes per training seed (the paper's 10)")
     parser.add_argument("--out", default=os.path.join(ROOT, "results", "reference", "random_policy.csv"))
     args = parser.parse_args(argv)
-    results = load_script(os.path.join(ROOT, "oprl_cleanrl", "results.py"))
-    by_name = {}
-    for code, full, family in results.ENVS:
-        for name in (code, full, full.rsplit("-", 1)[0]):
-            by_name[name.lower()] = (code, full, family)
-    wanted = [e.strip() for e in args.envs.split(",") if e.strip()]
-    unknown = [e for e in wanted if e.lower() not in by_name]
-    if unknown:
-        parser.exit(2, f"random_policy.py: error: unknown environment(s): {', '.join(unknown)}\n")
     if args.seeds < 1 or args.episodes < 1:
         parser.exit(2, "random_policy.py: error: --seeds and --episodes must be >= 1\n")
-    envs = list(dict.fromkeys(by_name[e.lower()] for e in wanted)) if wanted else results.ENVS
+    results = load_script(os.path.join(ROOT, "oprl_cleanrl", "results.py"))
     sac = load_script(os.path.join(ROOT, "oprl_cleanrl", "sac.py"))
+    wanted = [e.strip() for e in args.envs.split(",") if e.strip()]
+    try:  # the scripts' own reading of env names (full id, id without version, paper code)
+        chosen = list(dict.fromkeys(sac.resolve_env_id(e) for e in wanted))
+    except sac.ArgumentError as e:
+        parser.exit(2, f"random_policy.py: error: --envs {str(e).removeprefix('--env-id ')}\n")
+    envs = [row for row in results.ENVS if row[1] in chosen] if wanted else results.ENVS
     import torch
 
     torch.set_num_threads(1)
