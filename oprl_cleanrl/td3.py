@@ -609,8 +609,9 @@ class EvalEnv:
         self.env, self.seeds = make_env(env_id, action_repeat), seeds
 
     @torch.inference_mode()
-    def run(self, actor) -> list:
-        """(return, cost, length) of one episode per test seed."""
+    def run(self, actor, alive=None) -> list:
+        """(return, cost, length) of one episode per test seed; `alive(episodes_done)`, when given, is called
+        after every episode (the worker's sign of life)."""
         results = []
         for seed in self.seeds:
             obs, _ = self.env.reset(seed=seed)
@@ -622,6 +623,8 @@ class EvalEnv:
                 ep_return, ep_cost, length = ep_return + reward, ep_cost + cost, length + info["env_steps"]
                 done = terminated or truncated
             results.append((ep_return, ep_cost, length))
+            if alive:
+                alive(len(results))
         return results
 
 
@@ -748,9 +751,11 @@ def evaluate_saved_model(args) -> None:
         print(f"video of the first test episode: {path}")
 
 
-def eval_worker(env_id, action_repeat, seeds, make_actor, tasks, results, parent_pid):
-    """Evaluation process: takes (step, actor weights) from the queue all workers share, plays the test
-    episodes and sends back their results."""
+def eval_worker(index, env_id, action_repeat, seeds, make_actor, tasks, results, parent_pid):
+    """Evaluation process `index`: takes (step, actor weights) from the queue all workers share, plays the test
+    episodes and sends back their results. Every message carries the time it was sent, and the worker sends one
+    when it takes a snapshot, after every test episode and every 100 video frames: the trainer tells a stuck
+    worker from a slow evaluation by the gaps between them (Evaluator.check_workers)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
     torch.set_num_threads(1)
     try:
@@ -765,44 +770,56 @@ def eval_worker(env_id, action_repeat, seeds, make_actor, tasks, results, parent
             if task is None:
                 return
             step, weights, video_path = task
+
+            def alive(episodes_done=None, step=step):
+                results.put(("alive", index, step, time.time(), episodes_done))
+
+            alive(0)
             actor.load_state_dict(weights)
-            episodes = env.run(actor)
+            episodes = env.run(actor, alive)
             if video_path:
-                signs_of_life = functools.partial(results.put, ("alive", None, None))  # see check_workers
-                record_video(env_id, action_repeat, seeds[0], actor, video_path, signs_of_life)
-            results.put(("ok", step, episodes))
+                record_video(env_id, action_repeat, seeds[0], actor, video_path, alive)
+            results.put(("ok", index, step, time.time(), episodes))
     except Exception:
-        results.put(("error", None, traceback.format_exc()))
+        results.put(("error", index, None, time.time(), traceback.format_exc()))
 
 
 class Evaluator:
     """Evaluates actor snapshots on the test seeds, inline or in worker processes that take whole snapshots
     from one queue, and hands the finished evaluations to `on_result(step, train_stats, results)` in step
     order. At most MAX_PENDING snapshots wait at a time (submit() waits beyond that, so memory stays bounded
-    when evaluation falls behind). While any are pending, the workers must send something (a result, or a
-    sign of life while recording a video) at least every `timeout_s`, ten times the longest gap so far and at
-    least MIN_TIMEOUT_S; otherwise a worker has stopped or is stuck, and the run stops with a message."""
+    when evaluation falls behind). `say(line)` tells the user what evaluation is doing when nothing else does.
+
+    A stuck worker is one that makes no progress, however long an evaluation takes: a worker sends a sign of
+    life when it takes a snapshot, after each test episode and while recording a video. A worker holding a
+    snapshot, and the workers as a whole while any snapshot is pending, must send something at least every
+    `timeout_s`: ten times the longest gap between one worker's signs of life so far (one episode), and at
+    least MIN_TIMEOUT_S. Otherwise a worker has stopped or is stuck, and the run stops with a message."""
 
     MAX_PENDING, MIN_TIMEOUT_S = 4, 120.0
 
-    def __init__(self, args: Args, make_actor, on_result):
+    def __init__(self, args: Args, make_actor, on_result, say=print):
         seeds = eval_seeds(args.seed, args.eval_episodes)
-        self.on_result, self.pending, self.workers = on_result, {}, []  # pending: step -> [train_stats, results]
+        self.on_result, self.say, self.pending, self.workers = on_result, say, {}, []  # step -> [stats, results]
+        self.episodes_done = {}  # step -> test episodes played so far, for the progress display
+        self.n_episodes, self.waited_once = len(seeds), False
         self.video_episode = (args.env_id, args.action_repeat, seeds[0])  # what record_video replays
         if args.eval_mode == "inline":
             self.env, self.actor = EvalEnv(args.env_id, args.action_repeat, seeds), make_actor()
             return
         ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
         self.tasks, self.results = ctx.Queue(), ctx.Queue()
-        self.heard, self.longest_s = time.time(), 0.0  # when a worker last sent something; the longest gap
+        self.heard = time.time()  # when any worker last sent something
+        self.busy = {}  # worker index -> when the worker holding a snapshot last sent something
+        self.longest_s = 0.0  # the longest gap between two signs of life of one worker holding a snapshot
         n = min(args.eval_workers, len(seeds))  # choose_threads() left each of them a core
         self.workers = [
             ctx.Process(
                 target=eval_worker,
                 daemon=True,
-                args=(args.env_id, args.action_repeat, seeds, make_actor, self.tasks, self.results, os.getpid()),
+                args=(i, args.env_id, args.action_repeat, seeds, make_actor, self.tasks, self.results, os.getpid()),
             )
-            for _ in range(n)
+            for i in range(n)
         ]
         for p in self.workers:
             p.start()
@@ -810,6 +827,14 @@ class Evaluator:
     @property
     def timeout_s(self) -> float:
         return max(self.MIN_TIMEOUT_S, 10 * self.longest_s)
+
+    def status(self) -> str:
+        """Which step's evaluation is being played, for the progress bar ("" when none is pending)."""
+        if not self.pending:
+            return ""
+        step = next(iter(self.pending))
+        more = f" (+{len(self.pending) - 1} queued)" if len(self.pending) > 1 else ""
+        return f"evaluating step {step}: {self.episodes_done.get(step, 0)}/{self.n_episodes} episodes{more}"
 
     def submit(self, step: int, actor: nn.Module, train_stats: dict, video_path: str | None = None):
         """Evaluate a snapshot of `actor` (and record its first test episode to `video_path`, when given)."""
@@ -821,6 +846,12 @@ class Evaluator:
                 record_video(*self.video_episode, self.actor, video_path)
             return self.on_result(step, train_stats, episodes)
         if len(self.pending) >= self.MAX_PENDING:  # backpressure: training waits for evaluation to catch up
+            if not self.waited_once:
+                self.waited_once = True
+                self.say(
+                    f"step {step}: training waits for evaluation to catch up ({len(self.pending)} snapshots pending; "
+                    "--eval-workers or a larger --eval-freq lets it keep up); said once"
+                )
             self.poll(block=True, until=self.MAX_PENDING - 1)
         if not self.pending:
             self.heard = time.time()  # the clock runs only while the workers owe something
@@ -830,26 +861,34 @@ class Evaluator:
     def finish(self):
         """Wait for every evaluation still pending: the run ends only after the last one is written."""
         RunState.stage = "the final evaluation"
+        if self.pending:
+            self.say(f"training done; waiting for {len(self.pending)} evaluation(s): {self.status()}")
         self.poll(block=True)
 
     def poll(self, block: bool = False, until: int = 0):
         """Collect finished evaluations; with block=True, wait until at most `until` are pending."""
         while self.workers and len(self.pending) > (until if block else 0):
             try:
-                status, step, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
+                status, worker, step, sent_at, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
             except queue.Empty:
                 self.check_workers()
                 if block:
                     continue
                 return
-            now = time.time()
-            self.longest_s, self.heard = max(self.longest_s, now - self.heard), now
-            if status == "alive":
-                continue
+            if worker in self.busy:  # measured on the worker's side, so that the trainer's own pace does not count
+                self.longest_s = max(self.longest_s, sent_at - self.busy[worker])
+            self.heard = max(self.heard, sent_at)
             if status == "error":
                 error = RuntimeError(f"evaluation worker failed: {payload.strip().splitlines()[-1]}")
                 error.details = payload  # the worker's traceback, for error.log
                 raise error
+            if status == "alive":
+                self.busy[worker] = sent_at
+                if payload is not None:  # (None: a sign of life from recording a video)
+                    self.episodes_done[step] = payload
+                continue
+            self.busy.pop(worker, None)
+            self.episodes_done.pop(step, None)
             self.pending[step][1] = payload
             while self.pending and next(iter(self.pending.values()))[1] is not None:  # write in step order
                 first = next(iter(self.pending))
@@ -860,12 +899,16 @@ class Evaluator:
         dead = [p for p in self.workers if not p.is_alive()]
         if dead:
             raise RuntimeError(f"evaluation worker exited unexpectedly (exit code {dead[0].exitcode})")
-        waited = time.time() - self.heard
-        if self.pending and waited > self.timeout_s:
+        now = time.time()
+        silences = [(now - t, f"evaluation worker {i} sent nothing") for i, t in self.busy.items()]
+        if self.pending:
+            silences.append((now - self.heard, "the evaluation workers sent nothing"))
+        waited, who = max(silences, default=(0.0, ""), key=lambda silence: silence[0])  # a worker, on a tie
+        if waited > self.timeout_s:
             raise RuntimeError(
-                f"the evaluation workers sent nothing for {waited:.0f} s while {len(self.pending)} evaluation(s) "
-                f"were pending: a worker stopped or is stuck (the limit, {self.timeout_s:.0f} s, is 10x the "
-                f"longest gap so far and at least {self.MIN_TIMEOUT_S:.0f} s)"
+                f"{who} for {waited:.0f} s while {len(self.pending)} evaluation(s) were pending: a worker stopped "
+                f"or is stuck (the limit, {self.timeout_s:.0f} s, is 10x the longest gap between one worker's signs "
+                f"of life, one per test episode, and at least {self.MIN_TIMEOUT_S:.0f} s)"
             )
 
     def close(self):
@@ -1003,7 +1046,10 @@ class RunLogger:
         self.recent_episode_costs = collections.deque(maxlen=100)  # the last 100 training episodes' costs
         self.ep_length = 0
         self.bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
-        self.evaluator = Evaluator(args, make_actor, self.eval_row) if make_actor and args.eval_freq > 0 else None
+        self.scores = ""  # the last evaluation's J^R and J^C, shown beside the bar
+        self.evaluator = None
+        if make_actor and args.eval_freq > 0:
+            self.evaluator = Evaluator(args, make_actor, self.eval_row, say=self.bar.write)
         RunState.stage = "training"
         self.start = time.time()
 
@@ -1031,6 +1077,7 @@ class RunLogger:
             self.ep_length = 0
             if self.evaluator:
                 self.evaluator.poll()  # write the evaluations that finished meanwhile
+                self.show_progress()
 
     def record_update(self, losses: dict):
         """One update. Its losses (reading them waits for the device) and the SPS go to TensorBoard at most
@@ -1058,8 +1105,21 @@ class RunLogger:
             every = self.args.video_every
             video = self.args.capture_video and (at_end or (every > 0 and self.submitted % every == 0))
             video_path = os.path.join(self.dir, "videos", f"step_{step}.mp4") if video else None
+            if self.submitted == 1:  # a first evaluation can take minutes on a slow machine: say that it runs
+                where = "inline" if self.args.eval_mode == "inline" else "in worker processes, while training goes on"
+                self.bar.write(
+                    f"step {step}: evaluating on {self.args.eval_episodes} test episodes ({where}); "
+                    "a line follows each evaluation"
+                )
+            if self.args.eval_mode == "inline":
+                self.bar.set_postfix_str(f"evaluating step {step}")  # training stops while it runs
             self.evaluator.submit(step, actor, stats, video_path)
             self.last_eval_step = step - step % self.args.eval_freq
+            self.show_progress()
+
+    def show_progress(self):
+        """Beside the progress bar (in a terminal): the pending evaluation, the last evaluation's scores."""
+        self.bar.set_postfix_str(" | ".join(x for x in (self.evaluator.status(), self.scores) if x), refresh=False)
 
     def eval_row(self, step: int, stats: dict, results: list):
         returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*results))
@@ -1081,7 +1141,7 @@ class RunLogger:
         self.writer.add_scalar("eval/return", row[2], step)
         self.writer.add_scalar("eval/cost", row[4], step)
         self.evals.append(row)
-        self.bar.set_postfix({"J^R": f"{row[2]:.2f}", "J^C": f"{row[4]:.1f}"}, refresh=False)
+        self.scores = f"J^R {row[2]:.2f} J^C {row[4]:.1f}"
         self.bar.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
         return row
 

@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -61,6 +62,29 @@ def filled_buffer(m, n=300, obs_dim=4, act_dim=2, cost=0.0, terminated=None):
         done = rng.random() < 0.1
         rb.add(obs, action, reward, cost, next_obs, done if terminated is None else terminated)
     return rb
+
+
+class SlowActorFactory:
+    """Builds a script's real actor whose act() first sleeps `actor.delay` seconds. `delay` is a buffer of the
+    actor, so it travels with each snapshot's weights into the real evaluation workers (spawned processes
+    import this module by name): a test slows one snapshot's episodes down without mocking the evaluator."""
+
+    def __init__(self, script: str, *actor_args):
+        self.script, self.actor_args = script, actor_args
+
+    def __call__(self):
+        import torch
+
+        actor = load_script(self.script).ActorFactory(*self.actor_args)()
+        actor.register_buffer("delay", torch.zeros(()))
+        act = actor.act
+
+        def slow_act(obs):
+            time.sleep(float(actor.delay))
+            return act(obs)
+
+        actor.act = slow_act
+        return actor
 
 
 def run_script(name: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -272,7 +272,7 @@ def test_slurm_job_array_runs_the_missing_runs_and_resumes(tmp_path):
     assert resubmitted.returncode == 0 and "finished 0, skipped 2" in resubmitted.stdout
     # an array task whose run completed meanwhile skips it too
     task = subprocess.run(
-        ["bash", script], env=dict(os.environ, SLURM_ARRAY_TASK_ID="0"), capture_output=True, text=True, timeout=60
+        ["bash", script], env=dict(os.environ, SLURM_ARRAY_TASK_ID="0"), capture_output=True, text=True, timeout=180
     )
     assert task.returncode == 0 and "already complete" in task.stdout
     assert len(summaries(runs)) == 2
@@ -305,12 +305,12 @@ def test_ctrl_c_stops_the_running_jobs(tmp_path):
         cwd=ROOT,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    deadline = time.time() + 120
+    deadline = time.time() + 300
     while time.time() < deadline and len(glob.glob(str(runs / "*" / "eval.csv"))) < 2:
         time.sleep(0.5)
     assert len(glob.glob(str(runs / "*" / "eval.csv"))) == 2, "the runs did not start"
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=90)
+    _, err = proc.communicate(timeout=180)
     assert proc.returncode == 130 and "interrupted" in err
     time.sleep(1)
     still = subprocess.run(["pgrep", "-f", str(runs)], capture_output=True, text=True).stdout.split()

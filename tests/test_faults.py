@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import ROOT, SCRIPTS_DIR, children_of, load_script, read_eval_csv
+from conftest import ROOT, SCRIPTS_DIR, SlowActorFactory, children_of, load_script, read_eval_csv
 
 SMALL = [
     "--env-id",
@@ -144,14 +144,14 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
         *extra,
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline, workers = time.time() + 120, []
+    deadline, workers = time.time() + 300, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.5)
         workers = [k for k in children_of(proc.pid) if b"spawn_main" in open(f"/proc/{k}/cmdline", "rb").read()]
     assert len(workers) == 2, "the evaluation workers did not start"
     time.sleep(5)
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=180)
     assert proc.returncode == 143, err
     assert err.strip().splitlines() == ["terminated (SIGTERM): the run folder has no summary.json and counts as incomplete"], (
         err
@@ -166,13 +166,13 @@ def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeyp
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
     make_actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     written = []
-    evaluator = m.Evaluator(args, make_actor, on_result=lambda step, *a: written.append(step))
+    evaluator = m.Evaluator(args, make_actor, on_result=lambda step, *a: written.append(step), say=lambda line: None)
     actor, most_pending = make_actor(), 0
     try:
         evaluator.submit(1, actor, {})
-        evaluator.poll(block=True)  # the first gap: the workers' start and one evaluation, a few seconds
-        monkeypatch.setattr(m.Evaluator, "MIN_TIMEOUT_S", 3.0)  # so that the limit is 10x that
-        assert written == [1] and evaluator.timeout_s < 100
+        evaluator.poll(block=True)  # however long the workers' start and this evaluation took on this machine
+        assert written == [1]
+        monkeypatch.setattr(m.Evaluator, "MIN_TIMEOUT_S", 3.0)
         evaluator.longest_s = 1.0  # the limit: 10 s
         for p in evaluator.workers:  # (one stopped worker can hold the shared queue's lock: stop them all)
             os.kill(p.pid, signal.SIGSTOP)
@@ -192,6 +192,75 @@ def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeyp
             os.kill(p.pid, signal.SIGCONT)
         evaluator.close()
     assert not any(p.is_alive() for p in evaluator.workers)
+
+
+def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_still_caught(monkeypatch):
+    """The limit is on the silence between signs of life (one per test episode), not on a snapshot's length: a
+    snapshot that takes twice the limit is written, and a worker stopped in the middle of one is caught. The
+    limit is derived from this machine's own episode time, so the test holds on a slow CPU as on a fast one."""
+    m = load_script("sac")
+    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=3, eval_workers=1)
+    make_actor = SlowActorFactory("sac", 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    written, lines = {}, []
+    evaluator = m.Evaluator(
+        args, make_actor, on_result=lambda step, stats, episodes: written.update({step: episodes}), say=lines.append
+    )
+    actor = make_actor()
+    try:
+        evaluator.submit(1, actor, {})
+        evaluator.poll(block=True)  # no delay; the worker's start, however long it takes on this machine
+        start = time.time()
+        evaluator.submit(2, actor, {})
+        evaluator.poll(block=True)
+        episode_s = (time.time() - start) / args.eval_episodes  # one test episode, at this machine's speed
+        assert written.keys() == {1, 2} and all(length == 1000 for _, _, length in written[1])  # to the time limit
+        floor = 1.5 * episode_s + 2.0
+        monkeypatch.setattr(m.Evaluator, "MIN_TIMEOUT_S", floor)
+        evaluator.longest_s = 0.0  # the limit is the floor
+        actor.delay.fill_(1e-3)  # 1 ms per step: each episode takes a second longer, and the snapshot twice the floor
+        start = time.time()
+        evaluator.submit(3, actor, {})
+        evaluator.poll(block=True)
+        took = time.time() - start
+        assert took > floor, (took, floor)  # one snapshot outlasted the floor ...
+        assert written[3] == written[1]  # ... and was written (the delay does not change the actions)
+        evaluator.submit(4, actor, {})
+        while not evaluator.busy:  # the worker has taken the snapshot
+            evaluator.poll()
+            time.sleep(0.1)
+        os.kill(evaluator.workers[0].pid, signal.SIGSTOP)
+        start = time.time()
+        with pytest.raises(
+            RuntimeError, match=r"evaluation worker 0 sent nothing for \d+ s while 1 evaluation\(s\) were pending"
+        ):
+            evaluator.poll(block=True)
+        assert time.time() - start < evaluator.timeout_s + 10
+        assert 4 not in written
+    finally:
+        for p in evaluator.workers:
+            os.kill(p.pid, signal.SIGCONT)
+        evaluator.close()
+    assert not any(p.is_alive() for p in evaluator.workers)
+
+
+def test_the_evaluator_says_once_that_training_waits_and_what_the_end_waits_for():
+    m = load_script("sac")
+    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=1)
+    make_actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    lines = []
+    evaluator = m.Evaluator(args, make_actor, on_result=lambda *a: None, say=lines.append)
+    actor = make_actor()
+    try:
+        for step in range(1, 3 + 2 * evaluator.MAX_PENDING):  # far faster than one worker evaluates
+            evaluator.submit(step, actor, {})
+            assert evaluator.status().startswith("evaluating step ")
+        evaluator.finish()
+        assert not evaluator.pending and evaluator.status() == ""
+    finally:
+        evaluator.close()
+    waits = [line for line in lines if "training waits for evaluation" in line]
+    assert len(waits) == 1, lines
+    assert any(line.startswith("training done; waiting for") for line in lines), lines
 
 
 def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path, monkeypatch):

@@ -360,14 +360,14 @@ def test_ctrl_c_leaves_no_orphans_and_no_partial_rows(tmp_path):
         text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    deadline, workers = time.time() + 120, []
+    deadline, workers = time.time() + 300, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.5)
         workers = [k for k in children_of(proc.pid) if b"spawn_main" in open(f"/proc/{k}/cmdline", "rb").read()]
     assert len(workers) == 2, "the evaluation workers did not start"
     time.sleep(8)  # let it train and evaluate a little
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=180)
     assert proc.returncode == 130, err
     time.sleep(1)
     assert not [w for w in workers if os.path.exists(f"/proc/{w}") and open(f"/proc/{w}/stat").read().split()[2] != "Z"]
