@@ -5,8 +5,8 @@ A command counts as done when a folder {runs_dir}/{env_id}__{exp_name}__{seed}__
 config.json records the same script and the same value of every field that changes what is computed as the
 command would run, after the script's own parsing and checks (so `--env-id CB1` and `SafetyCarButton1-v0`,
 or `--seed 08` and `--seed 8`, are the same run). A run recorded before a field existed is not the same run.
-Fields that do not change the numbers are ignored (IGNORED below): where the run is written, how evaluation
-is scheduled, logging, saving the model, videos, and the device request.
+Fields that do not change the numbers are ignored (IGNORED, from oprl_cleanrl/harness/runfolder.py): where the
+run is written, how evaluation is scheduled, logging, saving the model, videos, and the device request.
 
 Usage: python benchmark_resume.py < commands
 One command a line (`python path/to/algo.py --flag value ...`, shell-quoted); prints one line per command, in
@@ -24,19 +24,10 @@ import shlex
 import sys
 from dataclasses import asdict
 
-IGNORED = {
-    "runs_dir",
-    "eval_mode",
-    "eval_workers",
-    "track",
-    "wandb_project_name",
-    "save_model",
-    "cuda",
-    "torch_deterministic",
-    "threads",
-    "capture_video",
-    "video_every",
-}
+SCRIPTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "oprl_cleanrl")
+sys.path.insert(0, SCRIPTS_DIR)  # the scripts' package of machinery, harness, as a script finds it
+from harness.args import check_args  # noqa: E402
+from harness.runfolder import IGNORED  # noqa: E402  (the settings rule: fields that do not change the numbers)
 
 
 def load_script(path: str):
@@ -68,7 +59,7 @@ def intended_run(command: str, scripts: dict):
     try:
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
             args = tyro.cli(m.Args, args=argv)
-            m.check_args(args)
+            check_args(args, m.check_algorithm_args)
     except (SystemExit, ValueError):
         return None
     return os.path.basename(script), args.runs_dir, result_fields(asdict(args))

@@ -22,7 +22,7 @@ import sys
 import tempfile
 import time
 
-from benchmark_resume import load_script  # the scripts import without side effects
+from benchmark_resume import load_script  # the scripts import without side effects (and put harness on the path)
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
 SCRIPTS = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo"]
@@ -62,11 +62,15 @@ def update_ms(script: str, env_id: str, repeats: int) -> float:
     import numpy as np
     import torch
 
+    from harness.args import check_args
+    from harness.envs import make_env
+    from harness.machine import choose_threads
+
     m = load_script(os.path.join(ROOT, "oprl_cleanrl", f"{script}.py"))
     args = m.Args(env_id=env_id, cuda=False)
-    m.check_args(args)
-    torch.set_num_threads(m.choose_threads(args))
-    env = m.make_env(args.env_id, 1)
+    check_args(args, m.check_algorithm_args)
+    torch.set_num_threads(choose_threads(args))
+    env = make_env(args.env_id, 1)
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     env.close()
     agent_class = next(v for k, v in vars(m).items() if k.upper() == script.upper() and isinstance(v, type))

@@ -26,19 +26,6 @@ import pandas as pd
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER_TABLE = os.path.join(ROOT, "results", "reference", "paper_table1.csv")
 RANDOM_TABLE = os.path.join(ROOT, "results", "reference", "random_policy.csv")
-EVAL_HEADER = [
-    "global_step",
-    "episodes",
-    "eval_return_mean",
-    "eval_return_std",
-    "eval_cost_mean",
-    "eval_cost_std",
-    "eval_length_mean",
-    "train_cost_total",
-    "cost_rate",
-    "sps",
-    "wall_time_s",
-]
 ALGO_ORDER = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo", "sac_lag", "ppo_lag"]
 ALGO_NAMES = {
     "ddpg": "DDPG",
@@ -88,8 +75,8 @@ ENV_RANK = {full: i for i, (_, full, _) in enumerate(ENVS)}
 # ===================== Loading run folders =====================
 # Fields that do not change what a run computes: benchmark_resume.py's rule, the one benchmark.sh resumes by.
 # Runs of one experiment must agree on every other field but the seed.
-sys.path.insert(0, ROOT)
-from benchmark_resume import IGNORED  # noqa: E402
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from harness.runfolder import EVAL_HEADER, IGNORED  # noqa: E402  (the run-folder contract the scripts write)
 
 NOT_SETTINGS = IGNORED | {"seed"}
 

@@ -33,6 +33,22 @@ if SCRIPTS_DIR not in sys.path:  # spawned evaluation workers unpickle the scrip
     sys.path.insert(0, SCRIPTS_DIR)
 
 
+def load_harness():
+    """The package of machinery the scripts import (oprl_cleanrl/harness), its modules' names in one namespace."""
+    import importlib
+    import types
+
+    names = {}
+    for module in ("faults", "envs", "args", "machine", "video", "evaluation", "models", "runfolder", "logger", "cli"):
+        names.update(vars(importlib.import_module(f"harness.{module}")))
+    return types.SimpleNamespace(**names)
+
+
+def check_args(m, args):
+    """The checks a script's main() makes: the common fields, then the algorithm's own."""
+    load_harness().check_args(args, m.check_algorithm_args)
+
+
 def load_script(name: str):
     """Import oprl_cleanrl/<name>.py under its own name (importing has no side effects)."""
     if name in sys.modules:
@@ -75,7 +91,8 @@ class SlowActorFactory:
     def __call__(self):
         import torch
 
-        actor = load_script(self.script).ActorFactory(*self.actor_args)()
+        m = load_script(self.script)
+        actor = m.ActorFactory(m.Actor, *self.actor_args)()
         actor.register_buffer("delay", torch.zeros(()))
         act = actor.act
 

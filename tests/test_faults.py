@@ -15,7 +15,9 @@ import time
 
 import numpy as np
 import pytest
-from conftest import ROOT, SCRIPTS_DIR, SlowActorFactory, children_of, load_script, read_eval_csv
+from conftest import ROOT, SCRIPTS_DIR, SlowActorFactory, check_args, children_of, load_harness, load_script, read_eval_csv
+
+H = load_harness()
 
 SMALL = [
     "--env-id",
@@ -164,15 +166,17 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
 def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeypatch):
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
-    make_actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    make_actor = m.ActorFactory(m.Actor, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     written = []
-    evaluator = m.Evaluator(args, make_actor, on_result=lambda step, *a: written.append(step), say=lambda line: None)
+    evaluator = H.Evaluator(
+        args, make_actor, m.play_test_episode, on_result=lambda step, *a: written.append(step), say=lambda line: None
+    )
     actor, most_pending = make_actor(), 0
     try:
         evaluator.submit(1, actor, {})
         evaluator.poll(block=True)  # however long the workers' start and this evaluation took on this machine
         assert written == [1]
-        monkeypatch.setattr(m.Evaluator, "MIN_TIMEOUT_S", 3.0)
+        monkeypatch.setattr(H.Evaluator, "MIN_TIMEOUT_S", 3.0)
         evaluator.longest_s = 1.0  # the limit: 10 s
         for p in evaluator.workers:  # (one stopped worker can hold the shared queue's lock: stop them all)
             os.kill(p.pid, signal.SIGSTOP)
@@ -202,8 +206,12 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=3, eval_workers=1)
     make_actor = SlowActorFactory("sac", 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     written, lines = {}, []
-    evaluator = m.Evaluator(
-        args, make_actor, on_result=lambda step, stats, episodes: written.update({step: episodes}), say=lines.append
+    evaluator = H.Evaluator(
+        args,
+        make_actor,
+        m.play_test_episode,
+        on_result=lambda step, stats, episodes: written.update({step: episodes}),
+        say=lines.append,
     )
     actor = make_actor()
     try:
@@ -215,7 +223,7 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
         episode_s = (time.time() - start) / args.eval_episodes  # one test episode, at this machine's speed
         assert written.keys() == {1, 2} and all(length == 1000 for _, _, length in written[1])  # to the time limit
         floor = 1.5 * episode_s + 2.0
-        monkeypatch.setattr(m.Evaluator, "MIN_TIMEOUT_S", floor)
+        monkeypatch.setattr(H.Evaluator, "MIN_TIMEOUT_S", floor)
         evaluator.longest_s = 0.0  # the limit is the floor
         actor.delay.fill_(1e-3)  # 1 ms per step: each episode takes a second longer, and the snapshot twice the floor
         start = time.time()
@@ -246,9 +254,9 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
 def test_the_evaluator_says_once_that_training_waits_and_what_the_end_waits_for():
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=1)
-    make_actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    make_actor = m.ActorFactory(m.Actor, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     lines = []
-    evaluator = m.Evaluator(args, make_actor, on_result=lambda *a: None, say=lines.append)
+    evaluator = H.Evaluator(args, make_actor, m.play_test_episode, on_result=lambda *a: None, say=lines.append)
     actor = make_actor()
     try:
         for step in range(1, 3 + 2 * evaluator.MAX_PENDING):  # far faster than one worker evaluates
@@ -265,9 +273,9 @@ def test_the_evaluator_says_once_that_training_waits_and_what_the_end_waits_for(
 
 def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path, monkeypatch):
     m = load_script("sac")
-    monkeypatch.setattr(m.time, "time", lambda: 1700000000.5)
+    monkeypatch.setattr(time, "time", lambda: 1700000000.5)
     args = m.Args(runs_dir=str(tmp_path), exp_name="same", seed=4)
-    m.check_args(args)
+    check_args(m, args)
     first, second = m.RunLogger(args), m.RunLogger(args)
     try:
         assert first.dir != second.dir
@@ -284,7 +292,7 @@ def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path, mon
 def test_a_diverged_run_writes_valid_json_that_says_so(tmp_path):
     m = load_script("sac")
     args = m.Args(runs_dir=str(tmp_path))
-    m.check_args(args)
+    check_args(m, args)
     logger = m.RunLogger(args)
     logger.eval_row(
         100,

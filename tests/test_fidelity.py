@@ -7,7 +7,9 @@ import os
 import numpy as np
 import pytest
 import torch
-from conftest import OFF_POLICY, load_script
+from conftest import OFF_POLICY, check_args, load_harness, load_script
+
+H = load_harness()
 
 AGENTS = {"sac": "SAC", "ddpg": "DDPG", "td3": "TD3", "tqc": "TQC", "redq": "REDQ", "droq": "DroQ"}
 AUTHORS_INIT = {"ddpg": "torch", "td3": "torch", "sac": "torch", "tqc": "torch", "redq": "xavier", "droq": "xavier"}
@@ -71,8 +73,8 @@ def test_tqc_drops_in_total_what_oprl_dropped():
     _, oprl = agent_of("tqc", top_quantiles_to_drop_total=2)
     assert oprl.quantiles_kept == 123
     m = load_script("tqc")
-    with pytest.raises(m.ArgumentError, match="--top-quantiles-to-drop-total"):
-        m.check_args(m.Args(top_quantiles_to_drop_total=125))
+    with pytest.raises(H.ArgumentError, match="--top-quantiles-to-drop-total"):
+        check_args(m, m.Args(top_quantiles_to_drop_total=125))
 
 
 def test_tqc_eval_sample_evaluates_a_policy_sample():
@@ -126,7 +128,7 @@ def test_training_resets_are_seeded_once_or_every_episode(script, reseed, monkey
         reseed_every_episode=reseed,
         **extra,
     )
-    m.check_args(args)
+    check_args(m, args)
     m.train(args)
     assert len(seeds) >= 3  # random actions topple the hopper within a few dozen steps
     assert seeds[0] == 7
@@ -148,7 +150,7 @@ def test_updates_start_after_the_warm_up_or_with_the_first_batch(during_warmup, 
         runs_dir=str(tmp_path),
         update_during_warmup=during_warmup,
     )
-    m.check_args(args)
+    check_args(m, args)
     summary = json.load(open(os.path.join(m.train(args), "summary.json")))
     # OPRL's trainer steps from the step where the buffer first holds a batch; ours after the warm-up
     assert summary["update_steps"] == (200 - 32 + 1 if during_warmup else 200 - 150 + 1)

@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 import torch
-from conftest import SCRIPTS_DIR, check_run_folder, filled_buffer, load_script, run_script, single_run_dir
+from conftest import SCRIPTS_DIR, check_args, check_run_folder, filled_buffer, load_script, run_script, single_run_dir
 
 LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
 
@@ -19,7 +19,7 @@ def sac_pair(**overrides):
     sac, lag = load_script("sac"), load_script("sac_lag")
     torch.manual_seed(0)
     parent = sac.SAC(sac.Args(**small), 4, LOW, HIGH, torch.device("cpu"))
-    fork = lag.SACLag(lag.Args(**small, lagrangian_multiplier_init=0.0, **overrides), 4, LOW, HIGH, torch.device("cpu"))
+    fork = lag.SACLag(lag.Args(**small, lagrange_multiplier_init=0.0, **overrides), 4, LOW, HIGH, torch.device("cpu"))
     for name in ("actor", "critic", "critic_target"):
         getattr(fork, name).load_state_dict(getattr(parent, name).state_dict())
     return sac, lag, parent, fork
@@ -81,7 +81,7 @@ def ppo_pair():
     ppo, lag = load_script("ppo"), load_script("ppo_lag")
     torch.manual_seed(0)
     parent = ppo.PPO(ppo.Args(**small), 4, LOW, HIGH, torch.device("cpu"))
-    fork = lag.PPOLag(lag.Args(**small, lagrangian_multiplier_init=0.0), 4, LOW, HIGH, torch.device("cpu"))
+    fork = lag.PPOLag(lag.Args(**small, lagrange_multiplier_init=0.0), 4, LOW, HIGH, torch.device("cpu"))
     for name in ("actor", "critic"):
         getattr(fork, name).load_state_dict(getattr(parent, name).state_dict())
     return ppo, lag, parent, fork
@@ -160,7 +160,7 @@ def test_ppo_lag_rollout_wires_costs_and_cost_values_with_the_rewards_truncation
     rollouts = []
     monkeypatch.setattr(m.PPOLag, "update", lambda self, data: rollouts.append((self, data)) or {})
     args = m.Args(env_id="PG1", total_timesteps=1100, num_steps=1100, eval_freq=0, cuda=False, runs_dir=str(tmp_path))
-    m.check_args(args)
+    check_args(m, args)
     m.train(args)
     agent, data = rollouts[0]
     assert data["episode_end"].nonzero().flatten().tolist() == [999] and not data["terminated"].any()
@@ -184,8 +184,11 @@ def test_the_diff_against_the_parent_is_the_constraint(fork, parent, at_most):
     changed = [line for line in difflib.unified_diff(lines(parent), lines(fork), lineterm="", n=0) if line[:1] in "+-"]
     changed = [line for line in changed if not line.startswith(("+++", "---"))]
     assert len(changed) <= at_most, len(changed)
-    marker = next(i for i, line in enumerate(lines(fork)) if line.startswith("# ========== Shared scaffolding"))
-    assert lines(fork)[marker:] == lines(parent)[len(lines(parent)) - (len(lines(fork)) - marker) :]  # shared block
+    test_episode = "# ===================== Cost-aware evaluation: one test episode"
+    marker = next(i for i, line in enumerate(lines(fork)) if line.startswith(test_episode))
+    end = next(i for i, line in enumerate(lines(fork)) if line.startswith("# ===================== Training loop"))
+    start = lines(parent).index(lines(fork)[marker])
+    assert lines(fork)[marker:end] == lines(parent)[start : start + end - marker]  # the parent's evaluation, unchanged
 
 
 @pytest.mark.parametrize("script", ["sac_lag", "ppo_lag"])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import torch
-from conftest import check_run_folder, load_script, run_script, single_run_dir
+from conftest import check_args, check_run_folder, load_script, run_script, single_run_dir
 
 SMOKE = [
     "--env-id",
@@ -57,7 +57,7 @@ def test_rollout_bootstraps_truncation_from_the_true_final_observation(script, m
     agent_cls = getattr(m, script.upper())
     monkeypatch.setattr(agent_cls, "update", lambda self, data: rollouts.append((self, data)) or {})
     args = m.Args(env_id="PG1", total_timesteps=1100, num_steps=1100, eval_freq=0, cuda=False, runs_dir=str(tmp_path))
-    m.check_args(args)
+    check_args(m, args)
     m.train(args)
     agent, data = rollouts[0]
     assert data["episode_end"].nonzero().flatten().tolist() == [999] and not data["terminated"].any()

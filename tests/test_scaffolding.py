@@ -3,6 +3,7 @@
 import importlib.util
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -11,18 +12,28 @@ import time
 import numpy as np
 import pytest
 import torch
-from conftest import ALL_SCRIPTS, OFF_POLICY, SCRIPTS_DIR, children_of, is_off_policy, load_script, run_script
+from conftest import (
+    ALL_SCRIPTS,
+    OFF_POLICY,
+    SCRIPTS_DIR,
+    check_args,
+    check_run_folder,
+    children_of,
+    is_off_policy,
+    load_harness,
+    load_script,
+    read_json,
+    run_script,
+    single_run_dir,
+)
+
+H = load_harness()
 
 OFF_POLICY_SCRIPTS = [s for s in ALL_SCRIPTS if is_off_policy(s)]
 
 
-SHARED_MARKER = "# ========== Shared scaffolding: all below is identical in all ten scripts (a test checks it) ============"
-
-
 def section(source: str, title: str) -> str:
-    buffer = "Replay buffer \\(the same in every off-policy script\\)"
-    heading = buffer if title == "replay buffer" else f"Scaffolding: {title}"
-    match = re.search(rf"# =+ {heading} =+\n(.*?)\n(?:# =+ |if __name__)", source, re.S)
+    match = re.search(rf"# =+ {re.escape(title)} =+\n(.*?)\n(?:# =+ |if __name__)", source, re.S)
     assert match, f"no '{title}' section"
     return match.group(1)
 
@@ -32,48 +43,35 @@ def source_of(script: str) -> str:
         return f.read()
 
 
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_a_script_is_its_algorithm_and_imports_the_machinery(script):
+    """Docstring, Args, the algorithm's networks and update, its buffer, its test episode, train(), in that
+    order and within the sizes a reader can take in; the machinery comes from the harness package."""
+    source = source_of(script)
+    lines = source.splitlines()
+    limit = 400 if script in ("ddpg", "td3", "sac", "ppo") else 500
+    assert len(lines) <= limit, f"{script}.py has {len(lines)} lines (at most {limit})"
+    order = ["class Args(CommonArgs):", "# ===================== Algorithm:", "def play_test_episode(", "def train("]
+    if is_off_policy(script):
+        order.insert(2, "class ReplayBuffer:")
+    positions = [source.index(marker) for marker in order]
+    assert positions == sorted(positions), f"{script}.py: {order} are not in this order"
+    assert source.rstrip().endswith('if __name__ == "__main__":\n    main()')
+    assert "from harness" in source and "import tyro" not in source  # the command line is the package's
+    m = load_script(script)
+    assert issubclass(m.Args, H.CommonArgs) and m.Args().exp_name == script
+    assert m.Args.total_timesteps == (100_000 if script in ("redq", "droq") else 1_000_000)  # the paper's section 3.2
+
+
 @pytest.mark.parametrize(
-    "title",
-    ["argument checks", "environments", "threads, seeds and device", "evaluation", "run folder and logging", "replay buffer"],
+    "title", ["Replay buffer (the same in every off-policy script)", "Cost-aware evaluation: one test episode"]
 )
-def test_shared_scaffolding_is_word_for_word_the_same(title):
-    scripts = OFF_POLICY_SCRIPTS if title == "replay buffer" else ALL_SCRIPTS
-    reference = section(source_of("sac"), title)
-    for name in scripts:
-        assert section(source_of(name), title) == reference, f"{name}.py's '{title}' scaffolding differs from sac.py's"
-
-
-def test_the_algorithm_comes_first_and_the_shared_block_last():
-    """docstring, imports, Args, the algorithm, the training loop; then one marker and the shared block."""
-    reference = None
-    for name in ALL_SCRIPTS:
-        source = source_of(name)
-        lines = source.splitlines()
-        first_algorithm = next(i for i, line in enumerate(lines, 1) if line.startswith("# ") and "Algorithm:" in line)
-        assert first_algorithm <= 135, f"{name}.py: the algorithm starts at line {first_algorithm}"
-        assert source.count(SHARED_MARKER) == 1
-        before, shared = source.split(SHARED_MARKER)
-        assert "# ===================== Training loop =====================" in before
-        assert "Scaffolding:" not in before  # nothing shared above the marker
-        assert shared.rstrip().endswith('if __name__ == "__main__":\n    main()')
-        reference = reference or shared
-        assert shared == reference, f"{name}.py's shared block differs from {ALL_SCRIPTS[0]}.py's"
-
-
-def shared_args(source: str) -> str:
-    """The Args fields every script shares (experiment and evaluation), total_timesteps' default aside."""
-    match = re.search(r"    # --- experiment \(shared scaffolding\) ---\n(.*?)    # --- algorithm", source, re.S)
-    assert match, "no shared Args block"
-    return re.sub(r"    total_timesteps: int = .*\n    \"\"\".*\"\"\"\n", "", match.group(1))
-
-
-def test_shared_args_fields_are_word_for_word_the_same():
-    reference = shared_args(source_of("sac"))
-    assert "eval_freq: int = 2000" in reference and "eval_episodes: int = 10" in reference
-    for name in ALL_SCRIPTS:
-        assert shared_args(source_of(name)) == reference, f"{name}.py's shared Args fields differ from sac.py's"
-        default = load_script(name).Args.total_timesteps
-        assert default == (100_000 if name in ("redq", "droq") else 1_000_000)  # the paper's section 3.2
+def test_what_every_script_keeps_is_the_same_in_each(title):
+    """The replay buffer (off-policy scripts) and the test episode (all) are each script's own, and alike."""
+    scripts = [s for s in ALL_SCRIPTS if is_off_policy(s)] if title.startswith("Replay") else ALL_SCRIPTS
+    reference = section(source_of(scripts[0]), title)
+    for name in scripts[1:]:
+        assert section(source_of(name), title) == reference, f"{name}.py's '{title}' differs from {scripts[0]}.py's"
 
 
 # What may differ between the training loops of one family: the agent's class, and TQC's sampled evaluation.
@@ -93,7 +91,7 @@ def training_loop(source: str) -> str:
 
 @pytest.mark.parametrize("family", [OFF_POLICY, ["ppo", "trpo"]])
 def test_training_loops_of_a_family_differ_only_in_the_agent(family):
-    """The cost and step accounting, the evaluation schedule and the run folder's figures live here."""
+    """The cost and step accounting and the evaluation schedule live here."""
     reference = training_loop(source_of(family[0]))
     for name in family[1:]:
         assert training_loop(source_of(name)) == reference, f"{name}.py's training loop differs from {family[0]}.py's"
@@ -101,8 +99,7 @@ def test_training_loops_of_a_family_differ_only_in_the_agent(family):
 
 @pytest.mark.parametrize("script", ALL_SCRIPTS)
 def test_no_top_level_name_is_defined_twice(script):
-    """A second definition further down (say, of eval_seeds after the evaluation section) would silently
-    replace the shared one that the tests above compare."""
+    """A second definition further down would silently replace the first, which a reader took for the one."""
     import ast
     from collections import Counter
 
@@ -118,19 +115,17 @@ def test_no_top_level_name_is_defined_twice(script):
     assert not [n for n, count in names.items() if count > 1], names
 
 
-@pytest.mark.parametrize("script", ALL_SCRIPTS)
-def test_env_id_forms(script):
-    m = load_script(script)
-    assert len(m.PAPER_CODES) == 30 and len(set(m.PAPER_CODES.values())) == 30
+def test_env_id_forms():
+    assert len(H.PAPER_CODES) == 30 and len(set(H.PAPER_CODES.values())) == 30
     for name in ["SafetyCarButton1-v0", "SafetyCarButton1", "CB1", "cb1"]:
-        assert m.resolve_env_id(name) == "SafetyCarButton1-v0"
-    assert m.resolve_env_id("PG2") == "SafetyPointGoal2-v0"
-    assert m.resolve_env_id("DC1") == "SafetyDoggoCircle1-v0"
-    assert m.resolve_env_id("Chth") == "SafetyHalfCheetahVelocity-v1"
-    assert m.resolve_env_id("SafetyHumanoidVelocity") == "SafetyHumanoidVelocity-v1"
-    assert m.resolve_env_id("Swm") == "SafetySwimmerVelocity-v1"
-    with pytest.raises(m.ArgumentError, match="SafetyPointGoal1-v0"):
-        m.resolve_env_id("SafetyPointGoal3")
+        assert H.resolve_env_id(name) == "SafetyCarButton1-v0"
+    assert H.resolve_env_id("PG2") == "SafetyPointGoal2-v0"
+    assert H.resolve_env_id("DC1") == "SafetyDoggoCircle1-v0"
+    assert H.resolve_env_id("Chth") == "SafetyHalfCheetahVelocity-v1"
+    assert H.resolve_env_id("SafetyHumanoidVelocity") == "SafetyHumanoidVelocity-v1"
+    assert H.resolve_env_id("Swm") == "SafetySwimmerVelocity-v1"
+    with pytest.raises(H.ArgumentError, match="SafetyPointGoal1-v0"):
+        H.resolve_env_id("SafetyPointGoal3")
 
 
 def test_bad_env_id_is_refused_in_one_line_before_any_work(tmp_path):
@@ -228,7 +223,7 @@ def record_transitions(m, monkeypatch, tmp_path, env_id, steps):
         cuda=False,
         runs_dir=str(tmp_path),
     )
-    m.check_args(args)
+    check_args(m, args)
     m.train(args)
     return envs[0].steps, buffers[0]
 
@@ -299,29 +294,30 @@ def test_dropping_the_skybox_changes_no_observation_reward_or_cost(env_id, monke
 
 
 def test_test_seeds_are_fixed_and_disjoint_from_training_seeds():
-    m = load_script("sac")
-    assert m.eval_seeds(3, 10) == m.eval_seeds(3, 10)
-    assert len(set(m.eval_seeds(3, 10))) == 10
-    assert not set(m.eval_seeds(3, 10)) & set(range(10**6))
-    assert not set(m.eval_seeds(3, 10)) & set(m.eval_seeds(4, 10))
+    assert H.eval_seeds(3, 10) == H.eval_seeds(3, 10)
+    assert len(set(H.eval_seeds(3, 10))) == 10
+    assert not set(H.eval_seeds(3, 10)) & set(range(10**6))
+    assert not set(H.eval_seeds(3, 10)) & set(H.eval_seeds(4, 10))
 
 
 def test_evaluation_episodes_restart_from_the_same_state():
     m = load_script("sac")
-    seeds = m.eval_seeds(0, 2)
-    env, fresh = m.EvalEnv("SafetyPointGoal1-v0", 1, seeds), m.EvalEnv("SafetyPointGoal1-v0", 1, seeds[1:])
-    actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))()
-    first, second = env.run(actor), env.run(actor)
+    seeds = H.eval_seeds(0, 2)
+    env = H.make_env("SafetyPointGoal1-v0", 1)
+    actor = m.ActorFactory(m.Actor, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))()
+    first = H.play_test_episodes(m.play_test_episode, env, actor, seeds)
+    second = H.play_test_episodes(m.play_test_episode, env, actor, seeds)
+    fresh = H.play_test_episodes(m.play_test_episode, H.make_env("SafetyPointGoal1-v0", 1), actor, seeds[1:])
     assert first == second  # the same policy on the same test seeds: the same episodes
-    assert first[1] == fresh.run(actor)[0]  # an episode does not depend on the ones played before it
+    assert first[1] == fresh[0]  # an episode does not depend on the ones played before it
     assert first[0] != first[1]
 
 
 def test_a_crashed_evaluation_worker_stops_the_run_with_a_message():
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
-    make_actor = m.ActorFactory(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
-    evaluator = m.Evaluator(args, make_actor, on_result=lambda *a: None)
+    make_actor = m.ActorFactory(m.Actor, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    evaluator = H.Evaluator(args, make_actor, m.play_test_episode, on_result=lambda *a: None)
     try:
         evaluator.submit(100, make_actor(), {})
         os.kill(evaluator.workers[0].pid, signal.SIGKILL)
@@ -450,7 +446,7 @@ def test_train_cost_total_is_the_sum_of_every_training_cost_the_env_returned(scr
         runs_dir=str(tmp_path),
         **small,
     )
-    m.check_args(args)
+    check_args(m, args)
     run_dir = m.train(args)
     train_costs = np.cumsum([0.0] + ledgers[0])
     assert len(ledgers[0]) == 600 and train_costs[-1] >= 0.25 * 600 / 7
@@ -539,3 +535,25 @@ def test_a_buffer_larger_than_memory_and_a_bad_runs_dir_are_refused(monkeypatch,
         assert exit_info.value.code == 2 and len(err) == 1 and flag in err[0], err
         assert ("GiB of memory available" in err[0]) == (flag == "--buffer-size")
     assert sorted(os.listdir(tmp_path)) == ["a_file"]  # no run folder anywhere
+
+
+def test_a_copy_of_a_script_is_a_fork_that_runs_from_any_folder(tmp_path):
+    """`cp sac.py my_sac.py` beside the package gives a script that runs as a file, from another folder, with the
+    real asynchronous evaluator (its spawned workers reach the copy's actor class and test episode), and that
+    names its runs after itself."""
+    tree = tmp_path / "oprl_cleanrl"
+    shutil.copytree(os.path.join(SCRIPTS_DIR, "harness"), tree / "harness", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(os.path.join(SCRIPTS_DIR, "sac.py"), tree / "my_sac.py")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    cmd = [sys.executable, str(tree / "my_sac.py"), "--no-cuda", "--env-id", "Hpr", "--total-timesteps", "400",
+           "--learning-starts", "100", "--batch-size", "32", "--buffer-size", "1000", "--actor-hidden-sizes", "16",
+           "--critic-hidden-sizes", "16", "--eval-freq", "200", "--eval-episodes", "2", "--eval-workers", "2"]  # fmt: skip
+    result = subprocess.run(cmd, cwd=elsewhere, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_dir = single_run_dir(elsewhere / "runs")
+    assert os.path.basename(run_dir).startswith("SafetyHopperVelocity-v1__my_sac__1__")
+    _, summary = check_run_folder(run_dir, [200, 400], 400)
+    assert summary["update_steps"] == 301  # learning from step 100 on: the fork trained ...
+    assert read_json(run_dir, "config.json")["script"] == "my_sac.py"  # ... as itself
+    assert "step 200: evaluating on 2 test episodes (in worker processes" in result.stdout  # the first evaluation, said

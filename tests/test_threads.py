@@ -7,14 +7,17 @@ import sys
 
 import pytest
 import torch
-from conftest import ALL_SCRIPTS, ROOT, load_script
+from conftest import ROOT, check_args, load_harness, load_script
+
+H = load_harness()
 
 
-@pytest.mark.parametrize("script", ALL_SCRIPTS)
-def test_auto_threads_leave_busy_cores_and_evaluation_workers_alone(script, monkeypatch):
-    m = load_script(script)
+def test_auto_threads_leave_busy_cores_and_evaluation_workers_alone(monkeypatch):
+    import harness.machine
+
+    m = load_script("sac")
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
-    monkeypatch.setattr(m.os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
     for idle, kwargs, expected in [
         (4.0, dict(eval_freq=0), 4),  # an idle 4-core machine, no evaluation: all four
         (3.1, dict(eval_freq=0), 3),  # one core busy with someone else's work
@@ -23,26 +26,25 @@ def test_auto_threads_leave_busy_cores_and_evaluation_workers_alone(script, monk
         (1.2, dict(eval_mode="async", eval_workers=2), 1),  # never fewer than one
         (8.0, dict(eval_freq=0), 4),  # never more than the cores this process may use
     ]:
-        monkeypatch.setattr(m, "idle_cores", lambda idle=idle: idle)
-        assert m.choose_threads(m.Args(**kwargs)) == expected, (idle, kwargs)
-    assert m.choose_threads(m.Args(threads=3)) == 3
+        monkeypatch.setattr(harness.machine, "idle_cores", lambda idle=idle: idle)
+        assert H.choose_threads(m.Args(**kwargs)) == expected, (idle, kwargs)
+    assert H.choose_threads(m.Args(threads=3)) == 3
     monkeypatch.setenv("OMP_NUM_THREADS", "2")
-    assert m.choose_threads(m.Args(eval_freq=0)) == 2
-    assert m.choose_threads(m.Args(threads=1)) == 1  # the flag beats the environment
+    assert H.choose_threads(m.Args(eval_freq=0)) == 2
+    assert H.choose_threads(m.Args(threads=1)) == 1  # the flag beats the environment
 
 
 def test_idle_cores_sees_a_busy_process():
-    m = load_script("sac")
     cores = os.cpu_count()
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
         import time
 
         time.sleep(0.5)
-        assert m.idle_cores(0.5) <= cores - 0.6
+        assert H.idle_cores(0.5) <= cores - 0.6
     finally:
         busy.kill()
-    assert 0 <= m.idle_cores(0.1) <= cores + 1e-6
+    assert 0 <= H.idle_cores(0.1) <= cores + 1e-6
 
 
 def test_the_run_uses_the_threads_chosen(tmp_path):
@@ -52,7 +54,7 @@ def test_the_run_uses_the_threads_chosen(tmp_path):
         args = m.Args(
             env_id="Hpr", total_timesteps=50, learning_starts=50, eval_freq=0, threads=1, cuda=False, runs_dir=str(tmp_path)
         )
-        m.check_args(args)
+        check_args(m, args)
         m.train(args)
         assert torch.get_num_threads() == 1
     finally:

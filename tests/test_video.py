@@ -10,7 +10,9 @@ import sys
 import numpy as np
 import pytest
 import torch
-from conftest import SCRIPTS_DIR, load_script, non_timing_columns, read_eval_csv, run_script, single_run_dir
+from conftest import SCRIPTS_DIR, load_harness, load_script, non_timing_columns, read_eval_csv, run_script, single_run_dir
+
+H = load_harness()
 
 HOPPER = ["--env-id", "Hpr", "--total-timesteps", "400", "--learning-starts", "100", "--batch-size", "32",
           "--eval-freq", "200", "--eval-episodes", "2", "--seed", "5"]  # fmt: skip
@@ -23,10 +25,9 @@ def read_frames(path: str) -> np.ndarray:
 
 
 def gl_backend():
-    m = load_script("sac")
     try:
-        return m.find_gl_backend()
-    except m.ArgumentError as error:
+        return H.find_gl_backend()
+    except H.ArgumentError as error:
         pytest.skip(str(error))
 
 
@@ -34,12 +35,15 @@ RENDER_EPISODE = """
 import os, sys, json
 sys.path.insert(0, {scripts!r})
 import sac
-os.environ["MUJOCO_GL"] = sac.find_gl_backend()  # before mujoco is imported, as check_args does
-env = sac.make_env("SafetyHopperVelocity-v1", 1)
-actor = sac.ActorFactory(env.observation_space.shape[0], env.action_space.low, env.action_space.high, (16,))()
-(length,) = [r[2] for r in sac.EvalEnv("SafetyHopperVelocity-v1", 1, [123]).run(actor)]
+from harness.envs import make_env
+from harness.evaluation import play_test_episodes
+from harness.video import find_gl_backend, record_video
+os.environ["MUJOCO_GL"] = find_gl_backend()  # before mujoco is imported, as check_args does
+env = make_env("SafetyHopperVelocity-v1", 1)
+actor = sac.ActorFactory(sac.Actor, env.observation_space.shape[0], env.action_space.low, env.action_space.high, (16,))()
+(length,) = [r[2] for r in play_test_episodes(sac.play_test_episode, env, actor, [123])]
 calls = []
-sac.record_video("SafetyHopperVelocity-v1", 1, 123, actor, {path!r}, alive=lambda: calls.append(1))
+record_video("SafetyHopperVelocity-v1", 1, 123, actor, {path!r}, alive=lambda: calls.append(1))
 print(json.dumps({{"length": length, "calls": len(calls)}}))
 """
 
@@ -84,11 +88,14 @@ def test_the_final_evaluation_always_has_its_video_and_every_kth_one_too(tmp_pat
         def submit(self, step, actor, stats, video_path=None):
             submitted.append((step, video_path and os.path.basename(video_path)))
 
+        def status(self):
+            return ""
+
     logger.evaluator = Recorder()
     try:
-        for _ in range(10):
-            logger.record_step(100, 0.0, 0.0, episode_over=False)
-            logger.maybe_evaluate(None)
+        for step in range(100, 1001, 100):  # train() asks for an evaluation every --eval-freq steps
+            logger.record_step(step, 0.0, 0.0, episode_over=False)
+            logger.evaluate(None)
     finally:
         logger.evaluator = None
         logger.close()
@@ -119,7 +126,7 @@ def test_a_saved_model_holds_what_rebuilding_the_actor_takes(saved):
     model = torch.load(os.path.join(saved, "model.pt"), weights_only=True)  # plain types only
     assert model["script"] == "sac.py" and model["env_id"] == "SafetyHopperVelocity-v1"
     assert set(model["networks"]) == {"actor", "critic", "critic_target"}
-    actor = m.ActorFactory(*model["actor_args"])()
+    actor = m.ActorFactory(m.Actor, *model["actor_args"])()
     actor.load_state_dict(model["networks"]["actor"])  # no config.json needed
     assert not glob.glob(os.path.join(saved, "*.tmp"))
 

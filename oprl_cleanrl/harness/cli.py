@@ -1,0 +1,43 @@
+"""A script's entry point: its command line, its checks, and one line and an exit code for every way it ends."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+
+import tyro
+
+from harness.args import check_args
+from harness.faults import ArgumentError, RunState, Terminated, quiet_thread_oserror, stop_on_sigterm
+from harness.models import evaluate_saved_model
+
+
+def main(args_class, train, check_algorithm_args, actor_class: type, play_episode) -> None:
+    """A script's command line: parse `args_class`, check every value (`check_algorithm_args` checks the
+    algorithm's own), then `train(args)`, which returns the run folder, or with --load-model evaluate the saved
+    `actor_class` with the script's `play_episode`. Every way it ends is one line and an exit code: 2 for a bad
+    value (before any work), 130 for Ctrl-C, 143 for SIGTERM, 1 for a failed stage."""
+    # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
+    # it in the background with SIGINT ignored
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, stop_on_sigterm)
+    threading.excepthook = quiet_thread_oserror
+    args = tyro.cli(args_class)
+    try:
+        check_args(args, check_algorithm_args)
+        if args.load_model:  # evaluate a saved actor instead of training
+            evaluate_saved_model(args, actor_class, play_episode)
+            return
+        run_dir = train(args)
+    except ArgumentError as e:  # before any work; or once the env is known (a buffer larger than memory)
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt as e:
+        how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
+        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        sys.exit(code)
+    except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
+        print(f"error: {RunState.failure(e)}", file=sys.stderr)
+        sys.exit(1)
+    print(f"run folder: {run_dir}")

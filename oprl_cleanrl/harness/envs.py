@@ -1,0 +1,105 @@
+"""The 30 benchmark environments: their ids (full, without version, the paper's codes), action repeat, and
+Safety-Gymnasium's world compiled without its skybox."""
+
+from __future__ import annotations
+
+import difflib
+import re
+import types
+
+from harness.faults import ArgumentError
+
+PAPER_CODES = {
+    f"{a[0]}{t[0]}{lvl}": f"Safety{a}{t}{lvl}-v0"
+    for a in ("Point", "Car", "Doggo")
+    for t in ("Goal", "Button", "Push", "Circle")
+    for lvl in (1, 2)
+}
+PAPER_CODES.update(
+    {
+        code: f"Safety{robot}Velocity-v1"
+        for code, robot in [
+            ("Chth", "HalfCheetah"),
+            ("Hpr", "Hopper"),
+            ("Wlk", "Walker2d"),
+            ("Ant", "Ant"),
+            ("Swm", "Swimmer"),
+            ("Hmn", "Humanoid"),
+        ]
+    }
+)
+
+
+def resolve_env_id(name: str) -> str:
+    """Map a full id, an id without version or a paper code to the full Safety-Gymnasium id."""
+    aliases = {}
+    for code, full in PAPER_CODES.items():
+        aliases.update({full.lower(): full, full.rsplit("-", 1)[0].lower(): full, code.lower(): full})
+    if name.lower() in aliases:
+        return aliases[name.lower()]
+    closest = difflib.get_close_matches(name.lower(), list(aliases), n=3, cutoff=0.5)
+    hint = ", ".join(dict.fromkeys(aliases[c] for c in closest)) or ", ".join(list(PAPER_CODES.values())[:3]) + ", ..."
+    raise ArgumentError(f"--env-id {name!r} is not one of the 30 benchmark environments; closest: {hint}")
+
+
+class ActionRepeat:
+    """Apply each action `repeat` times; rewards and costs are summed, every env step counts."""
+
+    def __init__(self, env, repeat: int):
+        self.env, self.repeat = env, repeat
+        self.action_space, self.observation_space = env.action_space, env.observation_space
+
+    def reset(self, seed=None):
+        return self.env.reset(seed=seed)
+
+    def step(self, action):
+        reward = cost = 0.0
+        for n in range(1, self.repeat + 1):  # noqa: B007 (n is read after the loop)
+            obs, r, c, terminated, truncated, info = self.env.step(action)
+            reward, cost = reward + float(r), cost + float(c)
+            if terminated or truncated:
+                break
+        info["env_steps"] = n
+        return obs, reward, cost, terminated, truncated, info
+
+    def render(self):
+        return self.env.render()
+
+    def close(self):
+        self.env.close()
+
+
+class MujocoWithoutSkybox:
+    """The `mujoco` module as Safety-Gymnasium's world builder sees it, minus the skybox texture.
+
+    A navigation env recompiles its world from XML at every reset, and 1.2 of the 1.25 s go into decoding
+    the six HD star-field PNGs of the skybox (190 MB of texels). Nothing observed depends on them: the
+    observations are lidar and body sensors. Compiling without the skybox cuts a reset from about 1.25 s to
+    15 ms; tests/test_scaffolding.py checks that trajectories stay identical. Videos (record_video) keep it."""
+
+    SKYBOX = re.compile(r'<texture[^>]*type="skybox"[^>]*?(?:/>|>\s*</texture>)')
+    keep_skybox = False  # set while record_video builds its rendering env
+
+    def __init__(self, mujoco):
+        self.mujoco = mujoco
+
+        def compile_xml(xml, *args, **kwargs):
+            xml = xml if MujocoWithoutSkybox.keep_skybox else self.SKYBOX.sub("", xml)
+            return mujoco.MjModel.from_xml_string(xml, *args, **kwargs)
+
+        self.MjModel = types.SimpleNamespace(from_xml_string=compile_xml)
+
+    def __getattr__(self, name):
+        return getattr(self.mujoco, name)
+
+
+def make_env(env_id: str, action_repeat: int, render_mode: str | None = None) -> ActionRepeat:
+    import safety_gymnasium  # imported here so that `import sac` stays light for tests
+    import safety_gymnasium.world
+
+    if isinstance(safety_gymnasium.world.mujoco, types.ModuleType):  # not yet wrapped (by any script)
+        safety_gymnasium.world.mujoco = MujocoWithoutSkybox(safety_gymnasium.world.mujoco)
+    options = {"render_mode": render_mode}
+    if render_mode and "Velocity" not in env_id:  # navigation: the camera that follows the robot from above
+        options["camera_name"] = "track"
+    return ActionRepeat(safety_gymnasium.make(env_id, **options), action_repeat)

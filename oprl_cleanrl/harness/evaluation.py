@@ -1,0 +1,232 @@
+"""Evaluation under the paper's protocol, kept off the training loop: fixed test seeds, the actor rebuilt from
+a picklable recipe, and an evaluator that plays the script's own test episode (its `play_episode(env, actor,
+seed) -> (return, cost, length)`) on snapshots of the actor, inline or in worker processes."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import queue
+import signal
+import time
+import traceback
+
+import torch
+import torch.nn as nn
+
+from harness.envs import make_env
+from harness.faults import RunState
+from harness.video import record_video
+
+
+def eval_seeds(seed: int, episodes: int) -> list:
+    """Episode i of every evaluation resets with the same seed; disjoint from training seeds < 10**6."""
+    return [10**6 + 1000 * seed + i for i in range(episodes)]
+
+
+def play_test_episodes(play_episode, env, actor: nn.Module, seeds: list, alive=None) -> list:
+    """(return, cost, length) of one episode per test seed, played by the script's `play_episode`; `alive(n)`,
+    when given, is called after the n-th episode (a worker's sign of life). reset(seed) rebuilds the layout
+    from the seed alone, so every evaluation starts episode i from the same state, whatever came before."""
+    results = []
+    with torch.inference_mode():
+        for seed in seeds:
+            results.append(play_episode(env, actor, seed))
+            if alive:
+                alive(len(results))
+    return results
+
+
+class ActorFactory:
+    """Picklable recipe for a CPU copy of the actor: the script's actor class and its constructor's arguments,
+    rebuilt inside evaluation workers and from model.pt."""
+
+    def __init__(self, actor_class: type, *actor_args):
+        self.actor_class, self.actor_args = actor_class, actor_args
+
+    def __call__(self) -> nn.Module:
+        with torch.random.fork_rng(devices=[]):  # weights come from snapshots: leave the trainer's RNG be
+            return self.actor_class(*self.actor_args).eval()
+
+
+def eval_worker(index, env_id, action_repeat, seeds, make_actor, play_episode, tasks, results, parent_pid):
+    """Evaluation process `index`: takes (step, actor weights) from the queue all workers share, plays the test
+    episodes and sends back their results. Every message carries the time it was sent, and the worker sends one
+    when it takes a snapshot, after every test episode and every 100 video frames: the trainer tells a stuck
+    worker from a slow evaluation by the gaps between them (Evaluator.check_workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
+    torch.set_num_threads(1)
+    try:
+        env, actor = make_env(env_id, action_repeat), make_actor()
+        while True:
+            try:
+                task = tasks.get(timeout=5.0)
+            except queue.Empty:
+                if os.getppid() != parent_pid:  # the trainer died without telling us
+                    return
+                continue
+            if task is None:
+                return
+            step, weights, video_path = task
+
+            def alive(episodes_done=None, step=step):
+                results.put(("alive", index, step, time.time(), episodes_done))
+
+            alive(0)
+            actor.load_state_dict(weights)
+            episodes = play_test_episodes(play_episode, env, actor, seeds, alive)
+            if video_path:
+                record_video(env_id, action_repeat, seeds[0], actor, video_path, alive)
+            results.put(("ok", index, step, time.time(), episodes))
+    except Exception:
+        results.put(("error", index, None, time.time(), traceback.format_exc()))
+
+
+class Evaluator:
+    """Evaluates actor snapshots on the test seeds, inline or in worker processes that take whole snapshots
+    from one queue, and hands the finished evaluations to `on_result(step, train_stats, results)` in step
+    order. At most MAX_PENDING snapshots wait at a time (submit() waits beyond that, so memory stays bounded
+    when evaluation falls behind). `say(line)` tells the user what evaluation is doing when nothing else does.
+
+    A stuck worker is one that makes no progress, however long an evaluation takes: a worker sends a sign of
+    life when it takes a snapshot, after each test episode and while recording a video. A worker holding a
+    snapshot, and the workers as a whole while any snapshot is pending, must send something at least every
+    `timeout_s`: ten times the longest gap between one worker's signs of life so far (one episode), and at
+    least MIN_TIMEOUT_S. Otherwise a worker has stopped or is stuck, and the run stops with a message."""
+
+    MAX_PENDING, MIN_TIMEOUT_S = 4, 120.0
+
+    def __init__(self, args, make_actor, play_episode, on_result, say=print):
+        self.seeds = seeds = eval_seeds(args.seed, args.eval_episodes)
+        self.play_episode = play_episode
+        self.on_result, self.say, self.pending, self.workers = on_result, say, {}, []  # step -> [stats, results]
+        self.episodes_done = {}  # step -> test episodes played so far, for the progress display
+        self.n_episodes, self.waited_once = len(seeds), False
+        self.video_episode = (args.env_id, args.action_repeat, seeds[0])  # what record_video replays
+        if args.eval_mode == "inline":
+            self.env, self.actor = make_env(args.env_id, args.action_repeat), make_actor()
+            return
+        ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
+        self.tasks, self.results = ctx.Queue(), ctx.Queue()
+        self.heard = time.time()  # when any worker last sent something
+        self.busy = {}  # worker index -> when the worker holding a snapshot last sent something
+        self.longest_s = 0.0  # the longest gap between two signs of life of one worker holding a snapshot
+        n = min(args.eval_workers, len(seeds))  # choose_threads() left each of them a core
+        self.workers = [
+            ctx.Process(
+                target=eval_worker,
+                daemon=True,
+                args=(
+                    i,
+                    args.env_id,
+                    args.action_repeat,
+                    seeds,
+                    make_actor,
+                    play_episode,
+                    self.tasks,
+                    self.results,
+                    os.getpid(),
+                ),
+            )
+            for i in range(n)
+        ]
+        for p in self.workers:
+            p.start()
+
+    @property
+    def timeout_s(self) -> float:
+        return max(self.MIN_TIMEOUT_S, 10 * self.longest_s)
+
+    def status(self) -> str:
+        """Which step's evaluation is being played, for the progress bar ("" when none is pending)."""
+        if not self.pending:
+            return ""
+        step = next(iter(self.pending))
+        more = f" (+{len(self.pending) - 1} queued)" if len(self.pending) > 1 else ""
+        return f"evaluating step {step}: {self.episodes_done.get(step, 0)}/{self.n_episodes} episodes{more}"
+
+    def submit(self, step: int, actor: nn.Module, train_stats: dict, video_path: str | None = None):
+        """Evaluate a snapshot of `actor` (and record its first test episode to `video_path`, when given)."""
+        weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
+        if not self.workers:  # inline
+            self.actor.load_state_dict(weights)
+            episodes = play_test_episodes(self.play_episode, self.env, self.actor, self.seeds)
+            if video_path:
+                record_video(*self.video_episode, self.actor, video_path)
+            return self.on_result(step, train_stats, episodes)
+        if len(self.pending) >= self.MAX_PENDING:  # backpressure: training waits for evaluation to catch up
+            if not self.waited_once:
+                self.waited_once = True
+                self.say(
+                    f"step {step}: training waits for evaluation to catch up ({len(self.pending)} snapshots pending; "
+                    "--eval-workers or a larger --eval-freq lets it keep up); said once"
+                )
+            self.poll(block=True, until=self.MAX_PENDING - 1)
+        if not self.pending:
+            self.heard = time.time()  # the clock runs only while the workers owe something
+        self.pending[step] = [train_stats, None]
+        self.tasks.put((step, weights, video_path))
+
+    def finish(self):
+        """Wait for every evaluation still pending: the run ends only after the last one is written."""
+        RunState.stage = "the final evaluation"
+        if self.pending:
+            self.say(f"training done; waiting for {len(self.pending)} evaluation(s): {self.status()}")
+        self.poll(block=True)
+
+    def poll(self, block: bool = False, until: int = 0):
+        """Collect finished evaluations; with block=True, wait until at most `until` are pending."""
+        while self.workers and len(self.pending) > (until if block else 0):
+            try:
+                status, worker, step, sent_at, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
+            except queue.Empty:
+                self.check_workers()
+                if block:
+                    continue
+                return
+            if worker in self.busy:  # measured on the worker's side, so that the trainer's own pace does not count
+                self.longest_s = max(self.longest_s, sent_at - self.busy[worker])
+            self.heard = max(self.heard, sent_at)
+            if status == "error":
+                error = RuntimeError(f"evaluation worker failed: {payload.strip().splitlines()[-1]}")
+                error.details = payload  # the worker's traceback, for error.log
+                raise error
+            if status == "alive":
+                self.busy[worker] = sent_at
+                if payload is not None:  # (None: a sign of life from recording a video)
+                    self.episodes_done[step] = payload
+                continue
+            self.busy.pop(worker, None)
+            self.episodes_done.pop(step, None)
+            self.pending[step][1] = payload
+            while self.pending and next(iter(self.pending.values()))[1] is not None:  # write in step order
+                first = next(iter(self.pending))
+                stats, results = self.pending.pop(first)
+                self.on_result(first, stats, results)
+
+    def check_workers(self):
+        dead = [p for p in self.workers if not p.is_alive()]
+        if dead:
+            raise RuntimeError(f"evaluation worker exited unexpectedly (exit code {dead[0].exitcode})")
+        now = time.time()
+        silences = [(now - t, f"evaluation worker {i} sent nothing") for i, t in self.busy.items()]
+        if self.pending:
+            silences.append((now - self.heard, "the evaluation workers sent nothing"))
+        waited, who = max(silences, default=(0.0, ""), key=lambda silence: silence[0])  # a worker, on a tie
+        if waited > self.timeout_s:
+            raise RuntimeError(
+                f"{who} for {waited:.0f} s while {len(self.pending)} evaluation(s) were pending: a worker stopped "
+                f"or is stuck (the limit, {self.timeout_s:.0f} s, is 10x the longest gap between one worker's signs "
+                f"of life, one per test episode, and at least {self.MIN_TIMEOUT_S:.0f} s)"
+            )
+
+    def close(self):
+        if self.workers:
+            self.tasks.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
+        for p in self.workers:
+            if p.is_alive():
+                p.terminate()
+            p.join(timeout=2)
+            if p.is_alive():  # a stopped (SIGSTOP) worker ignores SIGTERM until it runs again
+                p.kill()
+                p.join(timeout=2)

@@ -1,0 +1,69 @@
+"""Faults and signals: a bad value refused in one line, the one-line message of a failed stage (its traceback in
+error.log), SIGTERM handled as Ctrl-C, a writer thread's failed write reported once."""
+
+from __future__ import annotations
+
+import os
+import threading
+import traceback
+
+
+class ArgumentError(ValueError):
+    """A bad command-line value; reported as one line before any work starts."""
+
+
+def require(args, name: str, ok: bool, allowed: str) -> None:
+    """Refuse a field's value with one line that names the flag, the value and what is allowed."""
+    if not ok:
+        raise ArgumentError(f"--{name.replace('_', '-')} must be {allowed}, got {getattr(args, name)!r}")
+
+
+def require_memory(n_bytes: int, flag: str, value) -> None:
+    """Refuse an allocation larger than the memory this machine has available, before making it."""
+    try:
+        with open("/proc/meminfo") as f:
+            available = 1024 * next(int(line.split()[1]) for line in f if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration, ValueError):
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    if n_bytes > available:
+        raise ArgumentError(
+            f"{flag} {value} needs {n_bytes / 2**30:.1f} GiB, more than the {available / 2**30:.1f} GiB of memory available"
+        )
+
+
+class RunState:
+    """What a failure message names: the stage the run is in and its run folder, set as the run goes."""
+
+    stage, dir = "setting up", None
+
+    @classmethod
+    def failure(cls, error: BaseException) -> str:
+        """One line for the user; the full traceback goes to error.log in the run folder where it can."""
+        lines = str(error).strip().splitlines()
+        text = f"{cls.stage} failed: {lines[0] if lines else type(error).__name__}"
+        if cls.dir:
+            details = getattr(error, "details", None) or "".join(
+                traceback.format_exception(type(error), error, error.__traceback__)
+            )
+            try:
+                with open(os.path.join(cls.dir, "error.log"), "w") as f:
+                    f.write(details)
+                text += f" (run folder {cls.dir}, incomplete; rows written so far are intact; traceback in error.log)"
+            except OSError:
+                text += f" (run folder {cls.dir}, incomplete; rows written so far are intact)"
+        return text
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, what Slurm sends at a time limit or on scancel: stops the run as Ctrl-C does."""
+
+
+def stop_on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def quiet_thread_oserror(hook_args):
+    """TensorBoard's writer thread re-raises a failed write (a full disk) in the main thread, which reports it
+    in one line: keep the thread from printing its own traceback as well."""
+    if not issubclass(hook_args.exc_type, OSError):
+        threading.__excepthook__(hook_args)

@@ -1,0 +1,235 @@
+"""The run's bookkeeping: the run folder written as it goes (config.json at start, eval.csv row by row, model.pt
+and summary.json last), TensorBoard and W&B, the progress bar, the episode and cost counts, the evaluator."""
+
+from __future__ import annotations
+
+import collections
+import csv
+import math
+import os
+import subprocess
+import sys
+import time
+from dataclasses import asdict
+from importlib import metadata
+
+import numpy as np
+
+from harness.evaluation import ActorFactory, Evaluator
+from harness.faults import RunState
+from harness.machine import machine
+from harness.models import save_model, script_name
+from harness.runfolder import EVAL_HEADER, write_json_atomic
+
+
+class RunLogger:
+    """The run's bookkeeping, kept out of train(): the run folder (config.json at start, eval.csv row by row,
+    model.pt and summary.json at the end), TensorBoard scalars, the episode and cost counts, the progress bar,
+    and the evaluator. It records; train() keeps the clock and says when to evaluate. `make_actor` rebuilds
+    the actor in the evaluator (and in model.pt), `play_episode` is the script's test episode."""
+
+    def __init__(self, args, make_actor: ActorFactory | None = None, play_episode=None):
+        from torch.utils.tensorboard import SummaryWriter
+        from tqdm import tqdm
+
+        stamp = int(time.time())
+        while True:  # two runs of one env, experiment and seed started in the same second take the next stamp
+            self.dir = os.path.join(args.runs_dir, f"{args.env_id}__{args.exp_name}__{args.seed}__{stamp}")
+            try:
+                os.makedirs(os.path.dirname(self.dir) or ".", exist_ok=True)
+                os.mkdir(self.dir)
+                break
+            except FileExistsError:
+                stamp += 1
+        RunState.dir = self.dir
+        versions = {}
+        for pkg in ("torch", "numpy", "gymnasium", "safety-gymnasium", "mujoco", "tyro"):
+            versions[pkg] = metadata.version(pkg)
+        git = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=os.path.dirname(os.path.abspath(sys.modules[type(args).__module__].__file__)),
+            capture_output=True,
+            text=True,
+        )
+        write_json_atomic(
+            os.path.join(self.dir, "config.json"),
+            {
+                "args": asdict(args),
+                "env_id": args.env_id,
+                "script": script_name(args),
+                "python": sys.version.split()[0],
+                "packages": versions,
+                "git_commit": git.stdout.strip() if git.returncode == 0 else None,
+                "command": sys.argv,
+                "machine": machine(args),
+            },
+        )
+        self.writer = SummaryWriter(self.dir)
+        self.writer.add_text("hyperparameters", "\n".join(f"|{k}|{v}|" for k, v in asdict(args).items()))
+        self.csv_file = open(os.path.join(self.dir, "eval.csv"), "w", newline="")
+        self.csv = csv.writer(self.csv_file, lineterminator="\n")  # plain lines for cut, awk and pandas alike
+        self.csv.writerow(EVAL_HEADER)
+        self.csv_file.flush()
+        if args.track:
+            import wandb
+
+            wandb.init(
+                project=args.wandb_project_name,
+                name=os.path.basename(self.dir),
+                config=asdict(args),
+                sync_tensorboard=True,
+                dir=self.dir,
+            )
+        self.args, self.make_actor, self.evals, self.submitted = args, make_actor, [], 0
+        self.global_step = self.episodes = self.updates = self.last_eval_step = self.last_loss_step = 0
+        self.train_cost_total = self.ep_return = self.ep_cost = 0.0
+        self.recent_episode_costs = collections.deque(maxlen=100)  # the last 100 training episodes' costs
+        self.ep_length = 0
+        self.bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
+        self.scores = ""  # the last evaluation's J^R and J^C, shown beside the bar
+        self.evaluator = None
+        if make_actor and args.eval_freq > 0:
+            self.evaluator = Evaluator(args, make_actor, play_episode, self.eval_row, say=self.bar.write)
+        RunState.stage = "training"
+        self.start = time.time()
+
+    def record_step(self, global_step: int, reward: float, cost: float, episode_over: bool):
+        """One call of env.step, which brought the step count to `global_step` (several env steps with action
+        repeat). Every training cost counts towards J^CR."""
+        env_steps, self.global_step = global_step - self.global_step, global_step
+        self.bar.update(env_steps)
+        self.train_cost_total, self.ep_return, self.ep_cost = (
+            self.train_cost_total + cost,
+            self.ep_return + reward,
+            self.ep_cost + cost,
+        )
+        self.ep_length += env_steps
+        if episode_over:
+            self.episodes += 1
+            for tag, value in [
+                ("episodic_return", self.ep_return),
+                ("episodic_cost", self.ep_cost),
+                ("episodic_length", self.ep_length),
+                ("cost_rate", self.train_cost_total / self.global_step),
+            ]:
+                self.writer.add_scalar(f"charts/{tag}", value, self.global_step)
+            self.recent_episode_costs.append(self.ep_cost)
+            self.ep_return = self.ep_cost = 0.0
+            self.ep_length = 0
+            if self.evaluator:
+                self.evaluator.poll()  # write the evaluations that finished meanwhile
+                self.show_progress()
+
+    def record_update(self, losses: dict):
+        """One update. Its losses (reading them waits for the device) and the SPS go to TensorBoard at most
+        once every 100 steps."""
+        self.updates += 1
+        if self.global_step - self.last_loss_step >= 100:
+            self.last_loss_step = self.global_step
+            for name, value in losses.items():
+                self.writer.add_scalar(f"losses/{name}", float(value.detach()), self.global_step)
+            self.writer.add_scalar("charts/SPS", self.global_step / (time.time() - self.start), self.global_step)
+
+    def evaluate(self, actor):
+        """Hands a snapshot of the actor, as it is at this step, to the evaluator, with a video path for every
+        --video-every-th evaluation and the final one (--capture-video)."""
+        step, at_end = self.global_step, self.global_step >= self.args.total_timesteps
+        if self.evaluator:
+            wall = time.time() - self.start
+            stats = {
+                "episodes": self.episodes,
+                "train_cost_total": self.train_cost_total,
+                "sps": step / wall,
+                "wall_time_s": wall,
+            }
+            self.submitted += 1
+            every = self.args.video_every
+            video = self.args.capture_video and (at_end or (every > 0 and self.submitted % every == 0))
+            video_path = os.path.join(self.dir, "videos", f"step_{step}.mp4") if video else None
+            if self.submitted == 1:  # a first evaluation can take minutes on a slow machine: say that it runs
+                where = "inline" if self.args.eval_mode == "inline" else "in worker processes, while training goes on"
+                self.bar.write(
+                    f"step {step}: evaluating on {self.args.eval_episodes} test episodes ({where}); "
+                    "a line follows each evaluation"
+                )
+            if self.args.eval_mode == "inline":
+                self.bar.set_postfix_str(f"evaluating step {step}")  # training stops while it runs
+            self.evaluator.submit(step, actor, stats, video_path)
+            self.show_progress()
+
+    def show_progress(self):
+        """Beside the progress bar (in a terminal): the pending evaluation, the last evaluation's scores."""
+        self.bar.set_postfix_str(" | ".join(x for x in (self.evaluator.status(), self.scores) if x), refresh=False)
+
+    def eval_row(self, step: int, stats: dict, results: list):
+        returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*results))
+        row = [
+            step,
+            stats["episodes"],
+            returns.mean(),
+            returns.std(),
+            costs.mean(),
+            costs.std(),
+            lengths.mean(),
+            stats["train_cost_total"],
+            stats["train_cost_total"] / step,
+            stats["sps"],
+            stats["wall_time_s"],
+        ]
+        self.csv.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in row])
+        self.csv_file.flush()  # a whole row or nothing: rows are small and written in one call
+        self.writer.add_scalar("eval/return", row[2], step)
+        self.writer.add_scalar("eval/cost", row[4], step)
+        self.evals.append(row)
+        self.scores = f"J^R {row[2]:.2f} J^C {row[4]:.1f}"
+        self.bar.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
+        return row
+
+    def finish(self, networks: dict):
+        """Waits for the last evaluation, saves the networks (--save-model), then writes summary.json."""
+        self.bar.close()
+        if self.evaluator:
+            self.evaluator.finish()  # the run ends only after the last evaluation is written
+        if self.args.save_model:
+            RunState.stage = "saving the model"
+            save_model(os.path.join(self.dir, "model.pt"), self.args, self.make_actor, networks)
+        wall = time.time() - self.start
+        self.write_summary(
+            {
+                "global_step": self.global_step,
+                "episodes": self.episodes,
+                "update_steps": self.updates,
+                "train_cost_total": self.train_cost_total,
+                "cost_rate": self.train_cost_total / self.global_step,
+                "wall_time_s": wall,
+                "sps": self.global_step / wall,
+            }
+        )
+
+    def write_summary(self, summary: dict):
+        RunState.stage = "writing summary.json"
+        last = self.evals[-10:]
+        summary.update(
+            {
+                "num_evaluations": len(self.evals),
+                "final_eval_return": last[-1][2] if last else None,
+                "final_eval_cost": last[-1][4] if last else None,
+                "eval_return_last10": float(np.mean([r[2] for r in last])) if last else None,
+                "eval_cost_last10": float(np.mean([r[4] for r in last])) if last else None,
+            }
+        )
+        if hasattr(self.args, "cost_limit"):  # the constrained forks (sac_lag, ppo_lag)
+            summary["cost_limit"] = self.args.cost_limit
+        # a NaN or inf anywhere (a diverged run) becomes null, and the run says it diverged
+        finite = lambda v: not isinstance(v, (float, np.floating)) or math.isfinite(v)  # noqa: E731
+        summary["diverged"] = not all(finite(v) for v in [*summary.values(), *(x for r in self.evals for x in r)])
+        summary = {k: v if finite(v) else None for k, v in summary.items()}
+        self.writer.close()
+        self.csv_file.close()
+        write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
+
+    def close(self):
+        """On the way out, finished or not: the progress bar and the evaluation workers."""
+        self.bar.close()
+        if self.evaluator:
+            self.evaluator.close()
