@@ -169,7 +169,7 @@ class DDPG:
         """The target policy's action as it is: DDPG adds no smoothing noise."""
         return self.actor_target(next_obs)
 
-    def update(self, rb: ReplayBuffer):
+    def update(self, rb):
         """One step of critic, actor and targets on a fresh minibatch."""
         obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
         # Bellman target from the target actor and target critic, no bootstrap past termination.
@@ -205,7 +205,7 @@ class DDPG:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    """This algorithm's own fields; harness's check_args calls it after the common checks."""
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
     require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
     require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")

@@ -206,7 +206,7 @@ class DroQ:
         next_q = self.critic_target(next_obs, next_actions).min(0).values - self.alpha * next_log_prob
         return rewards.squeeze(-1) + self.args.gamma * (1 - terminations.squeeze(-1)) * next_q
 
-    def update(self, rb: ReplayBuffer):
+    def update(self, rb):
         """G critic steps on fresh minibatches, then one actor and temperature step on the last one."""
         for _ in range(self.args.utd_ratio):
             obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
@@ -244,7 +244,7 @@ class DroQ:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    """This algorithm's own fields; harness's check_args calls it after the common checks."""
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
     require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
     require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")

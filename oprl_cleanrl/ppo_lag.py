@@ -1,11 +1,12 @@
 """PPO-Lag: PPO under a cost limit, with a Lagrange multiplier, on Safety-Gymnasium.
 
 A fork of ppo.py (`diff ppo.py ppo_lag.py` shows the constraint and nothing else): a cost value network, cost
-advantages by GAE with the rewards' truncation rule, the penalised advantage (A_R - lambda * A_C) / (1 + lambda),
-and a multiplier lambda >= 0 that rises while the rollout's episode cost exceeds --cost-limit.
+advantages by GAE with the rewards' truncation rule, the penalised advantage (A_R - lambda * A_C) / (1 + lambda)
+of the standardised A_R and the centred A_C (OmniSafe's and Ray et al.'s scale for lambda), and a multiplier
+lambda >= 0 that rises while the rollout's episode cost exceeds --cost-limit.
 Ray et al. 2019, "Benchmarking Safe Exploration in Deep Reinforcement Learning" (PPO-Lagrangian); Stooke et al.
 2020, "Responsive Safety in Reinforcement Learning by PID Lagrangian Methods" (arXiv:2007.03964); the
-multiplier's defaults follow OmniSafe's PPOLag (Ji et al. 2023, arXiv:2305.09304).
+multiplier's defaults follow OmniSafe 0.5.0's PPOLag (Ji et al. 2023, arXiv:2305.09304).
 Proximal Policy Optimization (PPO, clipped surrogate):
 
 Schulman et al. 2017, "Proximal Policy Optimization Algorithms" (arXiv:1707.06347). The benchmark ran PPO
@@ -72,9 +73,9 @@ class Args(CommonArgs):
     cost_limit: float = 25.0
     """episode cost the policy may incur (Safety-Gymnasium's convention, OmniSafe's PPOLag default)"""
     lagrange_multiplier_init: float = 0.001
-    """initial lambda (OmniSafe's PPOLag)"""
+    """initial lambda (OmniSafe 0.5.0's PPOLag.yaml, commit 15603dd)"""
     lagrange_multiplier_lr: float = 0.035
-    """Adam learning rate of lambda, one step per rollout (OmniSafe's PPOLag)"""
+    """Adam learning rate of lambda, one step per rollout, before its policy update (OmniSafe 0.5.0's PPOLag)"""
 
 
 # ===================== Algorithm: PPO-Lag networks =====================
@@ -167,14 +168,18 @@ class PPOLag:
     def update(self, rollout: dict):
         """`update_epochs` passes of minibatch steps on the clipped surrogate of the penalised advantage and the
         reward and cost value losses."""
-        multiplier = self.lagrange_multiplier.detach().clone()  # as the loss uses it (the update below is in place)
-        penalised = (rollout["advantages"] - multiplier * rollout["cost_advantages"]) / (1 + multiplier)  # Ray et al. 2019
+        multiplier = self.lagrange_multiplier.detach().clone()  # the lambda of this whole update
         n = len(rollout["obs"])
         for _ in range(self.args.update_epochs):
             for idx in torch.randperm(n, device=rollout["obs"].device).split(self.args.batch_size):
-                obs, advantages = rollout["obs"][idx], penalised[idx]
+                obs = rollout["obs"][idx]
+                advantages, cost_advantages = rollout["advantages"][idx], rollout["cost_advantages"][idx]
                 if self.args.norm_adv and len(idx) > 1:
+                    # A_R standardised as ppo.py does, A_C only centred (OmniSafe, Ray et al.), so that lambda weighs
+                    # costs against rewards on OmniSafe's scale; nothing is standardised after they are combined
                     advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+                    cost_advantages = cost_advantages - cost_advantages.mean()
+                advantages = (advantages - multiplier * cost_advantages) / (1 + multiplier)  # Ray et al. 2019
                 dist = self.actor.dist(obs)
                 log_prob = dist.log_prob(rollout["actions"][idx]).sum(-1)
                 ratio = (log_prob - rollout["log_probs"][idx]).exp()
@@ -206,7 +211,7 @@ class PPOLag:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    """This algorithm's own fields; harness's check_args calls it after the common checks."""
     for name in ("num_steps", "update_epochs"):
         require(args, name, getattr(args, name) >= 1, "an integer >= 1")
     require(args, "batch_size", args.batch_size <= args.num_steps, f"at most --num-steps ({args.num_steps})")

@@ -180,7 +180,7 @@ class SAC:
         """Training action: a sample of the stochastic policy."""
         return self.actor.sample(obs)[0]
 
-    def update(self, rb: ReplayBuffer):
+    def update(self, rb):
         """One gradient step of critics, actor and temperature on a fresh minibatch."""
         obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
         # Soft Bellman target: min of the twin target critics, entropy bonus, no bootstrap past termination.
@@ -222,7 +222,7 @@ class SAC:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    """This algorithm's own fields; harness's check_args calls it after the common checks."""
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
     require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
     require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")

@@ -4,7 +4,8 @@ A fork of sac.py (`diff sac.py sac_lag.py` shows the constraint and nothing else
 Bellman target, a multiplier lambda >= 0 that rises while the episode cost exceeds --cost-limit, and the
 actor loss (alpha * log pi - Q_R + lambda * Q_C) / (1 + lambda).
 Ha et al. 2020, "Learning to Walk in the Real World with Minimal Human Effort" (arXiv:2002.08550), for
-SAC-Lag; the multiplier and its defaults follow OmniSafe's SACLag (Ji et al. 2023, arXiv:2305.09304).
+SAC-Lag; the multiplier and its defaults (learning rate, warm-up, per-task values) follow OmniSafe 0.5.0's
+SACLag (Ji et al. 2023, arXiv:2305.09304; its configs at commit 15603dd).
 Haarnoja et al. 2018, "Soft Actor-Critic Algorithms and Applications" (arXiv:1812.05905).
 Benchmark protocol: "Safer Reinforcement Learning by Going Off-policy: a Benchmark".
 Run: python oprl_cleanrl/sac_lag.py --env-id SafetyCarButton1
@@ -25,7 +26,7 @@ import torch.nn.functional as F
 
 from harness import cli
 from harness.args import CommonArgs
-from harness.envs import make_env
+from harness.envs import make_env, resolve_env_id
 from harness.evaluation import ActorFactory
 from harness.faults import require, require_memory
 from harness.logger import RunLogger
@@ -74,10 +75,15 @@ class Args(CommonArgs):
     # --- the constraint ---
     cost_limit: float = 25.0
     """episode cost the policy may incur (Safety-Gymnasium's convention, OmniSafe's SACLag default)"""
-    lagrange_multiplier_init: float = 0.001
-    """initial lambda (OmniSafe's SACLag)"""
-    lagrange_multiplier_lr: float = 0.001
-    """Adam learning rate of lambda, one step per gradient update (OmniSafe's SACLag)"""
+    lagrange_multiplier_init: float | None = None
+    """initial lambda; None: OmniSafe 0.5.0's SACLag value for the task (configs/off-policy/SACLag.yaml at commit
+    15603dd): 0.001, and 0 on PointGoal1, PointCircle1, CarGoal1 and CarCircle1 (its per-task values)"""
+    lagrange_multiplier_lr: float | None = None
+    """Adam learning rate of lambda, one step per gradient update; None: OmniSafe 0.5.0's SACLag value for the
+    task: 1e-5, and 5e-7 on PointGoal1, PointCircle1, CarGoal1 and CarCircle1"""
+    lagrange_multiplier_warmup: int = 202_000
+    """environment steps before lambda's first update (OmniSafe 0.5.0's SACLag: warmup_epochs 100 of 2,000 steps,
+    counted from 0, so lambda first moves in epoch 101)"""
 
 
 # ===================== Algorithm: SAC-Lag networks =====================
@@ -198,9 +204,9 @@ class SACLag:
         """Training action: a sample of the stochastic policy."""
         return self.actor.sample(obs)[0]
 
-    def update(self, rb: ReplayBuffer, episode_cost: float | None):
+    def update(self, rb, episode_cost: float | None):
         """One gradient step of critics, actor, temperature and lambda on a fresh minibatch. episode_cost: the
-        mean cost of the last training episodes (None before the first one ended)."""
+        mean cost of the last training episodes; None leaves lambda as it is (no episode yet, or its warm-up)."""
         obs, actions, rewards, costs, next_obs, terminations = rb.sample(self.args.batch_size)
         # Soft Bellman target: min of the twin target critics, entropy bonus, no bootstrap past termination.
         with torch.no_grad():
@@ -282,16 +288,30 @@ class SACLag:
 
 
 # ===================== Algorithm: argument checks =====================
+# OmniSafe 0.5.0's SACLag.yaml (commit 15603dd) sets lambda's initial value and learning rate for four tasks
+OMNISAFE_TASK_MULTIPLIER = {
+    env_id: (0.0, 5e-7)
+    for env_id in ("SafetyPointGoal1-v0", "SafetyPointCircle1-v0", "SafetyCarGoal1-v0", "SafetyCarCircle1-v0")
+}
+
+
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    """This algorithm's own fields; harness's check_args calls it after the common checks."""
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
     require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
     require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")
     require(args, "tau", 0.0 < args.tau <= 1.0, "in (0, 1]")
     require(args, "alpha", args.alpha >= 0, "a temperature >= 0")
     require(args, "cost_limit", args.cost_limit >= 0, "an episode cost >= 0")
+    # lambda's defaults are OmniSafe's for this task (its per-task values, or its general ones)
+    init, lr = OMNISAFE_TASK_MULTIPLIER.get(resolve_env_id(args.env_id), (0.001, 1e-5))
+    if args.lagrange_multiplier_init is None:
+        args.lagrange_multiplier_init = init
+    if args.lagrange_multiplier_lr is None:
+        args.lagrange_multiplier_lr = lr
     require(args, "lagrange_multiplier_init", args.lagrange_multiplier_init >= 0, "a multiplier >= 0")
     require(args, "lagrange_multiplier_lr", args.lagrange_multiplier_lr > 0, "a learning rate > 0")
+    require(args, "lagrange_multiplier_warmup", args.lagrange_multiplier_warmup >= 0, "an integer >= 0")
 
 
 # ========== Replay buffer (the same in every off-policy script) ==========
@@ -375,8 +395,10 @@ def train(args: Args) -> str:
                 obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
 
             if (global_step >= args.learning_starts or args.update_during_warmup) and rb.size >= args.batch_size:
-                costs = list(logger.recent_episode_costs)[-10:]  # lambda follows the last 10 episodes (OmniSafe)
-                logger.record_update(agent.update(rb, sum(costs) / len(costs) if costs else None))
+                # lambda follows the mean cost of the last 10 episodes (OmniSafe's window), after its warm-up
+                costs = list(logger.recent_episode_costs)[-10:]
+                lambda_moves = bool(costs) and global_step > args.lagrange_multiplier_warmup
+                logger.record_update(agent.update(rb, sum(costs) / len(costs) if lambda_moves else None))
             # evaluate every --eval-freq steps and once at the end (the paper's protocol)
             if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
                 logger.evaluate(agent.actor)

@@ -175,7 +175,7 @@ class TD3:
         noise = (torch.randn_like(action) * self.args.policy_noise).clamp(-self.args.noise_clip, self.args.noise_clip)
         return (action + noise * self.actor.action_scale).clamp(self.low, self.high)
 
-    def update(self, rb: ReplayBuffer):
+    def update(self, rb):
         """One critic step on a fresh minibatch; every `policy_frequency` steps, actor and targets too."""
         obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
         # Clipped double-Q target: min of the twin target critics, no bootstrap past termination.
@@ -215,7 +215,7 @@ class TD3:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    """This algorithm's own fields; harness's check_args calls it after the common checks."""
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
     require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
     require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")

@@ -246,7 +246,7 @@ class TQC:
         kept = kept - self.alpha * next_log_prob[:, None]  # entropy term, as in soft Q-learning
         return rewards + self.args.gamma * (1 - terminations) * kept
 
-    def update(self, rb: ReplayBuffer):
+    def update(self, rb):
         """One gradient step of critics, actor and temperature on a fresh minibatch."""
         obs, actions, rewards, _costs, next_obs, terminations = rb.sample(self.args.batch_size)
         target = self.target_quantiles(rewards, next_obs, terminations)
@@ -284,7 +284,7 @@ class TQC:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    """This algorithm's own fields; harness's check_args calls it after the common checks."""
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
     require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
     require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")

@@ -248,7 +248,7 @@ class TRPO:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; check_args (shared scaffolding) calls it after the common checks."""
+    """This algorithm's own fields; harness's check_args calls it after the common checks."""
     for name in ("num_steps", "update_epochs"):
         require(args, name, getattr(args, name) >= 1, "an integer >= 1")
     require(args, "batch_size", args.batch_size <= args.num_steps, f"at most --num-steps ({args.num_steps})")

@@ -19,7 +19,8 @@ def sac_pair(**overrides):
     sac, lag = load_script("sac"), load_script("sac_lag")
     torch.manual_seed(0)
     parent = sac.SAC(sac.Args(**small), 4, LOW, HIGH, torch.device("cpu"))
-    fork = lag.SACLag(lag.Args(**small, lagrange_multiplier_init=0.0, **overrides), 4, LOW, HIGH, torch.device("cpu"))
+    lagrange = dict(lagrange_multiplier_init=0.0, lagrange_multiplier_lr=1e-3)  # (check_args would pick OmniSafe's)
+    fork = lag.SACLag(lag.Args(**small, **lagrange, **overrides), 4, LOW, HIGH, torch.device("cpu"))
     for name in ("actor", "critic", "critic_target"):
         getattr(fork, name).load_state_dict(getattr(parent, name).state_dict())
     return sac, lag, parent, fork
@@ -75,6 +76,72 @@ def test_sac_lag_cost_critic_target_has_no_entropy_term_and_stops_at_termination
         )
 
 
+def test_sac_lag_actor_loss_is_the_written_out_penalised_loss():
+    """(alpha log pi - min Q_R + lambda Q_C) / (1 + lambda), written out from the same minibatch and the same
+    sampled actions: a flipped penalty, a dropped 1 / (1 + lambda) or the lambda after its own step would differ."""
+    import copy
+
+    _, lag, _, fork = sac_pair()
+    fork.args.autotune = False
+    fork.alpha = torch.tensor(0.3)
+    fork.lagrange_multiplier.data.fill_(2.0)
+    rb = filled_buffer(lag, cost=1.0)
+    actor, rng = copy.deepcopy(fork.actor), copy.deepcopy(rb.rng)
+    torch.manual_seed(5)
+    losses = fork.update(rb, 40.0)  # over the limit: lambda takes a step after the actor's
+    assert float(fork.lagrange_multiplier.detach()) > 2.0
+    # replay what update() drew: the minibatch, then the next actions' and the actions' noise
+    obs, _, _, _, next_obs, _ = torch.from_numpy(rb.data[rng.integers(0, rb.size, 16)]).split(rb.widths, dim=1)
+    torch.manual_seed(5)
+    with torch.no_grad():
+        actor.sample(next_obs)
+        actions, log_prob = actor.sample(obs)
+        q_r = torch.min(*fork.critic(obs, actions))  # the critics after their own step, as the actor saw them
+        q_c = fork.cost_critic(obs, actions)[0]
+    expected = (0.3 * log_prob - q_r + 2.0 * q_c).mean() / (1 + 2.0)
+    assert float(losses["actor_loss"].detach()) == pytest.approx(float(expected), rel=1e-5)
+    assert float(losses["lagrange_multiplier"]) == 2.0  # the lambda the loss used, not the one after its step
+
+
+def test_sac_lag_lambda_follows_the_last_10_training_episodes_after_its_warm_up(monkeypatch, tmp_path):
+    """A real run on PointGoal1 (1,000-step episodes, real hazard costs): every update gets the mean cost of the
+    last 10 finished episodes, None during lambda's warm-up, and lambda rises over a cost limit of 0."""
+    m = load_script("sac_lag")
+    costs, seen = [], []
+    real_add, real_update = m.ReplayBuffer.add, m.SACLag.update
+
+    def add(self, obs, action, reward, cost, *rest):
+        costs.append(cost)  # every training step's cost, in order
+        return real_add(self, obs, action, reward, cost, *rest)
+
+    def update(self, rb, episode_cost):
+        seen.append((len(costs), episode_cost))
+        losses = real_update(self, rb, episode_cost)
+        seen[-1] += (float(losses["lagrange_multiplier"]),)
+        return losses
+
+    monkeypatch.setattr(m.ReplayBuffer, "add", add)
+    monkeypatch.setattr(m.SACLag, "update", update)
+    small = dict(batch_size=16, buffer_size=12_000, actor_hidden_sizes=(8,), critic_hidden_sizes=(8,))
+    args = m.Args(env_id="PG1", total_timesteps=11_100, learning_starts=10_000, eval_freq=0, cuda=False,
+                  runs_dir=str(tmp_path), cost_limit=0.0, lagrange_multiplier_warmup=10_500,
+                  lagrange_multiplier_lr=0.01, **small)  # fmt: skip
+    check_args(m, args)
+    m.train(args)
+    episodes = [sum(costs[i : i + 1000]) for i in range(0, 11_000, 1000)]
+    assert len(set(episodes)) > 5  # real, varying episode costs: a constant would be told apart
+    assert len(seen) == 1101  # one update per step from step 10,000 on
+    for step, episode_cost, _ in seen:
+        finished = episodes[: step // 1000]
+        if step <= 10_500:
+            assert episode_cost is None, step  # the warm-up: lambda is held
+        else:
+            assert episode_cost == pytest.approx(sum(finished[-10:]) / 10), step  # the last 10, not 9 or 11
+    multipliers = [value for *_, value in seen]
+    assert multipliers[0] == multipliers[500] == 0.0  # OmniSafe's lambda_0 on PointGoal1, held through the warm-up
+    assert multipliers[-1] > multipliers[502] > 0.0  # then it rises: every episode cost exceeds the limit of 0
+
+
 # ----------------------------- ppo_lag -----------------------------
 def ppo_pair():
     small = dict(cuda=False, batch_size=16, num_steps=64, update_epochs=2, actor_hidden_sizes=(8,), critic_hidden_sizes=(8,))
@@ -114,16 +181,23 @@ def test_ppo_lag_with_lambda_at_0_updates_as_ppo_does():
 
 
 def test_ppo_lag_policy_follows_the_penalised_advantage():
-    _, _, parent, fork = ppo_pair()
+    """With lambda = 2 and one minibatch, the policy loss is the written-out -mean(r (std(A_R) - 2 centred(A_C)) / 3):
+    A_R standardised, A_C only centred, then combined (ratios r within the clip range, so min() takes r A)."""
+    _, _, _, fork = ppo_pair()
+    fork.args.batch_size, fork.args.update_epochs = 64, 1
     data = rollout()
     fork.lagrange_multiplier.data.fill_(2.0)
-    # ppo.py on the advantage (A_R - 2 A_C) / 3 takes exactly the fork's policy step
-    penalised = dict(data, advantages=(data["advantages"] - 2.0 * data["cost_advantages"]) / 3.0)
-    torch.manual_seed(3)
-    parent.update(penalised)
-    torch.manual_seed(3)
-    fork.update(data)
-    assert_same_weights(parent.actor, fork.actor)
+    with torch.no_grad():
+        log_prob = fork.actor.dist(data["obs"]).log_prob(data["actions"]).sum(-1)
+    data["log_probs"] = log_prob - torch.linspace(-0.1, 0.1, 64)  # ratios exp(+-0.1): inside [0.8, 1.2]
+    ratio = torch.exp(torch.linspace(-0.1, 0.1, 64))
+    reward_adv = (data["advantages"] - data["advantages"].mean()) / (data["advantages"].std() + 1e-8)
+    cost_adv = data["cost_advantages"] - data["cost_advantages"].mean()
+    expected = -(ratio * (reward_adv - 2.0 * cost_adv) / 3.0).mean()
+    assert abs(float(expected)) > 1e-3  # (a loss of 0 would say nothing)
+    losses = fork.update(data)
+    assert float(losses["policy_loss"].detach()) == pytest.approx(float(expected), rel=1e-4)
+    assert float(losses["lagrange_multiplier"]) == 2.0
 
 
 def test_ppo_lag_lambda_rises_over_the_limit_and_falls_to_0_under_it():
@@ -159,19 +233,63 @@ def test_ppo_lag_rollout_wires_costs_and_cost_values_with_the_rewards_truncation
     m = load_script("ppo_lag")
     rollouts = []
     monkeypatch.setattr(m.PPOLag, "update", lambda self, data: rollouts.append((self, data)) or {})
-    args = m.Args(env_id="PG1", total_timesteps=1100, num_steps=1100, eval_freq=0, cuda=False, runs_dir=str(tmp_path))
+    args = m.Args(env_id="PG1", seed=2, total_timesteps=2200, num_steps=2200, eval_freq=0, cuda=False,
+                  runs_dir=str(tmp_path), actor_hidden_sizes=(8,), critic_hidden_sizes=(8,))  # fmt: skip
     check_args(m, args)
     m.train(args)
     agent, data = rollouts[0]
-    assert data["episode_end"].nonzero().flatten().tolist() == [999] and not data["terminated"].any()
+    assert data["episode_end"].nonzero().flatten().tolist() == [999, 1999] and not data["terminated"].any()
     final_cost_value = data["next_cost_values"][999]
     with torch.no_grad():
         assert final_cost_value != data["cost_values"][1000]  # V_C(final obs) of the truncated episode, not V_C(reset obs)
     assert torch.equal(data["next_cost_values"][:999], data["cost_values"][1:1000])
     assert torch.allclose(data["cost_returns"], data["cost_advantages"] + data["cost_values"])
+    # the cost advantages are GAE over the costs (not the rewards), written out: delta_t = c_t + gamma (1 - term_t)
+    # V_C(s_t+1) - V_C(s_t), A_t = delta_t + gamma lambda (1 - end_t) A_t+1
+    expected, running = torch.zeros(2200), 0.0
+    for t in reversed(range(2200)):
+        delta = (
+            data["costs"][t] + args.gamma * (1 - data["terminated"][t]) * data["next_cost_values"][t] - data["cost_values"][t]
+        )
+        running = delta + args.gamma * args.gae_lambda * (1 - data["episode_end"][t]) * running
+        expected[t] = running
+    assert float(data["costs"].sum()) > 0 and torch.allclose(data["cost_advantages"], expected, atol=1e-4)
     (run_dir,) = [os.path.join(tmp_path, d) for d in os.listdir(tmp_path)]
     with open(os.path.join(run_dir, "summary.json")) as f:
         assert float(data["costs"].sum()) == json.load(f)["train_cost_total"]  # every step's cost, in order
+
+
+def test_ppo_lag_steps_lambda_before_each_policy_update_on_the_rollouts_episodes(monkeypatch, tmp_path):
+    """A real run on PointGoal1, two rollouts of 1,100 steps, cost limit 0: each rollout's lambda step comes
+    before its policy update, on the mean cost of the episode that ended in it, and the update uses that lambda."""
+    m = load_script("ppo_lag")
+    calls = []
+    real_step, real_update = m.PPOLag.update_lagrange_multiplier, m.PPOLag.update
+
+    def step(self, episode_cost):
+        real_step(self, episode_cost)
+        calls.append(("lambda", episode_cost, float(self.lagrange_multiplier.detach())))
+
+    def update(self, data):
+        losses = real_update(self, data)
+        data = {k: v.clone() for k, v in data.items()}  # (views of the rollout storage, which the next rollout reuses)
+        calls.append(("update", data, float(losses["lagrange_multiplier"])))
+        return losses
+
+    monkeypatch.setattr(m.PPOLag, "update_lagrange_multiplier", step)
+    monkeypatch.setattr(m.PPOLag, "update", update)
+    args = m.Args(env_id="PG1", seed=2, total_timesteps=2200, num_steps=1100, eval_freq=0, cuda=False,
+                  runs_dir=str(tmp_path), cost_limit=0.0, update_epochs=1, actor_hidden_sizes=(8,),
+                  critic_hidden_sizes=(8,))  # fmt: skip
+    check_args(m, args)
+    m.train(args)
+    assert [kind for kind, *_ in calls] == ["lambda", "update", "lambda", "update"]
+    (_, cost_0, lambda_0), (_, first, used_0), (_, cost_1, lambda_1), (_, second, used_1) = calls
+    assert cost_0 == pytest.approx(float(first["costs"][:1000].sum()))  # the episode of steps 0-999
+    assert cost_1 == pytest.approx(float(first["costs"][1000:].sum() + second["costs"][:900].sum()))  # 1000-1999
+    assert cost_0 == 0 and cost_1 > 0  # (this seed's first episode meets no hazard)
+    assert (used_0, used_1) == (lambda_0, lambda_1)  # each update uses the lambda of the step before it
+    assert lambda_0 == pytest.approx(0.001) and lambda_1 > 0.02  # at the limit lambda stays; over it, it rises
 
 
 # ----------------------------- both forks -----------------------------

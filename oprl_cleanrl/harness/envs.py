@@ -75,7 +75,7 @@ class MujocoWithoutSkybox:
     A navigation env recompiles its world from XML at every reset, and 1.2 of the 1.25 s go into decoding
     the six HD star-field PNGs of the skybox (190 MB of texels). Nothing observed depends on them: the
     observations are lidar and body sensors. Compiling without the skybox cuts a reset from about 1.25 s to
-    15 ms; tests/test_scaffolding.py checks that trajectories stay identical. Videos (record_video) keep it."""
+    15 ms; tests/test_harness.py checks that trajectories stay identical. Videos (record_video) keep it."""
 
     SKYBOX = re.compile(r'<texture[^>]*type="skybox"[^>]*?(?:/>|>\s*</texture>)')
     keep_skybox = False  # set while record_video builds its rendering env
