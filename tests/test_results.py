@@ -512,3 +512,18 @@ def test_constrained_forks_join_the_tables_the_pivots_and_the_cost_plots(tmp_pat
     assert {"sac", "sac_lag", "ppo_lag"} == set(read(out, "onoff_costs.csv")["algo"])
     assert {"sac", "sac_lag", "ppo_lag"} == set(read(out, "aggregate_normalized_return.csv")["algo"])
     assert results.style_of("sac_lag") != results.style_of("sac")
+
+
+def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):
+    """results/reference/random_policy.py plays sac.py's test episode with uniform actions: on Hopper (short
+    episodes) it remakes the committed row of results/reference/random_policy.csv exactly."""
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = tmp_path / "random.csv"
+    script = os.path.join(root, "results", "reference", "random_policy.py")
+    result = subprocess.run([sys.executable, script, "--envs", "Hpr", "--out", str(out)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-2000:]
+    committed = pd.read_csv(os.path.join(root, "results", "reference", "random_policy.csv")).set_index("env_code")
+    made = pd.read_csv(out).set_index("env_code")
+    assert made.loc["Hpr"].equals(committed.loc["Hpr"])

@@ -20,13 +20,16 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
-from benchmark_resume import load_script  # noqa: E402
+from benchmark_resume import load_script  # noqa: E402  (it also puts oprl_cleanrl/harness on the path)
+from harness.envs import make_env, resolve_env_id  # noqa: E402
+from harness.evaluation import eval_seeds, play_test_episodes  # noqa: E402
+from harness.faults import ArgumentError  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
 
 
 class RandomActor:
-    """Stands in for a trained actor in sac.py's EvalEnv: uniform actions in the action box."""
+    """Stands in for a trained actor in sac.py's test episode: uniform actions in the action box."""
 
     def __init__(self, low, high, torch):
         self.low, self.high, self.torch = low, high, torch
@@ -40,16 +43,15 @@ def measure(sac, env_id: str, seeds: list, episodes: int):
     """(returns, costs, lengths) of one random episode per test seed of each training seed."""
     import torch
 
-    evaluator = sac.EvalEnv(env_id, 1, [])
-    space = evaluator.env.action_space
+    env = make_env(env_id, 1)
+    space = env.action_space
     actor = RandomActor(space.low.astype(np.float64), space.high.astype(np.float64), torch)
     results = []
     for train_seed in seeds:
-        for i, test_seed in enumerate(sac.eval_seeds(train_seed, episodes)):
+        for i, test_seed in enumerate(eval_seeds(train_seed, episodes)):
             actor.rng = np.random.default_rng([train_seed, i])  # one action stream per episode
-            evaluator.seeds = [test_seed]
-            results += evaluator.run(actor)
-    evaluator.env.close()
+            results += play_test_episodes(sac.play_test_episode, env, actor, [test_seed])
+    env.close()
     return [np.array(x, dtype=np.float64) for x in zip(*results)]
 
 
@@ -66,8 +68,8 @@ def main(argv=None):
     sac = load_script(os.path.join(ROOT, "oprl_cleanrl", "sac.py"))
     wanted = [e.strip() for e in args.envs.split(",") if e.strip()]
     try:  # the scripts' own reading of env names (full id, id without version, paper code)
-        chosen = list(dict.fromkeys(sac.resolve_env_id(e) for e in wanted))
-    except sac.ArgumentError as e:
+        chosen = list(dict.fromkeys(resolve_env_id(e) for e in wanted))
+    except ArgumentError as e:
         parser.exit(2, f"random_policy.py: error: --envs {str(e).removeprefix('--env-id ')}\n")
     envs = [row for row in results.ENVS if row[1] in chosen] if wanted else results.ENVS
     import torch
