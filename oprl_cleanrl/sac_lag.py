@@ -26,7 +26,7 @@ import torch.nn.functional as F
 
 from harness import cli
 from harness.args import CommonArgs
-from harness.envs import make_env, resolve_env_id
+from harness.envs import make_env
 from harness.evaluation import ActorFactory
 from harness.faults import require, require_memory
 from harness.logger import RunLogger
@@ -304,7 +304,7 @@ def check_algorithm_args(args: Args) -> None:
     require(args, "alpha", args.alpha >= 0, "a temperature >= 0")
     require(args, "cost_limit", args.cost_limit >= 0, "an episode cost >= 0")
     # lambda's defaults are OmniSafe's for this task (its per-task values, or its general ones)
-    init, lr = OMNISAFE_TASK_MULTIPLIER.get(resolve_env_id(args.env_id), (0.001, 1e-5))
+    init, lr = OMNISAFE_TASK_MULTIPLIER.get(args.env_id, (0.001, 1e-5))  # (check_args resolved the env id)
     if args.lagrange_multiplier_init is None:
         args.lagrange_multiplier_init = init
     if args.lagrange_multiplier_lr is None:

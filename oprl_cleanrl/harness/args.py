@@ -105,11 +105,11 @@ def check_args(args, check_algorithm_args=None) -> None:
     except OSError:
         writable = False
     require(args, "runs_dir", writable, "a folder this user can write to")
+    args.env_id = resolve_env_id(args.env_id)  # first, so that the algorithm's checks see the full id
     if check_algorithm_args:
         check_algorithm_args(args)
     if args.track and importlib.util.find_spec("wandb") is None:
         raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
-    args.env_id = resolve_env_id(args.env_id)
     if args.load_model:
         from harness.models import check_saved_model
 

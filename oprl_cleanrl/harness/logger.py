@@ -18,7 +18,7 @@ import numpy as np
 from harness.evaluation import ActorFactory, Evaluator
 from harness.faults import RunState
 from harness.machine import machine
-from harness.models import save_model, script_name
+from harness.models import save_model, script_file, script_name
 from harness.runfolder import EVAL_HEADER, write_json_atomic
 
 
@@ -47,7 +47,7 @@ class RunLogger:
             versions[pkg] = metadata.version(pkg)
         git = subprocess.run(
             ["git", "rev-parse", "HEAD"],
-            cwd=os.path.dirname(os.path.abspath(sys.modules[type(args).__module__].__file__)),
+            cwd=os.path.dirname(script_file(args)),
             capture_output=True,
             text=True,
         )
@@ -81,7 +81,7 @@ class RunLogger:
                 dir=self.dir,
             )
         self.args, self.make_actor, self.evals, self.submitted = args, make_actor, [], 0
-        self.global_step = self.episodes = self.updates = self.last_eval_step = self.last_loss_step = 0
+        self.global_step = self.episodes = self.updates = self.last_loss_step = 0
         self.train_cost_total = self.ep_return = self.ep_cost = 0.0
         self.recent_episode_costs = collections.deque(maxlen=100)  # the last 100 training episodes' costs
         self.ep_length = 0
@@ -96,7 +96,8 @@ class RunLogger:
     def record_step(self, global_step: int, reward: float, cost: float, episode_over: bool):
         """One call of env.step, which brought the step count to `global_step` (several env steps with action
         repeat). Every training cost counts towards J^CR."""
-        env_steps, self.global_step = global_step - self.global_step, global_step
+        env_steps = global_step - self.global_step
+        self.global_step = global_step
         self.bar.update(env_steps)
         self.train_cost_total, self.ep_return, self.ep_cost = (
             self.train_cost_total + cost,
@@ -133,29 +134,29 @@ class RunLogger:
     def evaluate(self, actor):
         """Hands a snapshot of the actor, as it is at this step, to the evaluator, with a video path for every
         --video-every-th evaluation and the final one (--capture-video)."""
+        if not self.evaluator:
+            return
         step, at_end = self.global_step, self.global_step >= self.args.total_timesteps
-        if self.evaluator:
-            wall = time.time() - self.start
-            stats = {
-                "episodes": self.episodes,
-                "train_cost_total": self.train_cost_total,
-                "sps": step / wall,
-                "wall_time_s": wall,
-            }
-            self.submitted += 1
-            every = self.args.video_every
-            video = self.args.capture_video and (at_end or (every > 0 and self.submitted % every == 0))
-            video_path = os.path.join(self.dir, "videos", f"step_{step}.mp4") if video else None
-            if self.submitted == 1:  # a first evaluation can take minutes on a slow machine: say that it runs
-                where = "inline" if self.args.eval_mode == "inline" else "in worker processes, while training goes on"
-                self.bar.write(
-                    f"step {step}: evaluating on {self.args.eval_episodes} test episodes ({where}); "
-                    "a line follows each evaluation"
-                )
-            if self.args.eval_mode == "inline":
-                self.bar.set_postfix_str(f"evaluating step {step}")  # training stops while it runs
-            self.evaluator.submit(step, actor, stats, video_path)
-            self.show_progress()
+        wall = time.time() - self.start
+        stats = {
+            "episodes": self.episodes,
+            "train_cost_total": self.train_cost_total,
+            "sps": step / wall,
+            "wall_time_s": wall,
+        }
+        self.submitted += 1
+        every = self.args.video_every
+        video = self.args.capture_video and (at_end or (every > 0 and self.submitted % every == 0))
+        video_path = os.path.join(self.dir, "videos", f"step_{step}.mp4") if video else None
+        if self.submitted == 1:  # a first evaluation can take minutes on a slow machine: say that it runs
+            where = "inline" if self.args.eval_mode == "inline" else "in worker processes, while training goes on"
+            self.bar.write(
+                f"step {step}: evaluating on {self.args.eval_episodes} test episodes ({where}); a line follows each evaluation"
+            )
+        if self.args.eval_mode == "inline":
+            self.bar.set_postfix_str(f"evaluating step {step}")  # training stops while it runs
+        self.evaluator.submit(step, actor, stats, video_path)
+        self.show_progress()
 
     def show_progress(self):
         """Beside the progress bar (in a terminal): the pending evaluation, the last evaluation's scores."""

@@ -15,9 +15,14 @@ from harness.faults import ArgumentError, RunState, require
 from harness.video import record_video
 
 
+def script_file(args) -> str:
+    """The path of the script whose Args these are (sac.py; a fork's own file)."""
+    return os.path.abspath(inspect.getfile(type(args)))
+
+
 def script_name(args) -> str:
-    """The file name of the script whose Args these are (sac.py; a fork's own name)."""
-    return os.path.basename(inspect.getfile(type(args)))
+    """The script's file name, as model.pt and config.json record it."""
+    return os.path.basename(script_file(args))
 
 
 def check_saved_model(args) -> None:
