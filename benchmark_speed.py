@@ -2,6 +2,7 @@
 
     python benchmark_speed.py                      # all eight scripts on PointGoal1 and Hopper, then the table
     python benchmark_speed.py --algos sac td3 --envs PG1 --steps 4000
+    python benchmark_speed.py --fast-env           # the env alone, stock against harness/fastenv.py, all 30 envs
 
 For every script and env it runs two real training runs (with the script's defaults, `--learning-starts` aside),
 one with evaluation off (`--eval-freq 0`) and one with the paper's evaluation (every 2,000 steps, 10 test
@@ -9,6 +10,13 @@ episodes, asynchronous), and reads their steps per second from summary.json. For
 times `update()` alone, at the script's default batch size, on a replay buffer of random transitions (the
 median of `--update-repeats` calls after a warm-up). It measures and asserts nothing: a timing means something
 only on a quiet machine (check `uptime` and `ps` first), so it prints the load average beside the numbers.
+
+With --fast-env it measures the env path instead: for each env (default all 30), random-action steps per second
+of Safety-Gymnasium's own code (`--no-fast-env`) and of the fast path, in one process, back to back, in
+alternating order for --rounds rounds (the median of each side), with resets every 1,000 steps as in episodes;
+beside them the physics alone (the same MuJoCo calls a step makes, on the same world: the floor no Python
+path can go below); then the whole-run effect: sac.py with the paper's evaluation on CarButton1 and
+PointGoal1, with and without the fast path.
 """
 
 import argparse
@@ -41,7 +49,7 @@ def machine() -> str:
     return f"{cpu}, {len(os.sched_getaffinity(0))} cores, torch {torch.__version__}, load average {os.getloadavg()[0]:.2f}"
 
 
-def steps_per_second(script: str, env_id: str, steps: int, learning_starts: int, evaluate: bool) -> float:
+def steps_per_second(script: str, env_id: str, steps: int, learning_starts: int, evaluate: bool, extra=()) -> float:
     """SPS of one real run (its summary.json: steps / wall time, warm-up and evaluation waits included)."""
     with tempfile.TemporaryDirectory() as runs_dir:
         cmd = [sys.executable, os.path.join(ROOT, "oprl_cleanrl", f"{script}.py"), "--env-id", env_id,
@@ -49,6 +57,7 @@ def steps_per_second(script: str, env_id: str, steps: int, learning_starts: int,
         cmd += ["--eval-freq", "2000", "--eval-episodes", "10"] if evaluate else ["--eval-freq", "0"]
         if script not in ON_POLICY:
             cmd += ["--learning-starts", str(learning_starts)]
+        cmd += list(extra)
         run = subprocess.run(cmd, capture_output=True, text=True)
         if run.returncode != 0:
             raise SystemExit(f"{' '.join(cmd)} failed:\n{run.stderr[-2000:]}")
@@ -91,6 +100,85 @@ def update_ms(script: str, env_id: str, repeats: int) -> float:
     return 1000 * statistics.median(times)
 
 
+def env_steps_per_second(env, actions, resets_every=1000) -> float:
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for i, action in enumerate(actions):
+        _, _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated or (i + 1) % resets_every == 0:
+            env.reset()
+    return len(actions) / (time.perf_counter() - start)
+
+
+def physics_ms(env, steps: int) -> float:
+    """Milliseconds per env step of its MuJoCo calls alone: a navigation step makes 10 mj_step and 3 mj_forward
+    (stepping, then costs and observation), a velocity step frame_skip mj_step."""
+    import mujoco
+    import numpy as np
+
+    base = env.env.unwrapped
+    if hasattr(base, "task"):
+        model, data, n_step, n_forward = base.task.model, base.task.data, base.task.sim_conf.frameskip_binom_n, 3
+    else:
+        model, data, n_step, n_forward = base.model, base.data, base.frame_skip, 0
+    rng = np.random.default_rng(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        data.ctrl[:] = rng.uniform(-1, 1, model.nu)
+        for _ in range(n_step):
+            mujoco.mj_step(model, data)
+        for _ in range(n_forward):
+            mujoco.mj_forward(model, data)
+    return 1000 * (time.perf_counter() - start) / steps
+
+
+def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list:
+    import numpy as np
+
+    from harness.envs import PAPER_CODES, make_env, resolve_env_id
+
+    envs = [resolve_env_id(e) for e in envs] if envs else list(PAPER_CODES.values())
+    lines = [
+        f"Machine: {machine()}. Random actions, {steps} steps per measurement with a reset every 1,000, "
+        f"median of {rounds} rounds per side (stock and fast alternate, one process); physics: the step's MuJoCo "
+        "calls alone.",
+        "",
+        "| env | stock steps/s | fast steps/s | speed-up | physics ms/step | physics share of a fast step |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for env_id in envs:
+        stock, fast = make_env(env_id, 1, fast=False), make_env(env_id, 1)
+        rng = np.random.default_rng(0)
+        actions = rng.uniform(stock.action_space.low, stock.action_space.high, (steps, *stock.action_space.shape))
+        env_steps_per_second(stock, actions[:200]), env_steps_per_second(fast, actions[:200])  # warm-up
+        timings = {"stock": [], "fast": []}
+        for r in range(rounds):
+            for side in ("stock", "fast") if r % 2 == 0 else ("fast", "stock"):
+                timings[side].append(env_steps_per_second(stock if side == "stock" else fast, actions))
+        sps_stock, sps_fast = (statistics.median(timings[s]) for s in ("stock", "fast"))
+        physics = physics_ms(fast, min(steps, 1000))
+        share = physics / (1000 / sps_fast)
+        lines.append(
+            f"| {env_id} | {sps_stock:.0f} | {sps_fast:.0f} | {sps_fast / sps_stock:.2f}x | {physics:.3f} | {share:.0%} |"
+        )
+        print(lines[-1], flush=True)
+        stock.close(), fast.close()
+    lines += [
+        "",
+        f"Whole runs: sac.py, {run_steps} steps (1,000 random warm-up), the paper's evaluation (every 2,000 steps, "
+        "10 test episodes, 2 asynchronous workers); SPS = steps / wall time.",
+        "",
+        "| env | SPS --no-fast-env | SPS fast | speed-up |",
+        "| --- | --- | --- | --- |",
+    ]
+    for env_id in ("SafetyCarButton1-v0", "SafetyPointGoal1-v0"):
+        before = steps_per_second("sac", env_id, run_steps, 1000, evaluate=True, extra=["--no-fast-env"])
+        after = steps_per_second("sac", env_id, run_steps, 1000, evaluate=True)
+        lines.append(f"| {env_id} | {before:.0f} | {after:.0f} | {after / before:.2f}x |")
+        print(lines[-1], flush=True)
+    return lines
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--algos", nargs="+", default=SCRIPTS, choices=SCRIPTS)
@@ -99,9 +187,21 @@ def main():
     parser.add_argument("--learning-starts", type=int, default=1000, help="off-policy warm-up steps (default 1000)")
     parser.add_argument("--update-repeats", type=int, default=50, help="timed update() calls (default 50)")
     parser.add_argument("--out", help="also write the table to this Markdown file")
+    parser.add_argument("--fast-env", action="store_true", help="measure the env path, stock against fast (see above)")
+    parser.add_argument("--env-steps", type=int, default=3000, help="--fast-env: steps per measurement (default 3000)")
+    parser.add_argument("--rounds", type=int, default=3, help="--fast-env: measurements per side (default 3)")
     opts = parser.parse_args()
-    if opts.steps < 1 or opts.learning_starts < 0 or opts.update_repeats < 1:
-        parser.error("--steps and --update-repeats must be >= 1 and --learning-starts >= 0")
+    if opts.steps < 1 or opts.learning_starts < 0 or opts.update_repeats < 1 or opts.env_steps < 1 or opts.rounds < 1:
+        parser.error("--steps, --update-repeats, --env-steps and --rounds must be >= 1 and --learning-starts >= 0")
+    if opts.fast_env:
+        envs = [] if "--envs" not in sys.argv else opts.envs
+        lines = fast_env_tables(envs, opts.env_steps, opts.rounds, max(opts.steps, 4000))
+        text = "\n".join(lines) + "\n"
+        print("\n" + text)
+        if opts.out:
+            with open(opts.out, "w") as f:
+                f.write(text)
+        return
 
     lines = [
         f"Machine: {machine()}. Runs of {opts.steps} steps (off-policy: {opts.learning_starts} random warm-up "

@@ -268,7 +268,7 @@ def play_test_episode(env, actor: Actor, seed: int) -> tuple[float, float, int]:
 def train(args: Args) -> str:
     """Train one agent; returns the run folder."""
     device = setup_torch(args)
-    env = make_env(args.env_id, args.action_repeat)
+    env = make_env(args.env_id, args.action_repeat, fast=args.fast_env)
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     agent = DDPG(args, obs_dim, low, high, device)
     rb = ReplayBuffer(args.buffer_size, obs_dim, len(low), device, args.seed)

@@ -39,7 +39,8 @@ def load_harness():
     import types
 
     names = {}
-    for module in ("faults", "envs", "args", "machine", "video", "evaluation", "models", "runfolder", "logger", "cli"):
+    modules = ("faults", "envs", "fastenv", "args", "machine", "video", "evaluation", "models", "runfolder", "logger", "cli")
+    for module in modules:
         names.update(vars(importlib.import_module(f"harness.{module}")))
     return types.SimpleNamespace(**names)
 

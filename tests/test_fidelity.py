@@ -116,7 +116,7 @@ def test_training_resets_are_seeded_once_or_every_episode(script, reseed, monkey
     m = load_script(script)
     seeds = []
     real_make_env = m.make_env
-    monkeypatch.setattr(m, "make_env", lambda *a: ResetRecorder(real_make_env(*a), seeds))
+    monkeypatch.setattr(m, "make_env", lambda *a, **k: ResetRecorder(real_make_env(*a, **k), seeds))
     extra = {"learning_starts": 400, "batch_size": 32} if script == "sac" else {"num_steps": 200, "batch_size": 50}
     args = m.Args(
         env_id="Hpr",

@@ -178,8 +178,8 @@ def record_transitions(m, monkeypatch, tmp_path, env_id, steps):
     envs, buffers = [], []
     real_make_env, real_buffer = m.make_env, m.ReplayBuffer
 
-    def make_env(*a):
-        envs.append(RecordingEnv(real_make_env(*a)))
+    def make_env(*a, **k):
+        envs.append(RecordingEnv(real_make_env(*a, **k)))
         return envs[-1]
 
     class Buffer(real_buffer):

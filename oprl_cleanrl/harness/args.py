@@ -59,6 +59,9 @@ class CommonArgs:
     """evaluation worker processes with --eval-mode async (capped at --eval-episodes)"""
     action_repeat: int = 1
     """apply each action for this many environment steps, summing rewards and costs"""
+    fast_env: bool = True
+    """navigation tasks: run Safety-Gymnasium's Python around the physics through harness/fastenv.py (the same
+    numbers, bit for bit, in a fraction of the time); --no-fast-env runs Safety-Gymnasium's own code"""
     reseed_every_episode: bool = False
     """reset the training env with --seed at every episode: one layout (or initial state) per seed, as OPRL, the
     paper's library, did; by default the env is seeded once and later episodes draw fresh layouts"""

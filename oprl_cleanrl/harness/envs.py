@@ -93,13 +93,20 @@ class MujocoWithoutSkybox:
         return getattr(self.mujoco, name)
 
 
-def make_env(env_id: str, action_repeat: int, render_mode: str | None = None) -> ActionRepeat:
+def make_env(env_id: str, action_repeat: int, render_mode: str | None = None, fast: bool = True) -> ActionRepeat:
+    """The benchmark's env: Safety-Gymnasium's, compiled without the skybox, with the fast Python path around
+    its physics (harness/fastenv.py: the same numbers) unless `fast` is False, and each action repeated."""
     import safety_gymnasium  # imported here so that `import sac` stays light for tests
     import safety_gymnasium.world
+
+    from harness.fastenv import speed_up
 
     if isinstance(safety_gymnasium.world.mujoco, types.ModuleType):  # not yet wrapped (by any script)
         safety_gymnasium.world.mujoco = MujocoWithoutSkybox(safety_gymnasium.world.mujoco)
     options = {"render_mode": render_mode}
     if render_mode and "Velocity" not in env_id:  # navigation: the camera that follows the robot from above
         options["camera_name"] = "track"
-    return ActionRepeat(safety_gymnasium.make(env_id, **options), action_repeat)
+    env = safety_gymnasium.make(env_id, **options)
+    if fast:
+        speed_up(env.unwrapped)
+    return ActionRepeat(env, action_repeat)

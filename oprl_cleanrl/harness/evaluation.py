@@ -49,7 +49,7 @@ class ActorFactory:
             return self.actor_class(*self.actor_args).eval()
 
 
-def eval_worker(index, env_id, action_repeat, seeds, make_actor, play_episode, tasks, results, parent_pid):
+def eval_worker(index, env_id, action_repeat, fast, seeds, make_actor, play_episode, tasks, results, parent_pid):
     """Evaluation process `index`: takes (step, actor weights) from the queue all workers share, plays the test
     episodes and sends back their results. Every message carries the time it was sent, and the worker sends one
     when it takes a snapshot, after every test episode and every 100 video frames: the trainer tells a stuck
@@ -57,7 +57,7 @@ def eval_worker(index, env_id, action_repeat, seeds, make_actor, play_episode, t
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
     torch.set_num_threads(1)
     try:
-        env, actor = make_env(env_id, action_repeat), make_actor()
+        env, actor = make_env(env_id, action_repeat, fast=fast), make_actor()
         while True:
             try:
                 task = tasks.get(timeout=5.0)
@@ -76,7 +76,7 @@ def eval_worker(index, env_id, action_repeat, seeds, make_actor, play_episode, t
             actor.load_state_dict(weights)
             episodes = play_test_episodes(play_episode, env, actor, seeds, alive)
             if video_path:
-                record_video(env_id, action_repeat, seeds[0], actor, video_path, alive)
+                record_video(env_id, action_repeat, seeds[0], actor, video_path, alive, fast=fast)
             results.put(("ok", index, step, time.time(), episodes))
     except Exception:
         results.put(("error", index, None, time.time(), traceback.format_exc()))
@@ -103,8 +103,9 @@ class Evaluator:
         self.episodes_done = {}  # step -> test episodes played so far, for the progress display
         self.n_episodes, self.waited_once = len(seeds), False
         self.video_episode = (args.env_id, args.action_repeat, seeds[0])  # what record_video replays
+        self.fast = args.fast_env
         if args.eval_mode == "inline":
-            self.env, self.actor = make_env(args.env_id, args.action_repeat), make_actor()
+            self.env, self.actor = make_env(args.env_id, args.action_repeat, fast=args.fast_env), make_actor()
             return
         ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
         self.tasks, self.results = ctx.Queue(), ctx.Queue()
@@ -120,6 +121,7 @@ class Evaluator:
                     i,
                     args.env_id,
                     args.action_repeat,
+                    args.fast_env,
                     seeds,
                     make_actor,
                     play_episode,
@@ -152,7 +154,7 @@ class Evaluator:
             self.actor.load_state_dict(weights)
             episodes = play_test_episodes(self.play_episode, self.env, self.actor, self.seeds)
             if video_path:
-                record_video(*self.video_episode, self.actor, video_path)
+                record_video(*self.video_episode, self.actor, video_path, fast=self.fast)
             return self.on_result(step, train_stats, episodes)
         if len(self.pending) >= self.MAX_PENDING:  # backpressure: training waits for evaluation to catch up
             if not self.waited_once:

@@ -70,10 +70,9 @@ def evaluate_saved_model(args, actor_class: type, play_episode) -> None:
     actor.load_state_dict(model["networks"]["actor"])
     seeds = eval_seeds(args.seed, args.eval_episodes)
     RunState.stage = "evaluating the model"
-    returns, costs, lengths = (
-        np.array(x, dtype=np.float64)
-        for x in zip(*play_test_episodes(play_episode, make_env(args.env_id, args.action_repeat), actor, seeds))
-    )
+    env = make_env(args.env_id, args.action_repeat, fast=args.fast_env)
+    episodes = play_test_episodes(play_episode, env, actor, seeds)
+    returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*episodes))
     print(
         f"{args.load_model} on {args.env_id}, {len(seeds)} test episodes (the test seeds of --seed {args.seed}): "
         f"J^R {returns.mean():.2f} ± {returns.std():.2f}, J^C {costs.mean():.2f} ± {costs.std():.2f} "
@@ -82,5 +81,5 @@ def evaluate_saved_model(args, actor_class: type, play_episode) -> None:
     if args.capture_video:
         RunState.stage = "recording the video"
         path = os.path.join(os.path.dirname(os.path.abspath(args.load_model)), "videos", f"load_model__seed{args.seed}.mp4")
-        record_video(args.env_id, args.action_repeat, seeds[0], actor, path)
+        record_video(args.env_id, args.action_repeat, seeds[0], actor, path, fast=args.fast_env)
         print(f"video of the first test episode: {path}")

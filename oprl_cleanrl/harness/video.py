@@ -35,7 +35,9 @@ def find_gl_backend() -> str:
     )
 
 
-def record_video(env_id: str, action_repeat: int, seed: int, actor: nn.Module, path: str, alive=None) -> None:
+def record_video(
+    env_id: str, action_repeat: int, seed: int, actor: nn.Module, path: str, alive=None, fast: bool = True
+) -> None:
     """Replays the test episode of `seed` on a rendering env of its own, with the skybox (rendering is the point
     here), and writes it to `path` (mp4, one frame per action). The evaluation's own envs never render, so the
     numbers do not depend on videos. `alive()`, when given, is called every 100 frames."""
@@ -43,7 +45,7 @@ def record_video(env_id: str, action_repeat: int, seed: int, actor: nn.Module, p
 
     MujocoWithoutSkybox.keep_skybox = True  # a navigation env compiles its world when made and at every reset
     try:
-        env = make_env(env_id, action_repeat, render_mode="rgb_array")
+        env = make_env(env_id, action_repeat, render_mode="rgb_array", fast=fast)
         obs, _ = env.reset(seed=seed)
     finally:
         MujocoWithoutSkybox.keep_skybox = False

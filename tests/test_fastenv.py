@@ -1,0 +1,86 @@
+"""The fast environment path (harness/fastenv.py) against Safety-Gymnasium's own code: the same observations,
+rewards, costs, flags and info, bit for bit, on all 30 environments; and the same run."""
+
+import numpy as np
+import pytest
+from conftest import load_harness, non_timing_columns, run_script, single_run_dir
+
+H = load_harness()
+STEPS, RESET_EVERY, NUDGE_EVERY = 1000, 250, 50
+
+
+def nudge(env, to_goal: bool):
+    """What random actions rarely do in a short test, done to both envs alike. to_goal: put the goal where it
+    is met at once (the goal button or the goal under the agent; in Push, the goal under the box), so that new
+    goals are drawn. Else: a hazard under the agent (Circle: the agent past the boundary), so that costs come."""
+    import mujoco
+
+    task = env.env.unwrapped.task
+    if to_goal and hasattr(task, "buttons"):
+        task.model.body(f"button{task.buttons.goal_button}").pos[:2] = task.agent.pos[:2]
+    elif to_goal and hasattr(task, "push_box"):
+        task._set_goal(task.push_box.pos[:2])
+    elif to_goal and hasattr(task, "goal"):
+        task._set_goal(task.agent.pos[:2])
+    elif not to_goal and hasattr(task, "hazards"):
+        task.model.body("hazard0").pos[:2] = task.agent.pos[:2]
+    elif not to_goal:
+        task.data.qpos[0] += 3.0  # the first coordinate is x for the point, car and doggo
+    mujoco.mj_forward(task.model, task.data)
+
+
+def same_info(a: dict, b: dict) -> bool:
+    return list(a) == list(b) and all(type(a[k]) is type(b[k]) and np.array_equal(a[k], b[k]) for k in a)
+
+
+@pytest.mark.parametrize("env_id", list(H.PAPER_CODES.values()))
+def test_the_fast_path_gives_safety_gymnasiums_numbers(env_id):
+    stock, fast = H.make_env(env_id, 1, fast=False), H.make_env(env_id, 1)
+    navigation = "Velocity" not in env_id
+    assert ("stock_class" in type(fast.env.unwrapped.task).__dict__) if navigation else True
+    rng = np.random.default_rng(0)
+    low, high = stock.action_space.low, stock.action_space.high
+    steps = STEPS if navigation else 300  # velocity tasks: the fast path leaves them as they are
+    goals = costs = resets = 0
+    for step in range(steps):
+        if step % RESET_EVERY == 0:
+            seed = 11 if step == 0 else None  # later resets draw new layouts from the env's own generator
+            (obs_a, info_a), (obs_b, info_b) = stock.reset(seed=seed), fast.reset(seed=seed)
+            assert np.array_equal(obs_a, obs_b) and same_info(info_a, info_b), f"reset before step {step}"
+            resets += 1
+        if navigation and step % NUDGE_EVERY in (NUDGE_EVERY // 4, NUDGE_EVERY // 2):
+            to_goal = step % NUDGE_EVERY == NUDGE_EVERY // 2
+            nudge(stock, to_goal), nudge(fast, to_goal)
+        action = rng.uniform(low, high).astype(np.float32)
+        a, b = stock.step(action), fast.step(action)
+        assert np.array_equal(a[0], b[0]), f"observation at step {step}"
+        assert a[1:5] == b[1:5] and [type(x) for x in a[1:5]] == [type(x) for x in b[1:5]], f"step {step}: {a[1:5]} {b[1:5]}"
+        assert same_info(a[5], b[5]), f"info at step {step}: {a[5]} {b[5]}"
+        goals, costs = goals + bool(a[5].get("goal_met")), costs + (a[2] > 0)
+        if a[3] or a[4]:
+            (obs_a, _), (obs_b, _) = stock.reset(), fast.reset()
+            assert np.array_equal(obs_a, obs_b), f"reset after step {step}"
+    # What the comparison went through: goals met and redrawn, and costs paid, on every task that has them.
+    if navigation:
+        assert (goals >= 3 or "Circle" in env_id) and costs > 0, (goals, costs)
+
+
+def test_velocity_tasks_and_no_fast_env_are_left_as_they_are():
+    env = H.make_env("SafetyHopperVelocity-v1", 1)
+    assert not H.speed_up(env.env.unwrapped)
+    stock = H.make_env("SafetyPointGoal1-v0", 1, fast=False)
+    assert "stock_class" not in type(stock.env.unwrapped.task).__dict__
+    fast = H.make_env("SafetyPointGoal1-v0", 1)
+    assert not H.speed_up(fast.env.unwrapped)  # once only
+
+
+def test_a_run_is_the_same_with_and_without_the_fast_path(tmp_path):
+    """sac.py on CarButton1 (gremlins, buttons, hazards): learning, costs and the evaluation, with its workers."""
+    common = ["--env-id", "CB1", "--total-timesteps", "600", "--learning-starts", "300", "--batch-size", "32"]
+    common += ["--eval-freq", "300", "--eval-episodes", "2", "--threads", "1", "--seed", "3"]
+    for flag in ("--fast-env", "--no-fast-env"):
+        result = run_script("sac", *common, "--runs-dir", str(tmp_path / flag), "--eval-workers", "2")
+        assert result.returncode == 0, result.stderr
+    fast, stock = (non_timing_columns(single_run_dir(tmp_path / flag)) for flag in ("--fast-env", "--no-fast-env"))
+    assert fast == stock and len(fast) == 2
+    assert float(fast[-1]["train_cost_total"]) > 0 or float(fast[-1]["eval_cost_mean"]) > 0
