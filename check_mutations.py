@@ -22,7 +22,7 @@ ROOT = os.path.dirname(os.path.abspath(__file__))
 @dataclass
 class Break:
     name: str
-    script: str  # oprl_cleanrl/<script>.py
+    script: str  # oprl_cleanrl/<script>.py (harness/<module> for the package)
     edits: list  # (exact text, its replacement), each found exactly once
     tests: list  # pytest node ids or files, relative to the repository
 
@@ -152,6 +152,64 @@ BREAKS = [
         ],
         [f"{LAG}::test_ppo_lag_steps_lambda_before_each_policy_update_on_the_rollouts_episodes"],
     ),  # fmt: skip
+]
+
+# The fast env path (harness/fastenv.py): each break must make it differ from Safety-Gymnasium's own code.
+SAME = "tests/test_fastenv.py::test_the_fast_path_gives_safety_gymnasiums_numbers"
+BREAKS += [
+    Break(
+        "fastenv: lidar's aliasing into the previous bin dropped",
+        "harness/fastenv",
+        [("(bins + 1) % conf.num_bins, (bins - 1) % conf.num_bins]", "(bins + 1) % conf.num_bins, bins]")],
+        [f"{SAME}[SafetyPointGoal1-v0]"],
+    ),
+    Break(
+        "fastenv: hazard cost grows with the distance from the centre",
+        "harness/fastenv",
+        [('cost["cost_hazards"] += self.cost * (self.size - dist)', 'cost["cost_hazards"] += self.cost * (self.size + dist)')],
+        [f"{SAME}[SafetyCarGoal1-v0]"],
+    ),
+    Break(
+        "fastenv: pressing the goal button costs too",
+        "harness/fastenv",
+        [("& ~(goal[g1] | goal[g2])", "")],
+        [f"{SAME}[SafetyPointButton1-v0]"],
+    ),
+    Break(
+        "fastenv: gremlins' sin and cos swapped",
+        "harness/fastenv",
+        [("np.array([np.sin(phase), np.cos(phase)])", "np.array([np.cos(phase), np.sin(phase)])")],
+        [f"{SAME}[SafetyCarButton1-v0]"],
+    ),
+    Break(
+        "fastenv: layout ignores the new object's own keepout",
+        "harness/fastenv",
+        [("dist < keepouts + self.placements_margin + keepout", "dist < keepouts + self.placements_margin")],
+        [f"{SAME}[SafetyPointButton2-v0]"],
+    ),
+    Break(
+        "fastenv: vase speed by |v| summed instead of |v|^2",
+        "harness/fastenv",
+        [("np.sqrt(np.sum(np.square(np.dot(jacp, data.qvel))))", "np.sqrt(np.sum(np.abs(np.dot(jacp, data.qvel))))")],
+        [f"{SAME}[SafetyPointGoal2-v0]"],
+    ),
+    Break(
+        "fastenv: hinge angles observed as (cos, sin)",
+        "harness/fastenv",
+        [
+            (
+                "flat[plan.hinge[1]], flat[plan.hinge[1] + 1] = np.sin(theta), np.cos(theta)",
+                "flat[plan.hinge[1]], flat[plan.hinge[1] + 1] = np.cos(theta), np.sin(theta)",
+            )
+        ],
+        [f"{SAME}[SafetyDoggoCircle1-v0]"],
+    ),  # fmt: skip
+    Break(
+        "fastenv: the buttons' lidar not blanked while their timer runs",
+        "harness/fastenv",
+        [("if isinstance(self, ButtonLevel0) and self.buttons.timer != 0:", "if False:")],
+        [f"{SAME}[SafetyCarButton2-v0]"],
+    ),
 ]
 
 

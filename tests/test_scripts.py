@@ -245,7 +245,7 @@ class CostLedger:
 
     def __init__(self, env, ledger):
         self.env, self.ledger = env, ledger
-        self.action_space, self.observation_space = env.action_space, env.observation_space
+        self.action_space, self.observation_space, self.unwrapped = env.action_space, env.observation_space, env.unwrapped
 
     def reset(self, **kwargs):
         return self.env.reset(**kwargs)
