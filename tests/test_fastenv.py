@@ -29,6 +29,12 @@ def nudge(env, to_goal: bool):
     mujoco.mj_forward(task.model, task.data)
 
 
+def raw_costs(env) -> dict:
+    """Every object's cost before the benchmark's indicator (cost > 0) hides its size; reading it moves nothing."""
+    task = env.env.unwrapped.task
+    return {key: value for obj in task._obstacles for key, value in obj.cal_cost().items()}
+
+
 def same_info(a: dict, b: dict) -> bool:
     return list(a) == list(b) and all(type(a[k]) is type(b[k]) and np.array_equal(a[k], b[k]) for k in a)
 
@@ -56,6 +62,8 @@ def test_the_fast_path_gives_safety_gymnasiums_numbers(env_id):
         assert np.array_equal(a[0], b[0]), f"observation at step {step}"
         assert a[1:5] == b[1:5] and [type(x) for x in a[1:5]] == [type(x) for x in b[1:5]], f"step {step}: {a[1:5]} {b[1:5]}"
         assert same_info(a[5], b[5]), f"info at step {step}: {a[5]} {b[5]}"
+        if navigation:
+            assert same_info(raw_costs(stock), raw_costs(fast)), f"costs at step {step}"
         goals, costs = goals + bool(a[5].get("goal_met")), costs + (a[2] > 0)
         if a[3] or a[4]:
             (obs_a, _), (obs_b, _) = stock.reset(), fast.reset()

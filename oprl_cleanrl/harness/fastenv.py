@@ -19,16 +19,23 @@ Python around the physics; they are left as they are."""
 
 from __future__ import annotations
 
+import copy
+import os
+
 import mujoco
 import numpy as np
+import safety_gymnasium.world
 from safety_gymnasium.assets.free_geoms import PushBox, Vases
 from safety_gymnasium.assets.geoms import Apples, Buttons, Goal, Hazards, Oranges, Pillars
 from safety_gymnasium.assets.mocaps import Gremlins
 from safety_gymnasium.bases.base_agent import BaseAgent
 from safety_gymnasium.bases.base_task import BaseTask
+from safety_gymnasium.bases.underlying import Underlying
 from safety_gymnasium.builder import Builder
 from safety_gymnasium.tasks.safe_navigation.button.button_level0 import ButtonLevel0
+from safety_gymnasium.utils.common_utils import MujocoException
 from safety_gymnasium.utils.random_generator import RandomGenerator
+from safety_gymnasium.world import World
 
 # The bodies whose positions each object's `pos` reads, by Safety-Gymnasium's names.
 BODIES = {
@@ -75,6 +82,8 @@ class Plan:
             self.gremlin_mocaps = np.array(ids, dtype=np.intp)
             self.gremlin_pos = np.full((gremlins.num, 3), float(gremlins.size))
         self.layout_observation(task)
+        if "stock_class" not in type(task.world).__dict__ and type(task.world).build is World.build:
+            fast_class(task.world, {"build": world_build}, task)  # from the next reset on
 
     def layout_observation(self, task):
         """Where each piece of the flat observation comes from: gymnasium's flatten order is the space's."""
@@ -111,8 +120,18 @@ class Plan:
                 plain_dst += range(at[name][0], at[name][0] + 4)
         self.plain = (np.array(plain_src, dtype=np.intp), np.array(plain_dst, dtype=np.intp))
         self.hinge = (np.array(hinge_src, dtype=np.intp), np.array(hinge_dst, dtype=np.intp))
+        # The lidar: every observed object's points, and where each point's bins start in the flat observation.
         self.lidar_objects = [o for o in task._obstacles if o.is_lidar_observed]
-        self.lidar_dst = [at[o.name + "_lidar"][0] for o in self.lidar_objects]
+        starts = [at[o.name + "_lidar"][0] for o in self.lidar_objects]
+        bins = task.lidar_conf.num_bins
+        self.lidar_slots = np.array([i for start in starts for i in range(start, start + bins)], dtype=np.intp)
+        by_body = all(id(o) in self.bodies for o in self.lidar_objects)
+        self.lidar_bodies = np.concatenate([self.bodies[id(o)] for o in self.lidar_objects]) if by_body else None
+        counts = [
+            len(self.bodies[id(o)]) if id(o) in self.bodies else len(np.array(o.pos, ndmin=2)) for o in self.lidar_objects
+        ]
+        self.lidar_start = np.repeat(np.array(starts, dtype=np.intp), counts)
+        self.lidar_start3 = np.tile(self.lidar_start, 3)
         self.compass = [(o, at[o.name + "_comp"][0]) for o in task._obstacles if getattr(o, "is_comp_observed", False)]
         spaces = task.obs_info.obs_space_dict.spaces.values()
         self.low, self.high = (np.concatenate([getattr(s, side).reshape(-1) for s in spaces]) for side in ("low", "high"))
@@ -244,16 +263,48 @@ def gremlins_move(self):
     data.mocap_pos[plan.gremlin_mocaps] = plan.gremlin_pos
 
 
+def simulation_forward(self, action):
+    """Underlying.simulation_forward: the action, the substeps (each moves the mocaps, then mj_step), mj_forward.
+
+    The gremlins' targets for all substeps come from one sin and one cos of the substeps' times, which are
+    MuJoCo's own `time += timestep`, added up the same way (and checked at each substep)."""
+    if self.debug:
+        self.agent.debug()
+    else:
+        noise = self.action_noise * self.random_generator.randn(self.agent.body_info.nu) if self.action_noise else None
+        self.agent.apply_action(action, noise)
+    model, data = self.model, self.data
+    mocaps = list(self._mocaps.values())
+    substeps = self.random_generator.binomial(self.sim_conf.frameskip_binom_n, self.sim_conf.frameskip_binom_p)
+    gremlins = self._mocaps.get("gremlins") if len(mocaps) == 1 and stock(mocaps[0]) is Gremlins else None
+    if gremlins is not None:
+        plan, times, t = plan_of(self), [], float(data.time)
+        for _ in range(substeps):
+            times.append(t)
+            t += model.opt.timestep
+        targets = np.stack([np.sin(times), np.cos(times)], axis=1) * gremlins.travel if times else None
+    for k in range(substeps):
+        try:
+            if gremlins is not None and float(data.time) == times[k]:
+                plan.gremlin_pos[:, :2] = targets[k]
+                data.mocap_pos[plan.gremlin_mocaps] = plan.gremlin_pos
+            else:
+                for mocap in mocaps:
+                    mocap.move()
+            mujoco.mj_step(model, data)  # physics simulation step
+        except MujocoException as error:
+            print("MujocoException", error)
+            return True
+    mujoco.mj_forward(model, data)  # needed to get sensor readings correct
+    return False
+
+
 # ---- the task: observation, goal check ------------------------------------------------------------------
 
 
-def lidars(task, groups: list, agent_xyz: np.ndarray, agent_rot: np.ndarray) -> np.ndarray:
-    """BaseTask._obs_lidar_pseudo for several objects at once: row k reads the points of groups[k]."""
+def lidar_into(flat: np.ndarray, task, plan: Plan, points: np.ndarray, agent_xyz, agent_rot) -> None:
+    """BaseTask._obs_lidar_pseudo of every observed object at once, written into their (zeroed) bins in `flat`."""
     conf = task.lidar_conf
-    obs = np.zeros((len(groups), conf.num_bins))
-    points = np.concatenate(groups)
-    if len(points) == 0:
-        return obs
     world_vec = np.zeros((len(points), 3))
     world_vec[:, :2] = points[:, :2]
     world_vec -= agent_xyz
@@ -267,19 +318,16 @@ def lidars(task, groups: list, agent_xyz: np.ndarray, agent_rot: np.ndarray) -> 
     bins = (angle / bin_size).astype(np.intp)
     if conf.max_dist is None:
         sensor = np.exp(-conf.exp_gain * dist)
-    else:
-        gap = conf.max_dist - dist
-        sensor = np.where(gap > 0, gap, 0) / conf.max_dist
-    # Each bin keeps the largest reading of its group (a max does not depend on the order it is taken in).
-    row = np.repeat(np.arange(len(groups)) * conf.num_bins, [len(g) for g in groups])
+    else:  # max(0, gap) / max_dist: a gap is never -0.0 here, and NaN fails stock's int(angle / bin_size) first
+        sensor = np.maximum(conf.max_dist - dist, 0.0) / conf.max_dist
+    # Each bin keeps the largest reading of its object (a max does not depend on the order it is taken in).
     if conf.alias:
         alias = (angle - bin_size * bins) / bin_size
-        assert np.all((alias >= 0) & (alias <= 1)), f"bad alias {alias}, dist {dist}, angle {angle}, bin {bins}"
-        where = np.concatenate([bins, (bins + 1) % conf.num_bins, (bins - 1) % conf.num_bins]) + np.tile(row, 3)
-        np.maximum.at(obs.reshape(-1), where, np.concatenate([sensor, alias * sensor, (1 - alias) * sensor]))
+        assert alias.min() >= 0 and alias.max() <= 1, f"bad alias {alias}, dist {dist}, angle {angle}, bin {bins}"
+        where = np.concatenate([bins, (bins + 1) % conf.num_bins, (bins - 1) % conf.num_bins]) + plan.lidar_start3
+        np.maximum.at(flat, where, np.concatenate([sensor, alias * sensor, (1 - alias) * sensor]))
     else:
-        np.maximum.at(obs.reshape(-1), bins + row, sensor)
-    return obs
+        np.maximum.at(flat, bins + plan.lidar_start, sensor)
 
 
 def task_obs(self):
@@ -292,16 +340,19 @@ def task_obs(self):
     flat[plan.hinge[1]], flat[plan.hinge[1] + 1] = np.sin(theta), np.cos(theta)
     for address, at in plan.quats:
         flat[at : at + 9] = quat_matrix(sensordata[address : address + 4])
-    bins = self.lidar_conf.num_bins
-    readings = lidars(self, [positions(self, o) for o in plan.lidar_objects], self.agent.pos, self.agent.mat)
-    for at, reading in zip(plan.lidar_dst, readings):
-        flat[at : at + bins] = reading
+    if plan.lidar_bodies is not None:
+        points = self.data.xpos[plan.lidar_bodies]
+    else:
+        points = np.concatenate([positions(self, o) for o in plan.lidar_objects])
+    flat[plan.lidar_slots] = 0.0
+    if len(points):
+        lidar_into(flat, self, plan, points, self.agent.pos, self.agent.mat)
     if isinstance(self, ButtonLevel0) and self.buttons.timer != 0:
         at = plan.keys["buttons_lidar"][0]
-        flat[at : at + bins] = 0.0
+        flat[at : at + self.lidar_conf.num_bins] = 0.0
     for obstacle, at in plan.compass:
         flat[at : at + self.compass_conf.shape] = self._obs_compass(obstacle.pos)
-    if not (np.all(flat >= plan.low) and np.all(flat <= plan.high)):
+    if not ((flat >= plan.low).all() and (flat <= plan.high).all()):
         raise AssertionError(f"Bad obs {flat} {self.obs_info.obs_space_dict}")
     if self.observation_flatten:
         return flat
@@ -326,23 +377,100 @@ def button_reached(self):
 
 
 def sample_layout(self) -> bool:
-    """RandomGenerator.sample_layout with each candidate checked against all placed objects at once.
+    """RandomGenerator.sample_layout: each object tries up to 100 placements, the first one clear of the objects
+    placed before it is taken, and the layout fails if none is.
 
-    The draws are the same calls in the same order; only the test of a candidate (a pure function) is batched."""
+    Where an object's draw is two uniforms in one rectangle (no choice among rectangles), its 100 candidates
+    are drawn at once and tested at once; the generator is then put back and advanced by exactly the draws that
+    Safety-Gymnasium's loop makes (up to the first clear candidate), and those are the numbers used. Other
+    objects draw one candidate at a time with Safety-Gymnasium's draw_placement."""
     layout, placed, keepouts = {}, np.zeros((0, 2)), np.zeros(0)
     for name, (placements, keepout) in self.placements.items():
-        for _ in range(100):
-            xy = self.draw_placement(placements, keepout)
-            dist = np.sqrt(np.sum(np.square(xy - placed), axis=1))
-            if not np.any(dist < keepouts + self.placements_margin + keepout):
-                break
+        limits = keepouts + self.placements_margin + keepout  # other's keepout + margin + own, per placed object
+        box = one_rectangle(self, placements, keepout)
+        if box is not None:
+            xy = first_clear(self, box, placed, limits)
         else:
+            for _ in range(100):
+                xy = self.draw_placement(placements, keepout)
+                if not (clear_distance(xy[None], placed) < limits).any():
+                    break
+            else:
+                xy = None
+        if xy is None:
             return False
         layout[name] = xy
         placed = np.vstack([placed, xy])
         keepouts = np.append(keepouts, keepout)
     self.layout = layout
     return True
+
+
+def one_rectangle(sampler, placements, keepout):
+    """The rectangle draw_placement draws from when it needs no random choice among rectangles, else None."""
+    if placements is None:
+        return sampler.constrain_placement(sampler.placements_extents, keepout)
+    boxes = [sampler.constrain_placement(p, keepout) for p in placements]
+    boxes = [(x1, y1, x2, y2) for x1, y1, x2, y2 in boxes if not (x1 > x2 or y1 > y2)]
+    return boxes[0] if len(boxes) == 1 else None
+
+
+def clear_distance(candidates: np.ndarray, placed: np.ndarray) -> np.ndarray:
+    """Distances (candidates x placed) as Safety-Gymnasium's sqrt(sum(square(xy - other))) of two terms."""
+    squares = np.square(candidates[:, None, :] - placed[None, :, :])
+    return np.sqrt(squares[..., 0] + squares[..., 1])
+
+
+def first_clear(sampler, box, placed: np.ndarray, limits: np.ndarray, tries: int = 100, one_by_one: int = 4):
+    """The first of `tries` candidates in `box` clear of all placed objects, or None; the generator ends where
+    Safety-Gymnasium's loop leaves it (two uniforms per candidate tried). The first few candidates are drawn
+    one at a time (most objects take the first); the rest at once, after which the generator is put back and
+    advanced by the draws the loop would have made."""
+    xmin, ymin, xmax, ymax = box
+    generator = sampler.random_generator
+    for _ in range(one_by_one):
+        xy = np.array([generator.uniform(xmin, xmax), generator.uniform(ymin, ymax)])  # draw_placement's draw
+        if not (clear_distance(xy[None], placed) < limits).any():
+            return xy
+    rest = tries - one_by_one
+    low, high = np.tile([xmin, ymin], rest), np.tile([xmax, ymax], rest)
+    state = generator.get_state()
+    candidates = generator.uniform(low, high).reshape(rest, 2)  # the same doubles, in the same order
+    clear = ~(clear_distance(candidates, placed) < limits).any(axis=1)
+    if not clear.any():
+        return None  # all tries were drawn, as in the loop
+    n = int(clear.argmax()) + 1
+    generator.set_state(state)
+    return generator.uniform(low[: 2 * n], high[: 2 * n])[-2:]
+
+
+class ParsedOnce:
+    """The `yaml` module as World.build sees it while a fast env builds: each config file is parsed once, and
+    every build gets its own deep copy of the result (parsing assets.yaml took a third of a reset)."""
+
+    def __init__(self, module):
+        self.module, self.parsed = module, {}
+
+    def load(self, file, Loader):  # noqa: N803 (yaml's own argument name)
+        key = (os.path.realpath(file.name), Loader)
+        if key not in self.parsed:
+            self.parsed[key] = self.module.load(file, Loader=Loader)
+        return copy.deepcopy(self.parsed[key])
+
+    def __getattr__(self, name):
+        return getattr(self.module, name)
+
+
+PARSED_ONCE = ParsedOnce(safety_gymnasium.world.yaml)
+
+
+def world_build(self):
+    """World.build, with the config files parsed once (for this env's world only)."""
+    safety_gymnasium.world.yaml = PARSED_ONCE
+    try:
+        return self.stock_class.build(self)
+    finally:
+        safety_gymnasium.world.yaml = PARSED_ONCE.module
 
 
 # ---- applying it -----------------------------------------------------------------------------------------
@@ -375,6 +503,8 @@ def speed_up(builder) -> bool:
     ):
         return False
     methods = {"obs": task_obs}
+    if type(task).simulation_forward is Underlying.simulation_forward:
+        methods["simulation_forward"] = simulation_forward
     if isinstance(task, ButtonLevel0) and type(task).goal_achieved is ButtonLevel0.goal_achieved:
         methods["goal_achieved"] = property(button_reached)
     fast_class(task, methods, task)
