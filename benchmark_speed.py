@@ -14,9 +14,9 @@ only on a quiet machine (check `uptime` and `ps` first), so it prints the load a
 With --fast-env it measures the env path instead: for each env (default all 30), random-action steps per second
 of Safety-Gymnasium's own code (`--no-fast-env`) and of the fast path, in one process, back to back, in
 alternating order for --rounds rounds (the median of each side), with resets every 1,000 steps as in episodes;
-beside them the physics alone (the same MuJoCo calls a step makes, on the same world: the floor no Python
-path can go below); then the whole-run effect: sac.py with the paper's evaluation on CarButton1 and
-PointGoal1, with and without the fast path.
+beside them the time spent inside MuJoCo's mj_step and mj_forward (the floor no Python path can go below);
+then the whole-run effect: sac.py with the paper's evaluation on CarButton1 and PointGoal1, with and without
+the fast path.
 """
 
 import argparse
@@ -110,26 +110,31 @@ def env_steps_per_second(env, actions, resets_every=1000) -> float:
     return len(actions) / (time.perf_counter() - start)
 
 
-def physics_ms(env, steps: int) -> float:
-    """Milliseconds per env step of its MuJoCo calls alone: a navigation step makes 10 mj_step and 3 mj_forward
-    (stepping, then costs and observation), a velocity step frame_skip mj_step."""
-    import mujoco
-    import numpy as np
+class PhysicsClock:
+    """Times every mj_step and mj_forward call while active (they are looked up on the module at each call)."""
 
-    base = env.env.unwrapped
-    if hasattr(base, "task"):
-        model, data, n_step, n_forward = base.task.model, base.task.data, base.task.sim_conf.frameskip_binom_n, 3
-    else:
-        model, data, n_step, n_forward = base.model, base.data, base.frame_skip, 0
-    rng = np.random.default_rng(0)
-    start = time.perf_counter()
-    for _ in range(steps):
-        data.ctrl[:] = rng.uniform(-1, 1, model.nu)
-        for _ in range(n_step):
-            mujoco.mj_step(model, data)
-        for _ in range(n_forward):
-            mujoco.mj_forward(model, data)
-    return 1000 * (time.perf_counter() - start) / steps
+    def __enter__(self):
+        import mujoco
+
+        self.mujoco, self.real, self.seconds = mujoco, {n: getattr(mujoco, n) for n in ("mj_step", "mj_forward")}, 0.0
+
+        def timed(call):
+            def run(*args, **kwargs):
+                start = time.perf_counter()
+                try:
+                    return call(*args, **kwargs)
+                finally:
+                    self.seconds += time.perf_counter() - start
+
+            return run
+
+        for name, call in self.real.items():
+            setattr(mujoco, name, timed(call))
+        return self
+
+    def __exit__(self, *exc):
+        for name, call in self.real.items():
+            setattr(self.mujoco, name, call)
 
 
 def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list:
@@ -140,8 +145,8 @@ def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list
     envs = [resolve_env_id(e) for e in envs] if envs else list(PAPER_CODES.values())
     lines = [
         f"Machine: {machine()}. Random actions, {steps} steps per measurement with a reset every 1,000, "
-        f"median of {rounds} rounds per side (stock and fast alternate, one process); physics: the step's MuJoCo "
-        "calls alone.",
+        f"median of {rounds} rounds per side (stock and fast alternate, one process); physics: the time inside "
+        "mj_step and mj_forward during the fast measurement, per step (resets included).",
         "",
         "| env | stock steps/s | fast steps/s | speed-up | physics ms/step | physics share of a fast step |",
         "| --- | --- | --- | --- | --- | --- |",
@@ -156,8 +161,11 @@ def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list
             for side in ("stock", "fast") if r % 2 == 0 else ("fast", "stock"):
                 timings[side].append(env_steps_per_second(stock if side == "stock" else fast, actions))
         sps_stock, sps_fast = (statistics.median(timings[s]) for s in ("stock", "fast"))
-        physics = physics_ms(fast, min(steps, 1000))
-        share = physics / (1000 / sps_fast)
+        with PhysicsClock() as clock:
+            start = time.perf_counter()
+            env_steps_per_second(fast, actions)
+            total = time.perf_counter() - start
+        physics, share = 1000 * clock.seconds / len(actions), clock.seconds / total
         lines.append(
             f"| {env_id} | {sps_stock:.0f} | {sps_fast:.0f} | {sps_fast / sps_stock:.2f}x | {physics:.3f} | {share:.0%} |"
         )

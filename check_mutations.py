@@ -17,6 +17,7 @@ import tempfile
 from dataclasses import dataclass
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
+ALL_SCRIPTS = ["sac", "ddpg", "td3", "tqc", "redq", "droq", "ppo", "trpo", "sac_lag", "ppo_lag"]
 
 
 @dataclass
@@ -153,6 +154,117 @@ BREAKS = [
         [f"{LAG}::test_ppo_lag_steps_lambda_before_each_policy_update_on_the_rollouts_episodes"],
     ),  # fmt: skip
 ]
+
+# Every script's update and test episode (tests/test_updates.py): at least five breaks of the update, one of
+# the evaluation. `same` is a shorthand for a break whose tests are the script's update test and episode test.
+UPDATES = "tests/test_updates.py"
+EPISODE = f"{UPDATES}::test_the_test_episode_returns_the_sums_of_the_envs_rewards_costs_and_steps"
+UPDATE_TESTS = {
+    "sac": f"{UPDATES}::test_sac_update_is_one_step_on_each_written_out_loss",
+    "redq": f"{UPDATES}::test_redq_and_droq_take_g_critic_steps_then_one_actor_step[redq-REDQ]",
+    "droq": f"{UPDATES}::test_redq_and_droq_take_g_critic_steps_then_one_actor_step[droq-DroQ]",
+    "tqc": f"{UPDATES}::test_tqc_update_is_one_step_on_the_truncated_quantile_losses",
+    "ddpg": f"{UPDATES}::test_ddpg_update_is_one_step_on_each_written_out_loss",
+    "td3": f"{UPDATES}::test_td3_update_smooths_the_target_and_delays_actor_and_targets",
+    "ppo": f"{UPDATES}::test_ppo_update_is_sgd_on_the_clipped_surrogate_value_and_entropy_losses",
+    "trpo": f"{UPDATES}::test_trpo_update_is_the_natural_gradient_step_with_its_line_search_then_value_sgd",
+    "sac_lag": f"{UPDATES}::test_sac_lag_update_adds_the_cost_critic_the_penalty_and_lambdas_projected_ascent",
+    "ppo_lag": f"{UPDATES}::test_ppo_lag_update_is_sgd_on_the_penalised_surrogate_and_both_value_losses",
+}
+POLYAK = "list(self.critic.parameters()), self.args.tau)"
+BOOTSTRAP = "self.args.gamma * (1 - terminations.squeeze(-1)) * next_q"
+TEMPERATURE = "alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()"
+SOFT_ACTOR = {
+    "sac": "actor_loss = (self.alpha * log_prob - self.critic(obs, new_actions).min(0).values).mean()",
+    "redq": "actor_loss = (self.alpha * log_prob - self.critic(obs, new_actions).mean(0)).mean()",
+    "droq": "actor_loss = (self.alpha * log_prob - self.critic(obs, new_actions).mean(0)).mean()",
+    "tqc": "actor_loss = (self.alpha * log_prob - self.critic(obs, new_actions).mean((1, 2))).mean()",
+}
+
+
+def update_break(script: str, what: str, old: str, new: str) -> Break:
+    return Break(f"{script}: {what}", script, [(old, new)], [UPDATE_TESTS[script]])
+
+
+for script in ALL_SCRIPTS:
+    BREAKS.append(
+        Break(f"{script}: the test episode's cost not counted (J^C = 0)", script,
+              [("        ep_cost += cost\n", "        ep_cost += 0 * cost\n")], [f"{EPISODE}[{script}]"])
+    )  # fmt: skip
+for script, actor_loss in SOFT_ACTOR.items():
+    BREAKS += [
+        update_break(script, "actor loss with Q's sign flipped", actor_loss, actor_loss.replace("log_prob - self", "log_prob + self")),
+        update_break(script, "entropy term dropped from the actor loss", actor_loss, actor_loss.replace("self.alpha * log_prob - ", "-")),
+        update_break(script, "temperature loss's sign flipped", TEMPERATURE, TEMPERATURE.replace("-(self.log_alpha", "(self.log_alpha")),
+        update_break(script, "Polyak step towards the target (1 - tau)", POLYAK, POLYAK.replace("self.args.tau)", "1 - self.args.tau)")),
+    ]  # fmt: skip
+for script in ("sac", "redq", "droq"):
+    BREAKS += [
+        update_break(script, "bootstrap past termination", BOOTSTRAP, "self.args.gamma * next_q"),
+        update_break(script, "entropy bonus dropped from the target", " - self.alpha * next_log_prob\n", "\n"),
+    ]
+BREAKS += [
+    update_break("sac", "max of the twin targets instead of the min", ".min(0).values - self.alpha", ".max(0).values - self.alpha"),
+    update_break("redq", "min over all N target critics, not the subset", "next_obs, next_actions, members)", "next_obs, next_actions)"),
+    update_break("redq", "one critic step per update, not G", "for _ in range(self.args.utd_ratio):", "for _ in range(1):"),
+    update_break("droq", "one critic step per update, not G", "for _ in range(self.args.utd_ratio):", "for _ in range(1):"),
+    update_break("droq", "critics' MSE averaged, not summed", "(self.critic(obs, actions) - target) ** 2).mean(1).sum()",
+                 "(self.critic(obs, actions) - target) ** 2).mean(1).mean()"),
+    update_break("tqc", "no atoms dropped from the target", "kept = pooled.sort(dim=1).values[:, : self.quantiles_kept]",
+                 "kept = pooled.sort(dim=1).values"),
+    update_break("tqc", "target not cut at termination", "self.args.gamma * (1 - terminations) * kept", "self.args.gamma * kept"),
+    update_break("tqc", "entropy term's sign flipped in the target", "kept = kept - self.alpha * next_log_prob[:, None]",
+                 "kept = kept + self.alpha * next_log_prob[:, None]"),
+    update_break("ddpg", "actor loss's sign flipped", "actor_loss = -self.critic(obs, self.actor(obs))[0].mean()",
+                 "actor_loss = self.critic(obs, self.actor(obs))[0].mean()"),
+    update_break("ddpg", "bootstrap past termination", BOOTSTRAP, "self.args.gamma * next_q"),
+    update_break("ddpg", "target from the online actor", "self.critic_target(next_obs, self.target_actions(next_obs))[0]",
+                 "self.critic_target(next_obs, self.actor(next_obs))[0]"),
+    update_break("ddpg", "the actor's target never moves", "for target_net, net in [(self.critic_target, self.critic), (self.actor_target, self.actor)]",
+                 "for target_net, net in [(self.critic_target, self.critic)]"),
+    update_break("ddpg", "Polyak step towards the target (1 - tau)", "list(net.parameters()), self.args.tau)", "list(net.parameters()), 1 - self.args.tau)"),
+    update_break("td3", "no policy delay", "if self.critic_updates % self.args.policy_frequency == 0:", "if True:"),
+    update_break("td3", "smoothing noise not clipped", ".clamp(-self.args.noise_clip, self.args.noise_clip)", ""),
+    update_break("td3", "smoothing noise not scaled to the action range", "(action + noise * self.actor.action_scale)", "(action + noise)"),
+    update_break("td3", "max of the twin targets instead of the min", "self.target_actions(next_obs)).min(0).values",
+                 "self.target_actions(next_obs)).max(0).values"),
+    update_break("td3", "bootstrap past termination", BOOTSTRAP, "self.args.gamma * next_q"),
+    update_break("td3", "actor through the second critic", "actor_loss = -self.critic(obs, self.actor(obs))[0].mean()",
+                 "actor_loss = -self.critic(obs, self.actor(obs))[1].mean()"),
+    update_break("ppo", "surrogate's sign flipped", "    return -torch.min(ratio * advantages,", "    return torch.min(ratio * advantages,"),
+    update_break("ppo", "max instead of min in the clipped surrogate", "    return -torch.min(ratio * advantages,", "    return -torch.max(ratio * advantages,"),
+    update_break("ppo", "advantages not standardised", "if self.args.norm_adv and len(idx) > 1:", "if False:"),
+    update_break("ppo", "entropy bonus's sign flipped", "value_loss - self.args.ent_coef * entropy", "value_loss + self.args.ent_coef * entropy"),
+    update_break("ppo", "no gradient clipping", "nn.utils.clip_grad_norm_(self.opt.param_groups[0][\"params\"], self.args.max_grad_norm)", "pass"),
+    update_break("ppo", "value loss weighted 1, not vf_coef", "policy_loss + self.args.vf_coef * value_loss", "policy_loss + value_loss"),
+    update_break("trpo", "step against the natural gradient", "step_size.detach() * direction.detach(),", "-step_size.detach() * direction.detach(),"),
+    update_break("trpo", "step size sqrt(delta / sFs), not sqrt(2 delta / sFs)", "torch.sqrt(2 * self.args.target_kl /", "torch.sqrt(self.args.target_kl /"),
+    update_break("trpo", "advantages not standardised", "if self.args.norm_adv and len(advantages) > 1:", "if False:"),
+    update_break("trpo", "KL summed over action dimensions", "return torch.distributions.kl_divergence(actor.dist(obs), old_dist).mean()",
+                 "return torch.distributions.kl_divergence(actor.dist(obs), old_dist).sum(-1).mean()"),
+    update_break("trpo", "line search accepts a step that does not improve", "if new_kl < target_kl and new_objective > old_objective:",
+                 "if new_kl < target_kl:"),
+    update_break("trpo", "damping dropped", "+ damping * vector", ""),
+    update_break("sac_lag", "cost critic's target with an entropy term", "self.cost_critic_target(next_obs, next_actions)[0]",
+                 "self.cost_critic_target(next_obs, next_actions)[0] - self.alpha * next_log_prob"),
+    update_break("sac_lag", "cost critic bootstraps past termination",
+                 "cost_target = costs.squeeze(-1) + self.args.gamma * (1 - terminations.squeeze(-1)) * next_qc",
+                 "cost_target = costs.squeeze(-1) + self.args.gamma * next_qc"),
+    update_break("sac_lag", "penalty's sign flipped", "+ multiplier * self.cost_critic(obs, new_actions)[0]", "- multiplier * self.cost_critic(obs, new_actions)[0]"),
+    update_break("sac_lag", "lambda descends", "lagrange_multiplier_loss = -self.lagrange_multiplier * (episode_cost - self.args.cost_limit)",
+                 "lagrange_multiplier_loss = self.lagrange_multiplier * (episode_cost - self.args.cost_limit)"),
+    update_break("sac_lag", "lambda not projected onto >= 0", "self.lagrange_multiplier.clamp_(min=0.0)", "pass"),
+    update_break("sac_lag", "cost critic's target never moves", "targets = [*self.critic_target.parameters(), *self.cost_critic_target.parameters()]",
+                 "targets = [*self.critic_target.parameters()]"),
+    update_break("ppo_lag", "penalty's sign flipped", "advantages = (advantages - multiplier * cost_advantages) / (1 + multiplier)",
+                 "advantages = (advantages + multiplier * cost_advantages) / (1 + multiplier)"),
+    update_break("ppo_lag", "1 / (1 + lambda) dropped", "advantages = (advantages - multiplier * cost_advantages) / (1 + multiplier)",
+                 "advantages = advantages - multiplier * cost_advantages"),
+    update_break("ppo_lag", "cost advantages not centred", "cost_advantages = cost_advantages - cost_advantages.mean()", "pass"),
+    update_break("ppo_lag", "cost value loss dropped", "self.args.vf_coef * (value_loss + cost_value_loss)", "self.args.vf_coef * value_loss"),
+    update_break("ppo_lag", "cost critic's gradient not clipped",
+                 "nn.utils.clip_grad_norm_(self.cost_opt.param_groups[0][\"params\"], self.args.max_grad_norm)", "pass"),
+]  # fmt: skip
 
 # The fast env path (harness/fastenv.py): each break must make it differ from Safety-Gymnasium's own code.
 SAME = "tests/test_fastenv.py::test_the_fast_path_gives_safety_gymnasiums_numbers"
