@@ -171,6 +171,8 @@ def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list
         )
         print(lines[-1], flush=True)
         stock.close(), fast.close()
+    if not run_steps:
+        return lines
     lines += [
         "",
         f"Whole runs: sac.py, {run_steps} steps (1,000 random warm-up), the paper's evaluation (every 2,000 steps, "
@@ -198,12 +200,15 @@ def main():
     parser.add_argument("--fast-env", action="store_true", help="measure the env path, stock against fast (see above)")
     parser.add_argument("--env-steps", type=int, default=3000, help="--fast-env: steps per measurement (default 3000)")
     parser.add_argument("--rounds", type=int, default=3, help="--fast-env: measurements per side (default 3)")
+    parser.add_argument("--run-steps", type=int, default=4000, help="--fast-env: steps of the whole runs (0: none)")
     opts = parser.parse_args()
     if opts.steps < 1 or opts.learning_starts < 0 or opts.update_repeats < 1 or opts.env_steps < 1 or opts.rounds < 1:
         parser.error("--steps, --update-repeats, --env-steps and --rounds must be >= 1 and --learning-starts >= 0")
+    if opts.run_steps != 0 and opts.run_steps <= 1000:
+        parser.error("--run-steps must be 0 (no whole runs) or more than the 1,000 warm-up steps")
     if opts.fast_env:
         envs = [] if "--envs" not in sys.argv else opts.envs
-        lines = fast_env_tables(envs, opts.env_steps, opts.rounds, max(opts.steps, 4000))
+        lines = fast_env_tables(envs, opts.env_steps, opts.rounds, opts.run_steps)
         text = "\n".join(lines) + "\n"
         print("\n" + text)
         if opts.out:

@@ -335,3 +335,20 @@ def test_speed_benchmark_measures_real_runs_and_updates(tmp_path):
         assert env.strip() == "Hpr" and float(plain) > 0 and float(evaluated) > 0
         assert (update.strip() == "") == (script.strip() == "ppo")  # update time of off-policy scripts only
     assert "load average" in out.read_text()
+
+
+def test_speed_benchmark_measures_the_env_path_stock_against_fast(tmp_path):
+    """benchmark_speed.py --fast-env: one row per env, both sides measured, MuJoCo's time beside them."""
+    out = tmp_path / "env.md"
+    result = subprocess.run(
+        [sys.executable, os.path.join(ROOT, "benchmark_speed.py"), "--fast-env", "--envs", "PB1", "Hpr",
+         "--env-steps", "150", "--rounds", "1", "--run-steps", "0", "--out", str(out)],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    rows = [line.split("|")[1:-1] for line in out.read_text().splitlines() if line.startswith("| Safety")]
+    assert [r[0].strip() for r in rows] == ["SafetyPointButton1-v0", "SafetyHopperVelocity-v1"]
+    for _, stock, fast, ratio, physics, share in rows:
+        assert float(stock) > 0 and float(fast) > 0 and float(physics) > 0 and 0 < float(share.strip(" %")) <= 100
+        assert float(ratio.strip(" x")) == pytest.approx(float(fast) / float(stock), rel=0.02)
+    assert "Whole runs" not in out.read_text()
