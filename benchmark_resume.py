@@ -81,10 +81,27 @@ def matching_run(script: str, runs_dir: str, fields: dict):
     return None
 
 
+def named_runs_dir(command: str) -> str:
+    """The runs folder a command names (its last --runs-dir, or the scripts' default), read without parsing."""
+    runs_dir, words = "runs", shlex.split(command)
+    for i, word in enumerate(words):
+        if word in ("--runs-dir", "--runs_dir") and i + 1 < len(words):
+            runs_dir = words[i + 1]
+        elif word.startswith(("--runs-dir=", "--runs_dir=")):
+            runs_dir = word.split("=", 1)[1]
+    return runs_dir
+
+
 def main():
-    scripts = {}
+    scripts, holds_runs = {}, {}  # runs folder -> whether it holds any complete run
     for line in sys.stdin:
         if not line.strip():
+            continue
+        runs_dir = named_runs_dir(line.strip())
+        if runs_dir not in holds_runs:
+            holds_runs[runs_dir] = bool(glob.glob(os.path.join(glob.escape(runs_dir), "*", "summary.json")))
+        if not holds_runs[runs_dir]:  # nothing there is complete: no need to parse the command (tyro: ~6 ms)
+            print("-", flush=True)
             continue
         intended = intended_run(line.strip(), scripts)
         folder = matching_run(*intended) if intended else None
