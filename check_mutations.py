@@ -204,6 +204,9 @@ for script in ("sac", "redq", "droq"):
         update_break(script, "entropy bonus dropped from the target", " - self.alpha * next_log_prob\n", "\n"),
     ]
 BREAKS += [
+    update_break("sac", "target from the online critics", "next_q = self.critic_target(next_obs, next_actions)",
+                 "next_q = self.critic(next_obs, next_actions)"),
+    update_break("td3", "target actions from the online actor", "action = self.actor_target(next_obs)", "action = self.actor(next_obs)"),
     update_break("sac", "max of the twin targets instead of the min", ".min(0).values - self.alpha", ".max(0).values - self.alpha"),
     update_break("redq", "min over all N target critics, not the subset", "next_obs, next_actions, members)", "next_obs, next_actions)"),
     update_break("redq", "one critic step per update, not G", "for _ in range(self.args.utd_ratio):", "for _ in range(1):"),
@@ -242,8 +245,9 @@ BREAKS += [
     update_break("trpo", "advantages not standardised", "if self.args.norm_adv and len(advantages) > 1:", "if False:"),
     update_break("trpo", "KL summed over action dimensions", "return torch.distributions.kl_divergence(actor.dist(obs), old_dist).mean()",
                  "return torch.distributions.kl_divergence(actor.dist(obs), old_dist).sum(-1).mean()"),
-    update_break("trpo", "line search accepts a step that does not improve", "if new_kl < target_kl and new_objective > old_objective:",
-                 "if new_kl < target_kl:"),
+    Break("trpo: line search accepts a step that does not improve", "trpo",
+          [("if new_kl < target_kl and new_objective > old_objective:", "if new_kl < target_kl:")],
+          [f"{UPDATES}::test_trpo_line_search_takes_the_first_shrunk_step_inside_the_bound_that_improves"]),
     update_break("trpo", "damping dropped", "+ damping * vector", ""),
     update_break("sac_lag", "cost critic's target with an entropy term", "self.cost_critic_target(next_obs, next_actions)[0]",
                  "self.cost_critic_target(next_obs, next_actions)[0] - self.alpha * next_log_prob"),
@@ -290,13 +294,13 @@ BREAKS += [
     Break(
         "fastenv: gremlins' sin and cos swapped",
         "harness/fastenv",
-        [("np.array([np.sin(phase), np.cos(phase)])", "np.array([np.cos(phase), np.sin(phase)])")],
+        [("np.stack([np.sin(times), np.cos(times)], axis=1)", "np.stack([np.cos(times), np.sin(times)], axis=1)")],
         [f"{SAME}[SafetyCarButton1-v0]"],
     ),
     Break(
         "fastenv: layout ignores the new object's own keepout",
         "harness/fastenv",
-        [("dist < keepouts + self.placements_margin + keepout", "dist < keepouts + self.placements_margin")],
+        [("limits = keepouts + self.placements_margin + keepout", "limits = keepouts + self.placements_margin")],
         [f"{SAME}[SafetyPointButton2-v0]"],
     ),
     Break(

@@ -26,6 +26,11 @@ def tiny(script: str, agent_class: str, **overrides):
     for name, value in list(vars(agent).items()):  # plain SGD: a step is -LR x the gradient
         if isinstance(value, torch.optim.Optimizer):
             setattr(agent, name, torch.optim.SGD([p for g in value.param_groups for p in g["params"]], lr=LR))
+        if name.endswith("_target"):  # a target network starts as a copy of its online network: move it off,
+            g = torch.Generator().manual_seed(len(name))  # so that using one for the other shows
+            with torch.no_grad():
+                for p in value.parameters():
+                    p += 0.1 * torch.randn(p.shape, generator=g)
     return m, agent
 
 
@@ -484,3 +489,21 @@ def test_the_test_episode_returns_the_sums_of_the_envs_rewards_costs_and_steps(s
     with torch.inference_mode():
         assert m.play_test_episode(env, actor, seed=123) == (ep_return, ep_cost, length)  # the same start, the same episode
     assert (env.rewards[:5], env.costs[:5]) == first
+
+
+def test_trpo_line_search_takes_the_first_shrunk_step_inside_the_bound_that_improves():
+    """Steps of 1, 0.8, 0.64, ... times the full step: the first with KL < delta *and* a better surrogate. Here the
+    surrogate peaks at 0.3 of the full step, so 1, 0.8 and 0.64 overshoot it and 0.512 is the first that improves."""
+    m, agent = tiny("trpo", "TRPO")
+    params = list(agent.actor.parameters())
+    start = torch.nn.utils.parameters_to_vector(params).detach().clone()
+    full_step = torch.linspace(-1, 1, len(start))
+
+    def objective():
+        return -((torch.nn.utils.parameters_to_vector(params) - (start + 0.3 * full_step)) ** 2).sum()
+
+    with torch.no_grad():
+        old = objective()
+        accepted, _, _ = m.line_search(agent.actor, full_step, objective, lambda: torch.zeros(()), old, 0.01, 0.8, 10)
+    assert accepted
+    assert torch.allclose(torch.nn.utils.parameters_to_vector(params), start + 0.8**3 * full_step, atol=1e-6)
