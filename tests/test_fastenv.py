@@ -92,3 +92,28 @@ def test_a_run_is_the_same_with_and_without_the_fast_path(tmp_path):
     fast, stock = (non_timing_columns(single_run_dir(tmp_path / flag)) for flag in ("--fast-env", "--no-fast-env"))
     assert fast == stock and len(fast) == 2
     assert float(fast[-1]["train_cost_total"]) > 0 or float(fast[-1]["eval_cost_mean"]) > 0
+
+
+def test_a_run_made_without_the_fast_path_or_before_it_existed_counts_as_done(tmp_path):
+    """The fast path changes no number, so benchmark.sh's resume rule ignores it: a complete run recorded with
+    --no-fast-env, or before the field existed, is the same run as the command that would use the fast path."""
+    import json
+    import subprocess
+    import sys
+    from dataclasses import asdict
+
+    from conftest import ROOT, load_script
+
+    m = load_script("sac")
+    command = f"python {ROOT}/oprl_cleanrl/sac.py --env-id PG1 --seed 4 --runs-dir {tmp_path}"
+    args = m.Args(env_id="SafetyPointGoal1-v0", seed=4, runs_dir=str(tmp_path))
+    for name, recorded in [("old", {k: v for k, v in asdict(args).items() if k != "fast_env"}),
+                           ("stock", {**asdict(args), "fast_env": False})]:  # fmt: skip
+        folder = tmp_path / f"SafetyPointGoal1-v0__sac__4__{name}"
+        folder.mkdir()
+        (folder / "config.json").write_text(json.dumps({"script": "sac.py", "args": recorded}))
+        (folder / "summary.json").write_text("{}")
+        answer = subprocess.run([sys.executable, f"{ROOT}/benchmark_resume.py"], input=command + "\n",
+                                capture_output=True, text=True, cwd=ROOT)  # fmt: skip
+        assert answer.stdout.strip() == str(folder), answer.stderr
+        (folder / "summary.json").unlink()  # the next case alone

@@ -31,8 +31,9 @@ def write_json_atomic(path: str, data: dict):
 
 
 # Fields that do not change what a run computes: where the run is written, how evaluation is scheduled, logging,
-# saving the model, videos, and the device request. Two runs that agree on every other field (and the script)
-# are the same run: benchmark.sh resumes by this rule and results.py groups by it.
+# saving the model, videos, the device request, and the env's fast path (the same numbers, bit for bit). Two
+# runs that agree on every other field (and the script) are the same run: benchmark.sh resumes by this rule and
+# results.py groups by it.
 IGNORED = {
     "runs_dir",
     "eval_mode",
@@ -45,4 +46,5 @@ IGNORED = {
     "threads",
     "capture_video",
     "video_every",
+    "fast_env",
 }
