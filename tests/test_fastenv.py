@@ -1,12 +1,15 @@
 """The fast environment path (harness/fastenv.py) against Safety-Gymnasium's own code: the same observations,
 rewards, costs, flags and info, bit for bit, on all 30 environments; and the same run."""
 
+import os
+
 import numpy as np
 import pytest
 from conftest import load_harness, non_timing_columns, run_script, single_run_dir
 
 H = load_harness()
-STEPS, RESET_EVERY, NUDGE_EVERY = 1000, 250, 50
+# FASTENV_STEPS=5000 python -m pytest tests/test_fastenv.py compares longer (CI: 1,000 steps per env)
+STEPS, RESET_EVERY, NUDGE_EVERY = int(os.environ.get("FASTENV_STEPS", "1000")), 250, 50
 
 
 def nudge(env, to_goal: bool):
