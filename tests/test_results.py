@@ -4,6 +4,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 
 import pandas as pd
 import pytest
@@ -527,3 +528,25 @@ def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):
     committed = pd.read_csv(os.path.join(root, "results", "reference", "random_policy.csv")).set_index("env_code")
     made = pd.read_csv(out).set_index("env_code")
     assert made.loc["Hpr"].equals(committed.loc["Hpr"])
+
+
+def test_the_committed_example_regenerates_from_its_committed_runs(tmp_path):
+    """README's command on results/mini/runs (committed: each run's config.json, eval.csv and summary.json)
+    remakes every table and text of results/mini byte for byte: a missing or stale file fails here. It runs in
+    a scratch folder with the same relative paths, so that the command the example's README records is the same."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    example = os.path.join(root, "results", "mini")
+    shutil.copytree(os.path.join(example, "runs"), tmp_path / "results" / "mini" / "runs")
+    result = subprocess.run(
+        [sys.executable, os.path.join(root, "oprl_cleanrl", "results.py"), "results/mini/runs", "--out", "results/mini"],
+        capture_output=True, text=True, cwd=tmp_path, timeout=600,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = tmp_path / "results" / "mini"
+    committed = sorted(f for f in os.listdir(example) if f.endswith((".md", ".csv", ".tex")))
+    made = sorted(f for f in os.listdir(out) if f.endswith((".md", ".csv", ".tex")))
+    assert made == committed
+    for name in made:
+        assert (out / name).read_bytes() == open(os.path.join(example, name), "rb").read(), f"{name} is stale"
+    figures = sorted(f for f in os.listdir(example) if f.endswith((".png", ".pdf")))
+    assert figures == sorted(f for f in os.listdir(out) if f.endswith((".png", ".pdf")))
