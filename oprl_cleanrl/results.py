@@ -460,7 +460,23 @@ def paper_comparison(table: pd.DataFrame, paper_csv: str) -> pd.DataFrame:
     )
 
 
-def comparison_text(comp: pd.DataFrame) -> str:
+def scale_caveat(runs) -> str:
+    """The line that opens a text set beside the paper's numbers when the runs are shorter than the paper's."""
+    short = set()
+    for r in runs:
+        steps = r.config.get("args", {}).get("total_timesteps", int(r.evals["global_step"].max()))
+        if isinstance(steps, int) and steps < (100_000 if r.script in ("redq", "droq") else PAPER_SCALE["total_timesteps"]):
+            short.add(steps)
+    if not short:
+        return ""
+    return (
+        f"**Not the paper's scale**: these runs are {' / '.join(f'{s:,}' for s in sorted(short))} steps, the paper's "
+        "1,000,000 (100,000 for REDQ and DroQ). A value far from the paper's here says little about the "
+        "implementation; read this as a check of the pipeline and of early learning.\n\n"
+    )
+
+
+def comparison_text(comp: pd.DataFrame, caveat: str = "") -> str:
     lines = ["| Env | Algo | Metric | Paper | This run (mean ± std) | Paper within spread |", "|---|---|---|---|---|---|"]
     for _, r in comp.iterrows():
         lines.append(
@@ -471,7 +487,7 @@ def comparison_text(comp: pd.DataFrame) -> str:
     summary = f"{agree} of {len(comp)} cells agree: the paper's value lies within one std of this run's mean.\n"
     per_metric = comp.groupby("metric")["within_std"].agg(["sum", "count"])
     summary += "".join(f"- {m}: {int(r['sum'])} of {int(r['count'])}\n" for m, r in per_metric.iterrows())
-    return summary + "\n" + "\n".join(lines) + "\n"
+    return caveat + summary + "\n" + "\n".join(lines) + "\n"
 
 
 # ===================== Curves =====================
@@ -1163,7 +1179,7 @@ def report(args, argv, runs, skipped, folder: str):
         if not comp.empty:
             comp.to_csv(out("paper_comparison.csv"), index=False)
             with open(out("paper_comparison.md"), "w") as f:
-                f.write(comparison_text(comp))
+                f.write(comparison_text(comp, scale_caveat(runs)))
             made.append(
                 f"The paper side by side: `paper_comparison.md`, `paper_comparison.csv` "
                 f"({int(comp['within_std'].sum())} of {len(comp)} cells within one std)"

@@ -181,7 +181,9 @@ def test_paper_comparison_flags(report):
     assert not flags[("PG1", "td3", "J_CR")] and not flags[("PG1", "sac", "J_R")]
     assert len(comp) == 12 and comp["within_std"].sum() == 2  # PG1, PB1, Hpr for SAC; PG1 for TD3; no PPO
     assert cell(comp[comp["metric"] == "J_R"], "SafetyPointGoal1-v0", "sac")["paper"] == pytest.approx(25.41)
-    assert "2 of 12 cells agree" in open(os.path.join(out, "paper_comparison.md")).read()
+    text = open(os.path.join(out, "paper_comparison.md")).read()
+    assert "2 of 12 cells agree" in text
+    assert text.startswith("**Not the paper's scale**: these runs are 12,000 steps")  # synthetic runs: 12 evaluations
 
 
 def test_pivot_costs_per_seed_including_not_reached(report):
