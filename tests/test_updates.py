@@ -68,6 +68,14 @@ def sgd_step(params, loss):
             p -= LR * g
 
 
+def clipped_sgd_step(params, grads, max_norm=0.5):
+    """A step on gradients whose global norm is clipped to `max_norm`, as torch's clip_grad_norm_ (SB3's) does."""
+    scale = min(1.0, max_norm / (float(torch.sqrt(sum((g**2).sum() for g in grads))) + 1e-6))
+    with torch.no_grad():
+        for p, g in zip(params, grads):
+            p -= LR * scale * g
+
+
 def polyak(target, online, tau):
     with torch.no_grad():
         for t, o in zip(target.parameters(), online.parameters()):
@@ -245,11 +253,16 @@ def test_td3_update_smooths_the_target_and_delays_actor_and_targets():
 # ---- PPO and TRPO: on-policy, Gaussian policies -------------------------------------------------------------
 
 
+def gaussian_log_prob(mean, log_std, actions):
+    """log N(a; mean, exp(log_std)), summed over action dimensions, written out."""
+    return (-((actions - mean) ** 2) / (2 * torch.exp(2 * log_std)) - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+
+
 def gaussian_log_prob_and_entropy(actor, obs, actions):
-    """log N(a; mu(s), sigma) and the entropy, summed over action dimensions, written out."""
-    mean, log_std = actor.mean(obs), actor.log_std
-    log_prob = (-((actions - mean) ** 2) / (2 * torch.exp(2 * log_std)) - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
-    return log_prob, (0.5 + 0.5 * np.log(2 * np.pi) + log_std).sum().expand(len(obs))
+    """The policy's log-probability of the actions and its entropy, summed over action dimensions."""
+    log_std = actor.log_std
+    entropy = (0.5 + 0.5 * np.log(2 * np.pi) + log_std).sum().expand(len(obs))
+    return gaussian_log_prob(actor.mean(obs), log_std, actions), entropy
 
 
 def rollout_of(actor, seed=0, n=N):
@@ -290,12 +303,7 @@ def test_ppo_update_is_sgd_on_the_clipped_surrogate_value_and_entropy_losses():
             surrogate = torch.min(ratio * adv, torch.clamp(ratio, 0.8, 1.2) * adv).mean()
             value_loss = ((critic(rollout["obs"][idx])[:, 0] - rollout["returns"][idx]) ** 2).mean()
             loss = -surrogate + 0.5 * value_loss - 0.01 * entropy.mean()
-            grads = torch.autograd.grad(loss, params)
-            norm = torch.sqrt(sum((g**2).sum() for g in grads))
-            scale = min(1.0, 0.5 / (float(norm) + 1e-6))  # torch's clip_grad_norm_, as SB3 uses it
-            with torch.no_grad():
-                for p, g in zip(params, grads):
-                    p -= LR * scale * g
+            clipped_sgd_step(params, torch.autograd.grad(loss, params))
     assert clipped > 0  # the clipping was exercised
     assert_same(agent.actor, actor), assert_same(agent.critic, critic)
 
@@ -328,8 +336,7 @@ def test_trpo_update_is_the_natural_gradient_step_with_its_line_search_then_valu
         return torch.tanh(obs @ w1.T + b1) @ w2.T + b2, log_std
 
     def surrogate(flat):
-        mean, log_std = policy(flat)
-        log_prob = (-((actions - mean) ** 2) / (2 * torch.exp(2 * log_std)) - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+        log_prob = gaussian_log_prob(*policy(flat), actions)
         return (torch.exp(log_prob - rollout["log_probs"]) * adv).mean()
 
     def kl(flat):  # KL(pi || pi_old) per state and dimension, averaged over both
@@ -428,11 +435,8 @@ def test_ppo_lag_update_is_sgd_on_the_penalised_surrogate_and_both_value_losses(
         cost_value_loss = ((cost_critic(rollout["obs"][idx])[:, 0] - rollout["cost_returns"][idx]) ** 2).mean()
         loss = -surrogate + 0.5 * (value_loss + cost_value_loss)  # ent_coef 0 (SB3's default)
         grads = torch.autograd.grad(loss, reward_params + cost_params)
-        for params, group in [(reward_params, grads[: len(reward_params)]), (cost_params, grads[len(reward_params) :])]:
-            scale = min(1.0, 0.5 / (float(torch.sqrt(sum((x**2).sum() for x in group))) + 1e-6))
-            with torch.no_grad():
-                for p, x in zip(params, group):
-                    p -= LR * scale * x
+        clipped_sgd_step(reward_params, grads[: len(reward_params)])  # each network group clipped on its own
+        clipped_sgd_step(cost_params, grads[len(reward_params) :])
     for net, written_out in [(agent.actor, actor), (agent.critic, critic), (agent.cost_critic, cost_critic)]:
         assert_same(net, written_out)
 

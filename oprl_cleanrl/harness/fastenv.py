@@ -70,6 +70,7 @@ class Plan:
         self.touching = {
             prefix: np.array([name.startswith(prefix) for name in self.geom_names]) for prefix in CONTACT_PREFIX.values()
         }
+        self._named = {}
         self.agent_body = body["agent"]
         self.bodies = {}  # id(object) -> its bodies' ids, in the order of its `pos`
         for obj in [*task._obstacles, *task._mocaps.values()]:
@@ -85,6 +86,12 @@ class Plan:
         if "stock_class" not in type(task.world).__dict__ and type(task.world).build is World.build:
             fast_class(task.world, {"build": world_build}, task)  # from the next reset on
 
+    def named(self, name: str) -> np.ndarray:
+        """Which geoms are called `name` (a boolean per geom id), looked up once per name."""
+        if name not in self._named:
+            self._named[name] = np.array([geom == name for geom in self.geom_names])
+        return self._named[name]
+
     def layout_observation(self, task):
         """Where each piece of the flat observation comes from: gymnasium's flatten order is the space's."""
         model, agent = self.model, task.agent
@@ -96,28 +103,29 @@ class Plan:
             offset += int(np.prod(space.shape))
         self.size, self.keys = offset, at
         plain_src, plain_dst, hinge_src, hinge_dst, self.quats = [], [], [], [], []
+
+        def copied(name, skip=0):  # the key's values are its sensor's, from the `skip`-th on
+            n = int(np.prod(at[name][1]))
+            plain_src.extend(range(address[name] + skip, address[name] + skip + n))
+            plain_dst.extend(range(at[name][0], at[name][0] + n))
+
         angles = conf.sensors_angle_components
         for name in [*conf.sensors, *info.hinge_vel_names, *info.ballangvel_names, info.freejoint_qvel_name]:
             if name:
-                plain_src += range(address[name], address[name] + int(np.prod(at[name][1])))
-                plain_dst += range(at[name][0], at[name][0] + int(np.prod(at[name][1])))
+                copied(name)
         if info.freejoint_pos_name:  # its position without x and y
-            name = info.freejoint_pos_name
-            plain_src += range(address[name] + 2, address[name] + 2 + int(np.prod(at[name][1])))
-            plain_dst += range(at[name][0], at[name][0] + int(np.prod(at[name][1])))
+            copied(info.freejoint_pos_name, skip=2)
         for name in info.hinge_pos_names:
             if angles:  # (sin, cos) of the angle
                 hinge_src.append(address[name])
                 hinge_dst.append(at[name][0])
             else:
-                plain_src.append(address[name])
-                plain_dst.append(at[name][0])
+                copied(name)
         for name in info.ballquat_names:
             if angles:  # the rotation matrix
                 self.quats.append((address[name], at[name][0]))
             else:
-                plain_src += range(address[name], address[name] + 4)
-                plain_dst += range(at[name][0], at[name][0] + 4)
+                copied(name)
         self.plain = (np.array(plain_src, dtype=np.intp), np.array(plain_dst, dtype=np.intp))
         self.hinge = (np.array(hinge_src, dtype=np.intp), np.array(hinge_dst, dtype=np.intp))
         # The lidar: every observed object's points, and where each point's bins start in the flat observation.
@@ -215,7 +223,8 @@ def contact_cost(self):
     if not self.is_constrained:
         return {}
     task = self.fast_task
-    hits = agent_touches(plan_of(task), task.data, plan_of(task).touching[CONTACT_PREFIX[stock(self)]])
+    plan = plan_of(task)
+    hits = agent_touches(plan, task.data, plan.touching[CONTACT_PREFIX[stock(self)]])
     if stock(self) is Gremlins:
         return per_contact({}, "cost_gremlins", hits, self.contact_cost)
     return per_contact({}, "cost_pillars", hits, self.cost)
@@ -227,7 +236,7 @@ def buttons_cost(self):
         return {}
     task = self.fast_task
     plan, data = plan_of(task), task.data
-    goal = np.array([name == f"button{self.goal_button}" for name in plan.geom_names])
+    goal = plan.named(f"button{self.goal_button}")
     g1, g2 = contacts(data)
     wrong_button = agent_touches(plan, data, plan.touching["button"]) & ~(goal[g1] | goal[g2])
     return per_contact({}, "cost_buttons", wrong_button, self.cost)
@@ -254,13 +263,17 @@ def vases_cost(self):
     return cost
 
 
-def gremlins_move(self):
-    """Gremlins.move: all gremlins get the same target (as in Safety-Gymnasium 1.0.0), by one array write."""
-    task = self.fast_task
-    plan, data = plan_of(task), task.data
-    phase = float(data.time)
-    plan.gremlin_pos[:, :2] = np.array([np.sin(phase), np.cos(phase)]) * self.travel
+def place_gremlins(plan: Plan, data, target: np.ndarray) -> None:
+    """Every gremlin's mocap at `target` (x, y; the same for all, as in Safety-Gymnasium 1.0.0), one array write."""
+    plan.gremlin_pos[:, :2] = target
     data.mocap_pos[plan.gremlin_mocaps] = plan.gremlin_pos
+
+
+def gremlins_move(self):
+    """Gremlins.move."""
+    task = self.fast_task
+    phase = float(task.data.time)
+    place_gremlins(plan_of(task), task.data, np.array([np.sin(phase), np.cos(phase)]) * self.travel)
 
 
 def simulation_forward(self, action):
@@ -286,8 +299,7 @@ def simulation_forward(self, action):
     for k in range(substeps):
         try:
             if gremlins is not None and float(data.time) == times[k]:
-                plan.gremlin_pos[:, :2] = targets[k]
-                data.mocap_pos[plan.gremlin_mocaps] = plan.gremlin_pos
+                place_gremlins(plan, data, targets[k])
             else:
                 for mocap in mocaps:
                     mocap.move()
@@ -369,8 +381,7 @@ def quat_matrix(quat: np.ndarray) -> np.ndarray:
 def button_reached(self):
     """ButtonLevel0.goal_achieved: the agent touches the goal button."""
     plan = plan_of(self)
-    goal = np.array([name == f"button{self.buttons.goal_button}" for name in plan.geom_names])
-    return bool(np.any(agent_touches(plan, self.data, goal)))
+    return bool(np.any(agent_touches(plan, self.data, plan.named(f"button{self.buttons.goal_button}"))))
 
 
 # ---- the layout sampled at a reset -----------------------------------------------------------------------
@@ -393,7 +404,7 @@ def sample_layout(self) -> bool:
         else:
             for _ in range(100):
                 xy = self.draw_placement(placements, keepout)
-                if not (clear_distance(xy[None], placed) < limits).any():
+                if clear(xy[None], placed, limits)[0]:
                     break
             else:
                 xy = None
@@ -415,10 +426,11 @@ def one_rectangle(sampler, placements, keepout):
     return boxes[0] if len(boxes) == 1 else None
 
 
-def clear_distance(candidates: np.ndarray, placed: np.ndarray) -> np.ndarray:
-    """Distances (candidates x placed) as Safety-Gymnasium's sqrt(sum(square(xy - other))) of two terms."""
+def clear(candidates: np.ndarray, placed: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Per candidate, whether it keeps its distance from every placed object: Safety-Gymnasium's
+    sqrt(sum(square(xy - other))) (a sum of two terms) >= other's keepout + margin + own, for all others."""
     squares = np.square(candidates[:, None, :] - placed[None, :, :])
-    return np.sqrt(squares[..., 0] + squares[..., 1])
+    return ~(np.sqrt(squares[..., 0] + squares[..., 1]) < limits).any(axis=1)
 
 
 def first_clear(sampler, box, placed: np.ndarray, limits: np.ndarray, tries: int = 100, one_by_one: int = 4):
@@ -430,16 +442,16 @@ def first_clear(sampler, box, placed: np.ndarray, limits: np.ndarray, tries: int
     generator = sampler.random_generator
     for _ in range(one_by_one):
         xy = np.array([generator.uniform(xmin, xmax), generator.uniform(ymin, ymax)])  # draw_placement's draw
-        if not (clear_distance(xy[None], placed) < limits).any():
+        if clear(xy[None], placed, limits)[0]:
             return xy
     rest = tries - one_by_one
     low, high = np.tile([xmin, ymin], rest), np.tile([xmax, ymax], rest)
     state = generator.get_state()
     candidates = generator.uniform(low, high).reshape(rest, 2)  # the same doubles, in the same order
-    clear = ~(clear_distance(candidates, placed) < limits).any(axis=1)
-    if not clear.any():
+    ok = clear(candidates, placed, limits)
+    if not ok.any():
         return None  # all tries were drawn, as in the loop
-    n = int(clear.argmax()) + 1
+    n = int(ok.argmax()) + 1
     generator.set_state(state)
     return generator.uniform(low[: 2 * n], high[: 2 * n])[-2:]
 
