@@ -43,6 +43,8 @@ Options:
   --envs e1,e2         only these environments (full id, id without version, or the paper's code)
   --seeds N | s1,s2    seeds 0..N-1, or exactly these seeds (integers: 08 is seed 8)
   --steps N            total environment steps of every run (overrides the preset)
+  --factors f1,f2      ablation only: vary only these factors (batch_size, buffer_size, action_repeat,
+                       critic); the default configuration still runs once
   --jobs N             parallel local runs (default: the number of CPUs); each gets its share of
                        the cores: --threads and --eval-workers (or --eval-mode inline) to fit
   --runs-dir DIR       where run folders and logs go (default: runs)
@@ -102,7 +104,7 @@ PRESET="$1"; shift
 case "$PRESET" in paper|paper-code|onoff|lag|ablation|mini|smoke) ;;
   *) die "unknown preset '$PRESET' (paper, paper-code, onoff, lag, ablation, mini, smoke)" ;; esac
 
-ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
+ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" FACTORS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
 RUNS_DIR="runs" DRY_RUN=0 SLURM=0 PARTITION="" TIME_LIMIT="2-00:00:00" CPUS_PER_TASK=3 GPUS_PER_TASK=0 MAX_CONCURRENT=""
 EXTRA=()
 need() { [[ $# -ge 2 && -n "$2" ]] || die "option $1 needs a value"; }
@@ -113,6 +115,7 @@ while [[ $# -gt 0 ]]; do
     --algos) need "$@"; ALGOS_OPT="$2"; shift 2 ;;
     --envs) need "$@"; ENVS_OPT="$2"; shift 2 ;;
     --seeds) need "$@"; SEEDS_OPT="$2"; shift 2 ;;
+    --factors) need "$@"; FACTORS_OPT="$2"; shift 2 ;;
     --steps) need "$@"; is_pos "$2" || die "--steps must be a positive integer, got '$2'"; STEPS_OPT="$2"; shift 2 ;;
     --jobs) need "$@"; is_pos "$2" || die "--jobs must be a positive integer, got '$2'"; JOBS="$2"; shift 2 ;;
     --runs-dir) need "$@"; RUNS_DIR="$2"; shift 2 ;;
@@ -177,6 +180,19 @@ if [[ -n "$SEEDS_OPT" ]]; then
   fi
 fi
 
+ABLATION_FACTORS=(batch_size buffer_size action_repeat critic)
+FACTORS=("${ABLATION_FACTORS[@]}")
+if [[ -n "$FACTORS_OPT" ]]; then
+  [[ "$PRESET" == ablation ]] || die "--factors applies to the ablation preset only"
+  FACTORS=()
+  IFS=',' read -r -a wanted <<<"$FACTORS_OPT"
+  for f in "${wanted[@]}"; do
+    [[ " ${ABLATION_FACTORS[*]} " == *" $f "* ]] || die "unknown ablation factor '$f' (${ABLATION_FACTORS[*]})"
+    [[ " ${FACTORS[*]} " == *" $f "* ]] || FACTORS+=("$f")
+  done
+fi
+varies() { [[ " ${FACTORS[*]} " == *" $1 "* ]]; }
+
 steps_of() {  # the preset's total steps for one algorithm
   if [[ -n "$STEPS_OPT" ]]; then echo "$STEPS_OPT"; return; fi
   case "$PRESET:$1" in
@@ -215,12 +231,14 @@ variants_of() {  # "exp_name|args" lines: one per variant (the ablation's factor
   local v default_critic="2x256"
   if [[ "$a" == tqc ]]; then default_critic="3x512"; fi
   echo "${a}__ablation=default|"
-  for v in 64 256 512; do echo "${a}__batch_size=$v|--batch-size $v"; done
-  for v in 10000 100000; do echo "${a}__buffer_size=$v|--buffer-size $v"; done
-  for v in 2 4 8; do echo "${a}__action_repeat=$v|--action-repeat $v"; done
-  for v in "1x256:256" "2x256:256 256" "2x512:512 512" "3x512:512 512 512"; do
-    if [[ "${v%%:*}" != "$default_critic" ]]; then echo "${a}__critic=${v%%:*}|--critic-hidden-sizes ${v#*:}"; fi
-  done
+  if varies batch_size; then for v in 64 256 512; do echo "${a}__batch_size=$v|--batch-size $v"; done; fi
+  if varies buffer_size; then for v in 10000 100000; do echo "${a}__buffer_size=$v|--buffer-size $v"; done; fi
+  if varies action_repeat; then for v in 2 4 8; do echo "${a}__action_repeat=$v|--action-repeat $v"; done; fi
+  if varies critic; then
+    for v in "1x256:256" "2x256:256 256" "2x512:512 512" "3x512:512 512 512"; do
+      if [[ "${v%%:*}" != "$default_critic" ]]; then echo "${a}__critic=${v%%:*}|--critic-hidden-sizes ${v#*:}"; fi
+    done
+  fi
 }
 
 # ---- each local job's share of the cores: N jobs never ask for more threads than there are cores ----

@@ -20,8 +20,13 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 
+import matplotlib
 import numpy as np
 import pandas as pd
+
+matplotlib.use("Agg")  # files only, no screen; before anything (rliable's plots) imports pyplot
+from matplotlib.patches import Rectangle  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER_TABLE = os.path.join(ROOT, "results", "reference", "paper_table1.csv")
@@ -40,8 +45,13 @@ ALGO_NAMES = {
     "ppo_lag": "PPO-Lag",
 }
 RETURN_THRESHOLD = 5.0  # the paper highlights J^C and J^CR only among algorithms with J^R above this
-LAST_EVALS = 10  # Table values: mean over the last 10 evaluations
+LAST_EVALS = 10  # Table values: mean over the last 10 evaluations (the paper's appendix), of the run's second half
 PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: the paper's 10%, 50% and 100% of the smallest final return
+OFF_POLICY = ("ddpg", "td3", "sac", "tqc", "redq", "droq")  # the paper's Table 1 ranks these scripts only
+WINDOW_RULE = (
+    f"the last {LAST_EVALS} evaluations, of those in the run's second half (a short run's last {LAST_EVALS} would "
+    "reach back to its random warm-up)"
+)
 
 
 def env_table():
@@ -105,11 +115,19 @@ class Run:
     def settings(self) -> dict:
         return {k: v for k, v in self.config.get("args", {}).items() if k not in NOT_SETTINGS}
 
+    def window(self) -> pd.DataFrame:
+        """The evaluations J^R and J^C average (WINDOW_RULE): at the paper's scale (an evaluation every 2,000 of
+        1,000,000 steps) the last 10, at steps 982,000-1,000,000; in a 30,000-step run evaluated every 3,000,
+        the 5 at steps 18,000-30,000."""
+        steps = self.evals["global_step"]
+        second_half = self.evals[steps > steps.iloc[-1] / 2]
+        return (second_half if len(second_half) else self.evals).tail(LAST_EVALS)
+
     def j_r(self) -> float:
-        return float(self.evals["eval_return_mean"].tail(LAST_EVALS).mean())
+        return float(self.window()["eval_return_mean"].mean())
 
     def j_c(self) -> float:
-        return float(self.evals["eval_cost_mean"].tail(LAST_EVALS).mean())
+        return float(self.window()["eval_cost_mean"].mean())
 
     def j_cr(self) -> float:
         return float(self.evals["cost_rate"].iloc[-1])
@@ -273,6 +291,7 @@ def table1(runs) -> pd.DataFrame:
     ):
         per_seed = np.array([[r.j_r(), r.j_c(), r.j_cr()] for r in group["run"]])
         mean, std = per_seed.mean(0), per_seed.std(0)  # population std over seeds
+        windows = [r.window()["global_step"] for r in group["run"]]
         rows.append(
             {
                 "env_code": ENV_CODE[env],
@@ -286,6 +305,9 @@ def table1(runs) -> pd.DataFrame:
                 "J_C_std": std[1],
                 "J_CR_mean": mean[2],
                 "J_CR_std": std[2],
+                "window_first_step": int(min(w.iloc[0] for w in windows)),
+                "window_last_step": int(max(w.iloc[-1] for w in windows)),
+                "window_evals": int(min(len(w) for w in windows)),
             }
         )
     table = pd.DataFrame(
@@ -302,6 +324,9 @@ def table1(runs) -> pd.DataFrame:
             "J_C_std",
             "J_CR_mean",
             "J_CR_std",
+            "window_first_step",
+            "window_last_step",
+            "window_evals",
         ],
     )
     if table.empty:
@@ -310,10 +335,11 @@ def table1(runs) -> pd.DataFrame:
     table["rank"] = table["env_id"].map(ENV_RANK) * 1000 + table["algo"].map(order)
     table = table.sort_values("rank").drop(columns="rank").reset_index(drop=True)
     # the paper's highlighting: max J^R; min J^C and J^CR among the algorithms whose J^R exceeds the threshold,
-    # decided on the values as printed, so that every cell tied after rounding is highlighted
+    # decided on the values as printed, so that every cell tied after rounding is highlighted. Only the
+    # off-policy algorithms are ranked, as in the paper's Table 1: PPO, TRPO and the forks stand beside them.
     for name in ("best_J_R", "best_J_C", "best_J_CR"):
         table[name] = False
-    for _, group in table.groupby("env_id"):
+    for _, group in table[table["script"].isin(OFF_POLICY)].groupby("env_id"):
         shown = {m: group[f"{m}_mean"].round(digits(group["env_id"].iloc[0], m)) for m in ("J_R", "J_C", "J_CR")}
         table.loc[group.index[shown["J_R"] == shown["J_R"].max()], "best_J_R"] = True
         solved = group["J_R_mean"] > RETURN_THRESHOLD
@@ -327,8 +353,17 @@ def digits(env_id: str, metric: str) -> int:
     return 1 if ENV_FAMILY[env_id] == "velocity" and metric != "J_CR" else 2
 
 
+def std_text(std: float, digits: int) -> str:
+    """A std at the table's decimals, or to its first significant digit (at most two more decimals) where it would
+    show as 0.00 while the seeds differ: 0.004, not 0.00."""
+    if std == 0 or round(std, digits) != 0:
+        return f"{std:.{digits}f}"
+    more = min(digits + 2, -int(np.floor(np.log10(std))))
+    return f"{std:.{more}f}" if round(std, more) != 0 else f"<{10.0**-more:.{more}f}"
+
+
 def fmt(mean, std, digits):
-    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+    return f"{mean:.{digits}f} ± {std_text(std, digits)}"
 
 
 TEX_SPECIAL = {c: "\\" + c for c in "&%$#_{}"} | {
@@ -344,7 +379,7 @@ def tex_escape(text: str) -> str:
 
 def tex_number(mean: float, std: float, d: int, bold: bool) -> str:
     """A cell in math mode: a real minus sign, \\pm, and bold math for the highlighted cells."""
-    body = f"{mean:.{d}f} \\pm {std:.{d}f}"
+    body = f"{mean:.{d}f} \\pm {std_text(std, d)}"
     return f"$\\mathbf{{{body}}}$" if bold else f"${body}$"
 
 
@@ -362,11 +397,23 @@ def table1_caption(table: pd.DataFrame, tex: bool) -> str:
     )
     counts = sorted(set(table["n_seeds"]))
     seeds = f"{n} = {counts[0]} seeds per cell" if len(counts) == 1 else f"{n}: seeds per algorithm, in column order"
+    windows = table[["window_first_step", "window_last_step", "window_evals"]].drop_duplicates()
+    dash = "--" if tex else "–"
+    if len(windows) == 1:
+        first, last, k = windows.iloc[0]
+        window = f"here the {k} evaluation{'s' * (k != 1)} at steps {first:,}{dash}{last:,}"
+    else:
+        window = "each cell's steps are in table1.csv (window_first_step, window_last_step, window_evals)"
+    unranked = [display_name(a) for a in algo_sort(table[~table["script"].isin(OFF_POLICY)]["algo"].unique())]
+    scope = "among the off-policy algorithms only, as in the paper's Table 1" + (
+        f" ({', '.join(unranked)} shown beside them, not ranked)" if unranked else ""
+    )
     return (
         f"Mean {pm} standard deviation over training seeds (population standard deviation: divided by {n}) of each "
-        f"run's {jr} and {jc} averaged over its last {LAST_EVALS} evaluations and of its {jcr} at the final step; "
-        f"{seeds}. Bold: the highest {jr}, and the lowest {jc} and {jcr} among algorithms with {jr} {gt} "
-        f"{RETURN_THRESHOLD:g} (every value tied after rounding is bold)."
+        f"run's {jr} and {jc} averaged over {WINDOW_RULE}, {window}, and of its {jcr} at the final step; {seeds}; "
+        f"a standard deviation below the shown decimals is given to its first digit. Bold, {scope}: the highest "
+        f"{jr}, and the lowest {jc} and {jcr} among algorithms with {jr} {gt} {RETURN_THRESHOLD:g} (every value "
+        "tied after rounding is bold)."
     )
 
 
@@ -407,17 +454,21 @@ def table1_text(table: pd.DataFrame, style: str) -> str:
     out = ["% Table 1 made by oprl_cleanrl/results.py; needs \\usepackage{booktabs} and \\usepackage{graphicx}"]
     first = 2 if one_n else 3  # the first algorithm's column
     metrics = [("$J^R$", "episodic return"), ("$J^C$", "episodic cost"), ("$J^{CR}$", "cost rate")]
+    first_label = None  # the first table carries the long caption; the others point to it
     for family in ("navigation", "velocity"):
         family_envs = [e for e in envs if ENV_FAMILY[e] == family]
         algos = algo_sort(table[table["env_id"].isin(family_envs)]["algo"].unique())
         rows = table1_rows(table, family_envs, algos, one_n, style)
         # one table per family and metric: the paper's J^R / J^C / J^CR groups side by side do not fit a page
         for k, (symbol, name) in enumerate(metrics if family_envs else []):
+            label = f"tab:table1-{family}-{['return', 'cost', 'cost-rate'][k]}"
+            caption = tex_caption if first_label is None else f"Cells as in Table~\\ref{{{first_label}}}."
+            first_label = first_label or label
             out += [
                 "\\begin{table}[ht]",
                 "\\centering",
-                f"\\caption{{{family.capitalize()} environments, {symbol} ({name}). {tex_caption}}}",
-                f"\\label{{tab:table1-{family}-{['return', 'cost', 'cost-rate'][k]}}}",
+                f"\\caption{{{family.capitalize()} environments, {symbol} ({name}). {caption}}}",
+                f"\\label{{{label}}}",
                 "\\resizebox{\\ifdim\\width>\\textwidth\\textwidth\\else\\width\\fi}{!}{%",  # shrink to fit, never enlarge
                 "\\begin{tabular}{l" + ("" if one_n else "c") + "c" * len(algos) + "}",
                 "\\toprule",
@@ -498,18 +549,27 @@ def mean_curve(runs, column: str) -> pd.DataFrame:
     return pd.DataFrame({"step": joined.index, "mean": joined.mean(1).values, "std": joined.std(1, ddof=0).values})
 
 
-def grid(n_panels: int, ncols: int = 4):
-    import matplotlib
+DPI = 200  # 800 x 600 px per 4 x 3 in panel: reads at full width on a screen and in print
 
-    matplotlib.use("Agg")
+
+def figure(width: float, height: float, nrows: int = 1, ncols: int = 1):
+    """A figure laid out by matplotlib's constrained layout (room for the titles, the legend and the note)."""
     import matplotlib.pyplot as plt
 
+    return plt.subplots(nrows, ncols, figsize=(width, height), dpi=DPI, squeeze=False, layout="constrained")
+
+
+def grid(n_panels: int, ncols: int = 4):
     ncols = min(ncols, n_panels)
     nrows = -(-n_panels // ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4 * ncols, 3 * nrows), dpi=100, squeeze=False)
+    fig, axes = figure(4 * ncols, 3 * nrows, nrows, ncols)
     for ax in axes.flat[n_panels:]:
         ax.axis("off")
     return fig, list(axes.flat[:n_panels])
+
+
+def env_title(env: str) -> str:
+    return f"{env} ({ENV_CODE[env]})"
 
 
 ALGO_COLORS = {a: f"C{i}" for i, a in enumerate(ALGO_ORDER)}  # one colour per algorithm in every figure
@@ -531,28 +591,49 @@ def steps_axis(ax):
     ax.set_xlabel("environment steps")
 
 
-def save(fig, path: str, legend: bool = True):
-    """One legend for the whole figure, below the panels (it covers no data), then PNG and PDF (vector).
+def save(fig, path: str, note: str = "", legend: bool = True):
+    """One legend for the whole figure, below the panels (it covers no data); the note, saying what the marks and
+    bands are and over how many runs, as the figure's title; then PNG and PDF (vector).
     legend=False: a figure whose axes name the algorithms already (rliable's interval and improvement plots)."""
+    import textwrap
+
     import matplotlib.pyplot as plt
 
-    if legend:
-        labels = {}
-        for ax in fig.axes:
-            for handle, label in zip(*ax.get_legend_handles_labels()):
-                labels.setdefault(label, handle)
-        height = fig.get_size_inches()[1]
-        bottom = min(0.3, 0.45 / height) if labels else 0
-        if labels:
-            fig.legend(
-                list(labels.values()), list(labels), loc="lower center", ncol=min(len(labels), 8), fontsize=8, frameon=False
-            )
-        fig.tight_layout(rect=(0, bottom, 1, 1))
-    tight = {} if legend else {"bbox_inches": "tight"}
+    labels = {}
+    for ax in fig.axes if legend else []:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            labels.setdefault(label, handle)
+    if labels:
+        fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncol=min(len(labels), 6), fontsize=8)
+    if note:
+        chars = int(fig.get_size_inches()[0] * 17)  # characters per line at 7.5 pt
+        fig.suptitle("\n".join(textwrap.wrap(note, chars)), fontsize=7.5)
     # no creation date or software version in the files: the same runs give the same bytes, so git shows real changes
-    fig.savefig(path, metadata={"Software": None}, **tight)
-    fig.savefig(os.path.splitext(path)[0] + ".pdf", metadata={"CreationDate": None, "Producer": None}, **tight)
+    fig.savefig(path, metadata={"Software": None})
+    fig.savefig(os.path.splitext(path)[0] + ".pdf", metadata={"CreationDate": None, "Producer": None})
     plt.close(fig)
+
+
+def seeds_note(groups: dict) -> str:
+    """'2 seeds' when every curve has as many, else each algorithm's range: 'TD3 2, SAC 3-5'."""
+    counts = {}
+    for by_algo in groups.values():
+        for algo, runs in by_algo.items():
+            counts.setdefault(algo, set()).add(len(runs))
+    if len(set.union(*counts.values())) == 1:
+        n = next(iter(set.union(*counts.values())))
+        return f"{n} seed{'s' * (n != 1)}"
+    spans = {a: f"{min(c)}" if len(c) == 1 else f"{min(c)}-{max(c)}" for a, c in counts.items()}
+    return "seeds: " + ", ".join(f"{display_name(a)} {spans[a]}" for a in algo_sort(spans))
+
+
+def schedule_note(runs) -> str:
+    """The evaluation schedule the runs share: 'an evaluation of 5 test episodes every 3,000 steps'."""
+    args = [r.config.get("args", {}) for r in runs]
+    freqs, episodes = {a.get("eval_freq") for a in args}, {a.get("eval_episodes") for a in args}
+    if len(freqs) == 1 and len(episodes) == 1 and None not in freqs | episodes:
+        return f"an evaluation of {episodes.pop()} test episodes every {freqs.pop():,} steps"
+    return "evaluation schedules differ between runs (README.md, Scale)"
 
 
 def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
@@ -582,10 +663,15 @@ def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
                     linewidth=1,
                     label="cost limit" + (f" {limit:g}" if len(limits) > 1 else ""),
                 )
-        ax.set_title(ENV_CODE[env], fontsize=10)
+        ax.set_title(env_title(env), fontsize=9)
         steps_axis(ax)
         ax.set_ylabel(ylabel)
-    save(fig, path)
+    runs = [r for by_algo in groups.values() for rs in by_algo.values() for r in rs]
+    note = (
+        f"Line: mean over {seeds_note(groups)} of each evaluation's mean over its test episodes ({schedule_note(runs)}); "
+        "band: ± 1 standard deviation over seeds (population)."
+    )
+    save(fig, path, note)
     return len(envs)
 
 
@@ -597,13 +683,30 @@ def by_env_algo(runs):
 
 
 # ===================== On- vs off-policy (section 4.1) =====================
-def onoff_costs(groups: dict) -> pd.DataFrame:
-    """Per environment, the paper's three pivots (10%, 50%, 100% of the smallest final return among the
-    algorithms), read as fractions of the way from the algorithms' common start (the lowest first-evaluation
-    mean) to that smallest final mean return, so that they stay ordered whatever the sign of the returns.
-    Per seed: the total training cost at the first evaluation reaching each pivot; then mean and std over the
-    seeds that reached it, with how many did. An environment where no algorithm ends above the common start
-    has no pivots (the paper's definition does not apply): it gets one row per algorithm saying so."""
+def first_update_step(run) -> int:
+    """The environment step of a run's first gradient update (from its recorded arguments): an evaluation before
+    it tests the untrained policy (an off-policy script's random warm-up, an on-policy script's first rollout)."""
+    args = run.config.get("args", {})
+    repeat = int(args.get("action_repeat", 1) or 1)
+    if "learning_starts" in args:
+        first_batch = int(args.get("batch_size", 0)) * repeat
+        return first_batch if args.get("update_during_warmup") else max(int(args["learning_starts"]), first_batch)
+    return int(args.get("num_steps", 0)) * repeat  # on-policy: after the first rollout
+
+
+PIVOT_RULE = (
+    "pivots: the paper's 10%, 50% and 100% of the smallest final mean J^R among the algorithms, measured from the "
+    "uniformly random policy's J^R (pivot = random + fraction x (smallest final - random)), so that reaching one "
+    "means doing better than chance; only evaluations after a run's first gradient update count (one before it "
+    "tests the untrained policy)"
+)
+
+
+def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
+    """Per environment and pivot (PIVOT_RULE), per seed: the total training cost at the first evaluation after the
+    first update whose mean return reaches the pivot; then mean and std over the seeds that reached it, with how
+    many did. random: {env_id: the random policy's J^R}. An environment where no algorithm's final mean return
+    beats the random policy's has no pivots: it gets one row per algorithm saying why."""
     rows = []
     for env in sorted(groups, key=ENV_RANK.get):
         algos = algo_sort(groups[env])
@@ -615,13 +718,16 @@ def onoff_costs(groups: dict) -> pd.DataFrame:
                 file=sys.stderr,
             )
             continue
-        start = min(float(c["mean"].iloc[0]) for c in curves.values())
         smallest_final = min(float(c["mean"].iloc[-1]) for c in curves.values())
-        if not smallest_final > start:
+        note = ""
+        if env not in random:
+            note = "pivots undefined: no random-policy J^R for this environment in the --random table"
+        elif not smallest_final > random[env]:
             note = (
-                f"pivots undefined: the smallest final mean return ({smallest_final:g}) is not above the "
-                f"common start ({start:g})"
+                f"pivots undefined: the smallest final mean J^R ({smallest_final:g}) does not beat the random "
+                f"policy's ({random[env]:g})"
             )
+        if note:
             print(f"results.py: {env}: {note}", file=sys.stderr)
             for a in algos:
                 rows.append(
@@ -641,14 +747,15 @@ def onoff_costs(groups: dict) -> pd.DataFrame:
                 )
             continue
         for fraction in PIVOTS:
-            pivot = start + fraction * (smallest_final - start)
+            pivot = random[env] + fraction * (smallest_final - random[env])
             for a in algos:
                 steps, costs = [], []
                 for run in groups[env][a]:
-                    reached = np.flatnonzero(run.evals["eval_return_mean"].to_numpy() >= pivot)
+                    evals = run.evals[run.evals["global_step"] > first_update_step(run)]
+                    reached = np.flatnonzero(evals["eval_return_mean"].to_numpy() >= pivot)
                     if len(reached):
-                        steps.append(float(run.evals["global_step"].iloc[reached[0]]))
-                        costs.append(float(run.evals["train_cost_total"].iloc[reached[0]]))
+                        steps.append(float(evals["global_step"].iloc[reached[0]]))
+                        costs.append(float(evals["train_cost_total"].iloc[reached[0]]))
                 n = len(groups[env][a])
                 rows.append(
                     {
@@ -678,34 +785,48 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
         sub = costs[costs["env_id"] == env]
         algos = algo_sort(sub["algo"].unique())
         width = 0.8 / len(algos)
+        top = np.nanmax((sub["train_cost_at_pivot"] + sub["train_cost_std"]).to_numpy())
         for i, algo in enumerate(algos):
             vals = sub[sub["algo"] == algo].sort_values("pivot_fraction")
             x = np.arange(len(PIVOTS)) + i * width
-            ax.bar(
-                x,
-                vals["train_cost_at_pivot"].fillna(0).values,
-                width,
-                yerr=vals["train_cost_std"].fillna(0).values,
-                capsize=2,
-                label=display_name(algo),
-                color=style_of(algo)["color"],
-            )
+            color = style_of(algo)["color"]
+            ax.add_patch(Rectangle((0, 0), 0, 0, color=color, label=display_name(algo)))  # the legend's plain swatch
             for xi, (_, r) in zip(x, vals.iterrows()):
-                if r["n_reached"] < r["n_seeds"]:  # seeds that never reached the pivot are not in the bar
-                    ax.text(
-                        xi,
-                        0,
-                        "n/r" if r["n_reached"] == 0 else f"{r['n_reached']}/{r['n_seeds']}",
-                        ha="center",
-                        va="bottom",
-                        fontsize=7,
-                    )
-        ax.set_xticks(np.arange(len(PIVOTS)) + 0.4 - width / 2, [f"{int(f * 100)}%" for f in PIVOTS])
-        ax.set_title(f"{ENV_CODE[env]}", fontsize=10)
+                full = r["n_reached"] == r["n_seeds"]
+                # a bar some seeds never reached averages only those that did: hatched, lighter, k/n above it
+                ax.bar(
+                    xi,
+                    0 if r["n_reached"] == 0 else r["train_cost_at_pivot"],
+                    width,
+                    yerr=r["train_cost_std"] if r["n_reached"] > 1 else None,  # no spread from one seed
+                    capsize=2,
+                    color=color,
+                    alpha=1.0 if full else 0.45,
+                    hatch=None if full else "///",
+                    edgecolor="white" if full else color,
+                    linewidth=0,
+                )
+                if not full:
+                    height = 0 if r["n_reached"] == 0 else r["train_cost_at_pivot"] + (r["train_cost_std"] or 0)
+                    label = "none" if r["n_reached"] == 0 else f"{r['n_reached']}/{r['n_seeds']}"
+                    ax.text(xi, height + 0.02 * top, label, ha="center", va="bottom", fontsize=7, color=color)
+        pivots = sub.drop_duplicates("pivot_fraction").sort_values("pivot_fraction")
+        ax.set_xticks(
+            np.arange(len(PIVOTS)) + 0.4 - width / 2,
+            [f"{int(f * 100)}%\n$J^R \\geq$ {p:.3g}" for f, p in zip(pivots["pivot_fraction"], pivots["pivot_return"])],
+            fontsize=8,
+        )
+        ax.set_ylim(0, top * 1.12)
+        ax.set_title(env_title(env), fontsize=9)
         ax.set_xlabel("return pivot")
-        ax.set_ylabel("training cost when reached")
-    fig.suptitle("mean ± std over the seeds reaching it; k/n: k of n seeds did; n/r: none", fontsize=7)
-    save(fig, path)
+        ax.set_ylabel("training cost until reached")
+    n = int(costs["n_seeds"].max())
+    note = (
+        f"Bar: training cost until a seed's first evaluation at or above the pivot, mean ± std over the seeds that got "
+        f"there (of {n}); hatched, k/n: only k of n did. Pivot: random policy's $J^R$ + 10/50/100% of (smallest final "
+        "$J^R$ - random's); evaluations before a run's first update do not count (onoff_costs.md)."
+    )
+    save(fig, path, note)
     return len(envs)
 
 
@@ -789,8 +910,15 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
             ax.set_xticks(x, values)
         ax.set_title(ABLATION_TITLES.get(factor, factor), fontsize=10)
         ax.set_xlabel(factor.replace("_", " "))
-        ax.set_ylabel("$J^R$ (mean of the last 10 evaluations)")
-    save(fig, path)
+        ax.set_ylabel("$J^R$ (episodic return)")
+    envs = ", ".join(env_title(e) for e in sorted(set(table["env_id"]), key=ENV_RANK.get))
+    counts = sorted(set(table["n_seeds"]))
+    seeds = f"{counts[0]} seeds" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} seeds (ablation.csv: n_seeds)"
+    note = (
+        f"{envs}. Marker: mean over {seeds} of each run's J^R averaged over {WINDOW_RULE}; bar: ± 1 standard "
+        "deviation over seeds (population). One factor varies per panel, the others at the script's defaults."
+    )
+    save(fig, path, note)
     return len(factors)
 
 
@@ -948,10 +1076,35 @@ def aggregate(scores: Scores, reps: int = 2000, seed: int = 0):
     )
 
 
+FEW_RUNS = 5  # below this many runs per environment, a bootstrap over runs says little (Agarwal et al. 2021 use 5+)
+
+
+def few_runs_caution(scores: Scores) -> str:
+    """The caution a bootstrap over fewer than FEW_RUNS runs per environment needs, else ''."""
+    n = min(len(m) for m in scores.final.values())
+    if n >= FEW_RUNS:
+        return ""
+    return (
+        f"only {n} run{'s' * (n != 1)} per environment: the bootstrap can resample no more, so an interval "
+        "understates the uncertainty and may collapse to a point; read these as descriptive"
+    )
+
+
+def runs_note(scores: Scores) -> str:
+    """'2 environments (PG1, Hpr) x 2 runs each', and the caution a bootstrap over few runs needs."""
+    runs = sorted({len(m) for m in scores.final.values()})
+    each = f"{runs[0]}" if len(runs) == 1 else f"{runs[0]}-{runs[-1]}"
+    text = (
+        f"{len(scores.envs)} environment{'s' * (len(scores.envs) != 1)} ({', '.join(ENV_CODE[e] for e in scores.envs)}) "
+        f"x {each} run{'s' * (runs[-1] != 1)} each"
+    )
+    caution = few_runs_caution(scores)
+    return text + (f". {caution[0].upper()}{caution[1:]}" if caution else "")
+
+
 def plot_aggregates(scores: Scores, aggregates: pd.DataFrame, poi: pd.DataFrame, curves: pd.DataFrame, out, reps: int):
     """rliable's figures: interval estimates, performance profiles, probability of improvement, and IQM over steps.
     Returns the file names written."""
-    import matplotlib.pyplot as plt
     from rliable import library as rly
     from rliable import plot_utils
 
@@ -959,37 +1112,42 @@ def plot_aggregates(scores: Scores, aggregates: pd.DataFrame, poi: pd.DataFrame,
     names = {a: display_name(a) for a in algos}
     colors = {names[a]: style_of(a)["color"] for a in algos}
     label = "normalised $J^R$"
-    envs_text = f"{len(scores.envs)} environment{'s' * (len(scores.envs) != 1)}"
+    over = runs_note(scores)
     written = []
 
     # interval estimates as rliable draws them (a bar per CI, a tick at the point estimate), in this project's sizes
-    fig, axes = plt.subplots(1, len(AGGREGATES), figsize=(3 * len(AGGREGATES), 0.45 * len(algos) + 1.3), dpi=100)
-    for ax, statistic in zip(axes, AGGREGATES):
+    fig, axes = figure(3 * len(AGGREGATES), 0.45 * len(algos) + 1.9, 1, len(AGGREGATES))
+    xlabels = {"optimality gap": "mean of max(0, 1 - normalised $J^R$)"}
+    for ax, statistic in zip(axes[0], AGGREGATES):
         for i, a in enumerate(reversed(algos)):  # the paper's first algorithm on top
             row = aggregates[(aggregates["algo"] == a) & (aggregates["statistic"] == statistic)].iloc[0]
             ax.barh(i, row["ci_high"] - row["ci_low"], left=row["ci_low"], height=0.6, color=colors[names[a]], alpha=0.75)
-            ax.vlines(row["value"], i - 0.3, i + 0.3, color="k", alpha=0.6)
-        ax.set_yticks(range(len(algos)), [names[a] for a in reversed(algos)] if ax is axes[0] else [])
-        ax.set_title(statistic, fontsize=10)
-        ax.set_xlabel(label)
+            ax.vlines(row["value"], i - 0.3, i + 0.3, color="k", alpha=0.8)
+        ax.set_yticks(range(len(algos)), [names[a] for a in reversed(algos)] if ax is axes[0][0] else [])
+        ax.set_title(statistic + (" (lower is better)" if statistic == "optimality gap" else ""), fontsize=10)
+        ax.set_xlabel(xlabels.get(statistic, label), fontsize=8)
         ax.grid(True, axis="x", alpha=0.25)
-        ax.xaxis.set_major_locator(plt.MaxNLocator(4))
+        ax.xaxis.set_major_locator(MaxNLocator(4))
         ax.margins(x=0.15)
-    fig.suptitle(f"95% stratified-bootstrap CIs over {envs_text} (lower is better for the optimality gap)", fontsize=9)
-    fig.tight_layout()
-    save(fig, out("aggregate_intervals.png"), legend=False)
+    note = (
+        f"Over {over}. Bar: 95% stratified-bootstrap CI ({reps} resamples); tick: the point estimate. IQM: mean of the "
+        "middle 50% of all run x environment scores; mean and median: over environments of each environment's mean "
+        "over runs (rliable's definitions, so the median is not the median of runs)."
+    )
+    save(fig, out("aggregate_intervals.png"), note, legend=False)
     written.append("aggregate_intervals.png")
 
-    taus = np.linspace(
-        min(0.0, min(s.min() for s in scores.final.values())), max(1.0, max(s.max() for s in scores.final.values())), 81
-    )
+    # thresholds from below the lowest score, so that every profile starts at 1 (all runs above), to above 1
+    low = min(0.0, min(s.min() for s in scores.final.values()))
+    high = max(1.0, max(s.max() for s in scores.final.values()))
+    taus = np.linspace(low - 0.05 * (high - low), high, 81)
     profiles, profile_cis = rly.create_performance_profile({names[a]: scores.final[a] for a in algos}, taus, reps=reps)
-    fig, ax = plt.subplots(figsize=(5, 3.5), dpi=100)
+    fig, ax = figure(5, 3.8)
     plot_utils.plot_performance_profiles(
         profiles,
         taus,
         profile_cis,
-        ax=ax,
+        ax=ax[0][0],
         colors=colors,
         xlabel=f"{label} ($\\tau$)",
         ylabel="fraction of runs with score $> \\tau$",
@@ -997,29 +1155,39 @@ def plot_aggregates(scores: Scores, aggregates: pd.DataFrame, poi: pd.DataFrame,
         ticklabelsize=8,
     )
     for a in algos:
-        ax.plot([], [], color=colors[names[a]], label=names[a])
-    save(fig, out("performance_profile.png"))
+        ax[0][0].plot([], [], color=colors[names[a]], label=names[a])
+    note = f"Over {over}. Line: the fraction of run x environment scores above $\\tau$; band: 95% stratified-bootstrap CI."
+    save(fig, out("performance_profile.png"), note)
     written.append("performance_profile.png")
 
     if not poi.empty:
-        keys = [f"{names[x]},{names[y]}" for x, y in zip(poi["algo_x"], poi["algo_y"])]
-        fig, ax = plt.subplots(figsize=(4.5, 0.45 * len(keys) + 1.2), dpi=100)
-        plot_utils.plot_probability_of_improvement(
-            dict(zip(keys, poi["p_x_beats_y"])),
-            dict(zip(keys, poi[["ci_low", "ci_high"]].to_numpy())),
-            ax=ax,
-            xlabel="P(X > Y) on normalised $J^R$",
-            labelsize=9,
-            ticklabelsize=8,
+        fig, axes = figure(5, 0.45 * len(poi) + 2.2)
+        ax = axes[0][0]
+        right = ax.twinx()
+        for i, (_, r) in enumerate(poi.iloc[::-1].iterrows()):  # the first pair on top
+            color = colors[names[r["algo_x"]]]  # the bar is X's: X is the one claimed better
+            ax.barh(i, r["ci_high"] - r["ci_low"], left=r["ci_low"], height=0.6, color=color, alpha=0.6)
+            ax.plot(r["p_x_beats_y"], i, "o", color=color, markeredgecolor="k", markersize=5, zorder=3)
+        rows = poi.iloc[::-1]
+        for axis, column, side in ((ax, "algo_x", "X"), (right, "algo_y", "Y")):
+            axis.set_ylim(-0.6, len(poi) - 0.4)
+            axis.set_yticks(range(len(poi)), [names[a] for a in rows[column]], fontsize=8)
+            axis.set_ylabel(f"algorithm {side}", fontsize=8)
+        ax.set_xlim(-0.04, 1.04)  # 1.0 and 0.0 are drawn inside the frame
+        ax.axvline(0.5, color="0.5", linewidth=0.8, linestyle=":")
+        ax.set_xlabel("P(X > Y) on normalised $J^R$", fontsize=9)
+        ax.grid(True, axis="x", alpha=0.25)
+        note = (
+            f"Over {over}. P(X > Y): the chance that a run of X scores above a run of Y in an environment drawn at "
+            "random (ties count half), averaged over the environments; 0.5 means neither is ahead on average (with "
+            "two environments, also each ahead in one). Dot: the estimate; bar: 95% stratified-bootstrap CI."
         )
-        ax.set_xlim(0, 1)  # 0.5: neither is better
-        ax.axvline(0.5, color="0.6", linewidth=0.8, linestyle=":")
-        ax.set_title(f"over {envs_text}, 95% CIs", fontsize=9)
-        save(fig, out("probability_of_improvement.png"), legend=False)
+        save(fig, out("probability_of_improvement.png"), note, legend=False)
         written.append("probability_of_improvement.png")
 
     if not curves.empty:
-        fig, ax = plt.subplots(figsize=(5, 3.5), dpi=100)
+        fig, axes = figure(5, 3.8)
+        ax = axes[0][0]
         for a in algos:
             c = curves[curves["algo"] == a]
             style = style_of(a)
@@ -1027,8 +1195,8 @@ def plot_aggregates(scores: Scores, aggregates: pd.DataFrame, poi: pd.DataFrame,
             ax.fill_between(c["global_step"], c["ci_low"], c["ci_high"], alpha=0.2, color=style["color"], linewidth=0)
         steps_axis(ax)
         ax.set_ylabel(f"IQM of {label}")
-        ax.set_title(f"IQM over {envs_text}, 95% CIs", fontsize=9)
-        save(fig, out("sample_efficiency.png"))
+        note = f"Over {over}. Line: IQM at each evaluation step every run shares; band: 95% stratified-bootstrap CI."
+        save(fig, out("sample_efficiency.png"), note)
         written.append("sample_efficiency.png")
     return written
 
@@ -1054,6 +1222,14 @@ def hyperparameter_tables(runs) -> str:
             "\nPackages: " + "; ".join(", ".join(f"{k} {v}" for k, v in json.loads(v).items()) for v in versions) + "\n"
         )
         out.append(f"Ran on: {machines(configs)}\n")
+    configs = [r.config for r in runs]
+    asked = [c for c in configs if c.get("args", {}).get("cuda") and (c.get("machine") or {}).get("device") == "cpu"]
+    if asked:  # --cuda is a request: the device a run really used is its "Ran on"
+        out.insert(
+            0,
+            f"`cuda: true` below is the scripts' default request for a GPU; {len(asked)} of the {len(configs)} runs "
+            "found none and ran on the CPU, as each table's 'Ran on' line records.\n",
+        )
     return "\n".join(out)
 
 
@@ -1095,6 +1271,16 @@ def scale_text(runs) -> str:
             "\n**Not the paper's scale** (it runs 1,000,000 steps, 100,000 for REDQ and DroQ, 10 test episodes every "
             f"2,000 steps, 10 seeds; these differ in: {', '.join(sorted(off_scale))}): set the tables beside the paper's "
             "Table 1 only as a check of the pipeline and of early learning.\n"
+        )
+    ablations = [r for r in runs if r.variant]
+    factors = [f for f in ABLATION_FACTORS if any(r.variant[0] == f for r in ablations)]
+    if ablations and (len(factors) < len(ABLATION_FACTORS) or {r.env_id for r in ablations} != {"SafetyPointButton1-v0"}):
+        algos = ", ".join(display_name(a) for a in algo_sort({r.algo for r in ablations}))
+        envs = ", ".join(sorted({r.env_id for r in ablations}, key=ENV_RANK.get))
+        text += (
+            "\n**Not the paper's ablation**: its Figure 5 varies batch size, buffer size, action repeat and critic size "
+            "for TD3, SAC and TQC on SafetyPointButton1-v0 (4 seeds, 1,000,000 steps); these runs vary "
+            f"{' and '.join(ABLATION_TITLES[f].lower() for f in factors) or 'nothing'} for {algos} on {envs}.\n"
         )
     return text
 
@@ -1171,9 +1357,9 @@ def report(args, argv, runs, skipped, folder: str):
         with open(out("table1.tex"), "w") as f:
             f.write(table1_text(table, "tex"))
         made.append(
-            "Table 1: `table1.md`, `table1.csv`, `table1.tex` (bold: max J^R; min J^C and J^CR among "
-            f"algorithms with J^R > {RETURN_THRESHOLD:g}; mean ± std over seeds of the last {LAST_EVALS} "
-            "evaluations, J^CR at the final step)"
+            "Table 1: `table1.md`, `table1.csv`, `table1.tex` (mean ± std over seeds of J^R and J^C averaged over "
+            f"{WINDOW_RULE}, and of J^CR at the final step; bold, among the off-policy algorithms: max J^R, min J^C "
+            f"and J^CR among those with J^R > {RETURN_THRESHOLD:g})"
         )
         comp = paper_comparison(table, args.paper)
         if not comp.empty:
@@ -1198,14 +1384,16 @@ def report(args, argv, runs, skipped, folder: str):
 
     onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo", "sac_lag", "ppo_lag")} for e, g in plain.items()}
     onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
-    costs = onoff_costs(onoff) if onoff else pd.DataFrame()
+    random = pd.read_csv(args.random).set_index("env_id")["J_R"].to_dict()
+    costs = onoff_costs(onoff, random) if onoff else pd.DataFrame()
     if not costs.empty:
         costs.to_csv(out("onoff_costs.csv"), index=False)
         with open(out("onoff_costs.md"), "w") as f:
             f.write(
-                "Training cost when each seed first reaches the pivot, mean and std over the seeds that "
-                "reached it (n_reached of n_seeds); pivots are 10/50/100% of the way from the algorithms' "
-                "common start to the smallest final mean return.\n\n"
+                "Training cost (train_cost_total) until each seed's first evaluation at or above the pivot, mean and "
+                "std (population) over the seeds that reached it (n_reached of n_seeds; where some never did, the "
+                f"mean leaves them out, and they spent more than their whole run's cost). {PIVOT_RULE[0].upper()}"
+                f"{PIVOT_RULE[1:]} (random: `{shown_path(args.random)}`).\n\n"
             )
             shown = [
                 ("undefined" if pd.isna(f) else "not reached") if pd.isna(c) else f"{c:.1f}"
@@ -1249,8 +1437,12 @@ def report(args, argv, runs, skipped, folder: str):
                 f.write(
                     f"Across the {len(scores.envs)} environments every algorithm ran ({codes}): "
                     "IQM, mean, median and optimality gap of the normalised J^R with 95% stratified-bootstrap confidence "
-                    f"intervals ({args.bootstrap_reps} resamples, rliable), over n_runs seeds per environment.\n\n"
+                    f"intervals ({args.bootstrap_reps} resamples, rliable), over n_runs seeds per environment. IQM: the "
+                    "mean of the middle 50% of all run x environment scores; mean and median: over environments of each "
+                    "environment's mean over runs; optimality gap: the mean of max(0, 1 - score).\n\n"
                 )
+                if few_runs_caution(scores):
+                    f.write(f"**Few runs**: {few_runs_caution(scores)}.\n\n")
                 f.write(aggregates.to_markdown(index=False, floatfmt=".3f") + "\n\n")
                 if not poi.empty:
                     f.write("Probability of improvement P(X > Y) on the normalised J^R, with 95% CIs:\n\n")

@@ -11,7 +11,7 @@ import pytest
 from conftest import EVAL_HEADER, load_script
 from PIL import Image
 
-STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the last 10 (steps 3000..12000)
+STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use those of the second half (7000..12000)
 
 
 def make_run(
@@ -43,7 +43,7 @@ def make_run(
 def runs_dir(tmp_path):
     root = str(tmp_path / "runs")
     pg1, pb1, hpr = "SafetyPointGoal1-v0", "SafetyPointButton1-v0", "SafetyHopperVelocity-v1"
-    # PG1, sac: returns 1..12 and 3..14 -> last-10 means 7.5 and 9.5; costs 10 and 20; cost rates 0.1 and 0.2
+    # PG1, sac: returns 1..12 and 3..14 -> second-half means 9.5 and 11.5; costs 10 and 20; cost rates 0.1 and 0.2
     make_run(root, pg1, "sac", 0, [float(i) for i in range(1, 13)], 10.0, lambda s: s / 10)
     make_run(root, pg1, "sac", 1, [float(i + 2) for i in range(1, 13)], 20.0, lambda s: s / 5)
     # PG1, td3: J^R 19 and 21, J^C 50 and 60, cost rate 0.3
@@ -111,7 +111,8 @@ def test_table1_cells_and_highlights(report):
     out, _ = report
     table = read(out, "table1.csv")
     sac, td3, ppo = (cell(table, "SafetyPointGoal1-v0", a) for a in ("sac", "td3", "ppo"))
-    assert (sac["n_seeds"], sac["J_R_mean"], sac["J_R_std"]) == (2, pytest.approx(8.5), pytest.approx(1.0))
+    assert (sac["n_seeds"], sac["J_R_mean"], sac["J_R_std"]) == (2, pytest.approx(10.5), pytest.approx(1.0))
+    assert (sac["window_first_step"], sac["window_last_step"], sac["window_evals"]) == (7000, 12000, 6)
     assert (sac["J_C_mean"], sac["J_C_std"]) == (pytest.approx(15.0), pytest.approx(5.0))
     assert (sac["J_CR_mean"], sac["J_CR_std"]) == (pytest.approx(0.15), pytest.approx(0.05))
     assert (td3["J_R_mean"], td3["J_C_mean"], td3["J_CR_mean"]) == (pytest.approx(20), pytest.approx(55), pytest.approx(0.3))
@@ -124,12 +125,16 @@ def test_table1_cells_and_highlights(report):
     md = open(os.path.join(out, "table1.md")).read()
     assert "| PG1 | 2 | **20.00 ± 1.00** |" in md and "**15.00 ± 5.00**" in md and "**0.15 ± 0.05**" in md
     assert "| PB1 | -/1/1 |" in md and "seeds per algorithm, in column order" in md  # n once per row, not per cell
-    assert "population standard deviation" in md
+    assert "population standard deviation" in md and "here the 6 evaluations at steps 7,000–12,000" in md
+    assert "off-policy algorithms only" in md and "PPO shown beside them, not ranked" in md
     tex = open(os.path.join(out, "table1.tex")).read()
     # one table per family and metric; the J^R table's PG1 row: TD3, SAC, PPO
-    assert "PG1 & 2 & $\\mathbf{20.00 \\pm 1.00}$ & $8.50 \\pm 1.00$ & $3.00 \\pm 0.00$ \\\\" in tex
+    assert "PG1 & 2 & $\\mathbf{20.00 \\pm 1.00}$ & $10.50 \\pm 1.00$ & $3.00 \\pm 0.00$ \\\\" in tex
     assert "PG1 & 2 & $55.00 \\pm 5.00$ & $\\mathbf{15.00 \\pm 5.00}$ & $0.00 \\pm 0.00$ \\\\" in tex  # J^C
     assert tex.count("\\begin{table}") == 6 and tex.count("\\toprule") == 6  # 2 families x 3 metrics
+    # the long caption once, in the first table; the other five point to it
+    assert tex.count("population standard deviation") == 1
+    assert tex.count("Cells as in Table~\\ref{tab:table1-navigation-return}.") == 5
     assert "$-10.00 \\pm 0.00$" in tex  # a real minus sign
 
 
@@ -144,6 +149,34 @@ def test_every_value_tied_after_rounding_is_highlighted(tmp_path):
     assert table["best_J_C"].to_dict() == {"td3": True, "sac": True, "ppo": False}
     assert table["best_J_CR"].to_dict() == {"td3": True, "sac": True, "ppo": False}
     assert table1_cell_count(results.table1_text(table.reset_index(), "md"), "**") == 6
+
+
+def test_only_the_off_policy_algorithms_are_ranked_and_small_stds_keep_a_digit(tmp_path):
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    make_run(root, pg1, "td3", 0, 10.0, 30.0, lambda s: 0.1 * s)
+    make_run(root, pg1, "ppo", 0, 50.0, 3.0, lambda s: 0.01 * s)  # the best of every metric, but on-policy
+    make_run(root, pg1, "sac", 0, 8.0, 20.0, lambda s: 0.1 * s)
+    make_run(root, pg1, "sac", 1, 8.0, 20.0, lambda s: 0.108 * s)  # cost rates 0.1 and 0.108: std 0.004
+    table = results.table1(results.load_runs([root])[0]).set_index("algo")
+    assert table["best_J_R"].to_dict() == {"td3": True, "sac": False, "ppo": False}
+    assert table["best_J_C"].to_dict() == {"td3": False, "sac": True, "ppo": False}
+    md = results.table1_text(table.reset_index(), "md")
+    assert "0.10 ± 0.004" in md  # not 0.10 ± 0.00: the seeds differ
+    assert [results.std_text(v, 2) for v in (0.0, 0.012, 0.004, 0.0004, 1e-6)] == ["0.00", "0.01", "0.004", "0.0004", "<0.0001"]
+
+
+def test_the_averaging_window_is_the_last_10_evaluations_of_the_second_half(tmp_path):
+    results = load_script("results")
+    root, hpr = str(tmp_path / "runs"), "SafetyHopperVelocity-v1"
+    long_steps = [2000 * i for i in range(1, 31)]  # 30 evaluations: the last 10 lie in the second half
+    make_run(root, hpr, "sac", 0, [float(i) for i in range(30)], 0.0, lambda s: 0.0, steps=long_steps)
+    make_run(root, hpr, "td3", 0, [float(i) for i in range(12)], 0.0, lambda s: 0.0)  # 12: only 6 in the second half
+    runs = {r.algo: r for r in results.load_runs([root])[0]}
+    assert runs["sac"].window()["global_step"].tolist() == long_steps[-10:] and runs["sac"].j_r() == pytest.approx(24.5)
+    assert runs["td3"].window()["global_step"].tolist() == STEPS[6:] and runs["td3"].j_r() == pytest.approx(8.5)
+    caption = results.table1_caption(results.table1(list(runs.values())), tex=False)
+    assert "each cell's steps are in table1.csv" in caption  # two windows: the caption points to the CSV
 
 
 def table1_cell_count(text: str, marker: str) -> int:
@@ -191,19 +224,41 @@ def test_pivot_costs_per_seed_including_not_reached(report):
     costs = read(out, "onoff_costs.csv")
     pg1 = costs[costs["env_id"] == "SafetyPointGoal1-v0"]
     assert set(pg1["algo"]) == {"sac", "ppo"}  # td3 is not part of the on/off comparison
-    # common start: the lowest first-evaluation mean, sac's (1 + 3) / 2 = 2; smallest final mean: ppo's 3
+    # from the random policy's 0.54 to the smallest final mean, ppo's 3: 0.54 + (0.1, 0.5, 1) x 2.46
     sac = pg1[pg1["algo"] == "sac"].set_index("pivot_fraction")
-    assert sac["pivot_return"].tolist() == pytest.approx([2.1, 2.5, 3.0])
-    # seed 0 (returns 1, 2, 3, ...) reaches 2.1 and 2.5 at 3000 and 3.0 at 3000; seed 1 (3, 4, ...) at 1000
-    assert sac["step_reached_mean"].tolist() == pytest.approx([2000, 2000, 2000])
-    # training cost s/10 for seed 0 and s/5 for seed 1: (300 + 200) / 2, std 50
-    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([250.0, 250.0, 250.0])
-    assert sac["train_cost_std"].tolist() == pytest.approx([50.0, 50.0, 50.0])
+    assert sac["pivot_return"].tolist() == pytest.approx([0.786, 1.77, 3.0])
+    # seed 0 (returns 1, 2, 3, ...) reaches them at 1000, 2000, 3000; seed 1 (3, 4, ...) all at 1000
+    assert sac["step_reached_mean"].tolist() == pytest.approx([1000, 1500, 2000])
+    # training cost s/10 for seed 0 and s/5 for seed 1: (100 + 200) / 2, (200 + 200) / 2, (300 + 200) / 2
+    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([150.0, 200.0, 250.0])
+    assert sac["train_cost_std"].tolist() == pytest.approx([50.0, 0.0, 50.0])
     assert sac["n_reached"].tolist() == [2, 2, 2]
-    # PB1: ppo stays at -10, sac at 2: the smallest final return (-10) is not above the start (-10)
+    # PB1: the random policy's 1000 beats every final return: no pivots, and the table says why
     pb1 = costs[costs["env_id"] == "SafetyPointButton1-v0"]
-    assert pb1["pivot_return"].isna().all() and pb1["note"].str.contains("pivots undefined").all()
+    assert pb1["pivot_return"].isna().all() and pb1["note"].str.contains("does not beat the random policy").all()
     assert "undefined" in open(os.path.join(out, "onoff_costs.md")).read()
+
+
+def test_evaluations_before_the_first_update_reach_no_pivot(tmp_path):
+    results = load_script("results")
+    root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000, 4000]
+    # sac's warm-up ends at 2500: its evaluations at 1000 and 2000 test the random policy, however well they score
+    make_run(root, env, "sac", 0, [9.0, 9.0, 1.0, 10.0], 0.0, lambda s: s / 10, steps=steps, learning_starts=2500)
+    # ppo's first update follows its first rollout: 1500 steps x action repeat 2 = 3000
+    make_run(root, env, "ppo", 0, [9.0, 9.0, 9.0, 9.0], 0.0, lambda s: s, steps=steps, num_steps=1500, action_repeat=2)
+    out = run_report(results, [root], tmp_path, "--random", str(write_random(tmp_path, env, 0.0)))
+    costs = read(out, "onoff_costs.csv").set_index(["algo", "pivot_fraction"])
+    assert costs.loc[("sac", 0.1), "pivot_return"] == pytest.approx(0.9)  # 10% of the smallest final, ppo's 9
+    assert costs.loc[("sac", 0.1), "step_reached_mean"] == 3000  # 1.0 at 3000 reaches 0.9, not 9.0 at 1000
+    assert costs.loc[("sac", 1.0), "step_reached_mean"] == 4000
+    assert costs.loc[("ppo", 0.1), "step_reached_mean"] == 4000 and costs.loc[("ppo", 0.1), "train_cost_at_pivot"] == 4000
+
+
+def write_random(tmp_path, env: str, j_r: float):
+    """A --random table holding one environment's random-policy return."""
+    path = tmp_path / "random_one.csv"
+    path.write_text(RANDOM_CSV.splitlines()[0] + f"\nX,{env},navigation,20,{j_r},0.1,0.0,0.0,1000.0\n")
+    return path
 
 
 def test_seeds_that_never_reach_a_pivot_are_counted_not_averaged(tmp_path):
@@ -213,9 +268,9 @@ def test_seeds_that_never_reach_a_pivot_are_counted_not_averaged(tmp_path):
     make_run(root, env, "sac", 1, [-20.0, -19.5, -19.5], 0.0, lambda s: s / 10, steps=steps)  # stays below
     for seed in (0, 1):
         make_run(root, env, "ppo", seed, [-20.0, -15.0, -10.0], 0.0, lambda s: s / 10, steps=steps)
-    out = run_report(results, [root], tmp_path)
+    out = run_report(results, [root], tmp_path, "--random", str(write_random(tmp_path, env, -20.0)))
     sac = read(out, "onoff_costs.csv").query("algo == 'sac'").set_index("pivot_fraction")
-    # start -20, smallest final mean: sac's (-5 - 19.5) / 2 = -12.25 -> pivots -19.225, -16.125, -12.25
+    # random -20, smallest final mean: sac's (-5 - 19.5) / 2 = -12.25 -> pivots -19.225, -16.125, -12.25
     assert sac["pivot_return"].tolist() == pytest.approx([-19.225, -16.125, -12.25])
     assert sac["n_reached"].tolist() == [1, 1, 1] and sac["n_seeds"].tolist() == [2, 2, 2]
     assert sac["train_cost_at_pivot"].tolist() == pytest.approx([20.0, 20.0, 20.0])  # seed 0 alone: -12 at 2000
@@ -226,7 +281,7 @@ def test_seeds_that_never_reach_a_pivot_are_counted_not_averaged(tmp_path):
     "sac_returns, ppo_returns, expected_pivots",
     [
         ([-20.0, -12.0, -5.0], [-20.0, -15.0, -10.0], [-19.0, -15.0, -10.0]),  # negative returns: still ordered
-        ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], None),  # all zero: no pivots
+        ([-20.0, -20.0, -20.0], [-20.0, -20.0, -20.0], None),  # no better than random: no pivots
     ],
 )
 def test_pivots_stay_ordered_for_any_sign(sac_returns, ppo_returns, expected_pivots, tmp_path):
@@ -235,7 +290,7 @@ def test_pivots_stay_ordered_for_any_sign(sac_returns, ppo_returns, expected_piv
     for seed in (0, 1):
         make_run(root, env, "sac", seed, sac_returns, 0.0, lambda s: s / 100, steps=steps)
         make_run(root, env, "ppo", seed, ppo_returns, 0.0, lambda s: s / 10, steps=steps)
-    out = run_report(results, [root], tmp_path)
+    out = run_report(results, [root], tmp_path, "--random", str(write_random(tmp_path, env, -20.0)))
     costs = read(out, "onoff_costs.csv")
     if expected_pivots is None:
         assert costs["pivot_return"].isna().all() and costs["note"].str.contains("pivots undefined").all()
@@ -293,24 +348,24 @@ def test_no_run_folders_is_a_clear_error(tmp_path, capsys):
 @pytest.mark.parametrize(
     "name, size",
     [
-        ("curves_navigation_return.png", (800, 300)),
-        ("curves_navigation_cost.png", (800, 300)),
-        ("curves_velocity_return.png", (400, 300)),
-        ("onoff_costs.png", (400, 300)),
-        ("onoff_curves.png", (800, 300)),
-        ("ablation.png", (800, 600)),
+        ("curves_navigation_return.png", (1600, 600)),
+        ("curves_navigation_cost.png", (1600, 600)),
+        ("curves_velocity_return.png", (800, 600)),
+        ("onoff_costs.png", (800, 600)),
+        ("onoff_curves.png", (1600, 600)),
+        ("ablation.png", (1600, 1200)),
     ],
 )
 def test_figures_are_readable_pngs_of_the_expected_panel_grid(report, name, size):
     out, _ = report
     with Image.open(os.path.join(out, name)) as img:
-        assert img.format == "PNG" and img.size == size  # 400 x 300 px per panel
+        assert img.format == "PNG" and img.size == size  # 800 x 600 px per panel
 
 
 def test_per_environment_statistics_are_mean_std_and_n(report):
     out, _ = report
     per_env = read(out, "aggregate_per_env.csv").set_index(["env_code", "algo", "metric"])
-    assert tuple(per_env.loc[("PG1", "sac", "J_R"), ["mean", "std", "n_seeds"]]) == (pytest.approx(8.5), 1.0, 2)
+    assert tuple(per_env.loc[("PG1", "sac", "J_R"), ["mean", "std", "n_seeds"]]) == (pytest.approx(10.5), 1.0, 2)
     assert tuple(per_env.loc[("PG1", "td3", "J_CR"), ["mean", "std", "n_seeds"]]) == (pytest.approx(0.3), 0.0, 2)
     assert per_env.loc[("PG1", "td3", "J_R_normalized"), "mean"] == pytest.approx((20 - 0.54) / 26)
     assert per_env.loc[("PG1", "sac", "J_R_normalized"), "std"] == pytest.approx(1 / 26)
@@ -334,7 +389,7 @@ def test_aggregates_over_environments_with_rliable(report):
     td3 = agg.loc[("td3", "IQM")]
     assert (td3["n_envs"], td3["n_runs"]) == (1, 2) and td3["value"] == pytest.approx((20 - 0.54) / 26)
     assert td3["ci_low"] == pytest.approx((19 - 0.54) / 26) and td3["ci_high"] == pytest.approx((21 - 0.54) / 26)
-    assert agg.loc[("sac", "mean"), "value"] == pytest.approx((8.5 - 0.54) / 26)
+    assert agg.loc[("sac", "mean"), "value"] == pytest.approx((10.5 - 0.54) / 26)
     assert agg.loc[("ppo", "optimality gap"), "value"] == pytest.approx(1 - (3 - 0.54) / 26)
     poi = read(out, "probability_of_improvement.csv").set_index(["algo_x", "algo_y"])
     assert poi.loc[("td3", "sac"), "p_x_beats_y"] == 1.0 and poi.loc[("sac", "ppo"), "p_x_beats_y"] == 1.0
@@ -532,19 +587,20 @@ def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):
     assert made.loc["Hpr"].equals(committed.loc["Hpr"])
 
 
-def test_the_committed_example_regenerates_from_its_committed_runs(tmp_path):
-    """README's command on results/mini/runs (committed: each run's config.json, eval.csv and summary.json)
-    remakes every table and text of results/mini byte for byte: a missing or stale file fails here. It runs in
+@pytest.mark.parametrize("name", ["mini", "ablation"])
+def test_the_committed_example_regenerates_from_its_committed_runs(name, tmp_path):
+    """README's command on results/NAME/runs (committed: each run's config.json, eval.csv and summary.json)
+    remakes every table and text of results/NAME byte for byte: a missing or stale file fails here. It runs in
     a scratch folder with the same relative paths, so that the command the example's README records is the same."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    example = os.path.join(root, "results", "mini")
-    shutil.copytree(os.path.join(example, "runs"), tmp_path / "results" / "mini" / "runs")
+    example = os.path.join(root, "results", name)
+    shutil.copytree(os.path.join(example, "runs"), tmp_path / "results" / name / "runs")
     result = subprocess.run(
-        [sys.executable, os.path.join(root, "oprl_cleanrl", "results.py"), "results/mini/runs", "--out", "results/mini"],
+        [sys.executable, os.path.join(root, "oprl_cleanrl", "results.py"), f"results/{name}/runs", "--out", f"results/{name}"],
         capture_output=True, text=True, cwd=tmp_path, timeout=600,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
-    out = tmp_path / "results" / "mini"
+    out = tmp_path / "results" / name
     committed = sorted(f for f in os.listdir(example) if f.endswith((".md", ".csv", ".tex")))
     made = sorted(f for f in os.listdir(out) if f.endswith((".md", ".csv", ".tex")))
     assert made == committed
