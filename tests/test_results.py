@@ -163,7 +163,8 @@ def test_only_the_off_policy_algorithms_are_ranked_and_small_stds_keep_a_digit(t
     assert table["best_J_C"].to_dict() == {"td3": False, "sac": True, "ppo": False}
     md = results.table1_text(table.reset_index(), "md")
     assert "0.10 ± 0.004" in md  # not 0.10 ± 0.00: the seeds differ
-    assert [results.std_text(v, 2) for v in (0.0, 0.012, 0.004, 0.0004, 1e-6)] == ["0.00", "0.01", "0.004", "0.0004", "<0.0001"]
+    shown = [results.std_text(v, 2) for v in (0.0, 0.012, 0.004, 0.0004, 1e-6)]
+    assert shown == ["0.00", "0.01", "0.004", "0.0004", "<0.0001"]
 
 
 def test_the_averaging_window_is_the_last_10_evaluations_of_the_second_half(tmp_path):
