@@ -197,6 +197,26 @@ def test_options_select_and_override(tmp_path):
     assert {re.search(r"--env-id (\S+)", line).group(1) for line in lines} == {"SafetyCarButton1-v0", "SafetyAntVelocity-v1"}
 
 
+def test_ablation_factors_narrow_the_grid_and_keep_the_default_run(tmp_path):
+    result = bench(
+        "ablation",
+        "--algos",
+        "sac",
+        "--factors",
+        "action_repeat,batch_size",
+        "--seeds",
+        "1",
+        "--dry-run",
+        "--runs-dir",
+        str(tmp_path),
+    )
+    assert result.returncode == 0, result.stderr
+    names = [re.search(r"--exp-name (\S+)", line).group(1) for line in result.stdout.strip().splitlines()]
+    assert names == ["sac__ablation=default"] + [f"sac__batch_size={v}" for v in (64, 256, 512)] + [
+        f"sac__action_repeat={v}" for v in (2, 4, 8)
+    ]  # the factors in the preset's order, whatever order --factors names them in
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -207,6 +227,8 @@ def test_options_select_and_override(tmp_path):
         (["paper", "--frobnicate"], "unknown option"),
         (["paper", "--jobs", "0"], "--jobs"),
         (["paper", "--seeds", "1,x"], "--seeds"),
+        (["mini", "--factors", "batch_size"], "--factors applies to the ablation preset only"),
+        (["ablation", "--factors", "batch_size,gamma"], "unknown ablation factor 'gamma'"),
     ],
 )
 def test_bad_input_is_refused_before_anything_starts(args, message, tmp_path):
