@@ -45,12 +45,12 @@ ALGO_NAMES = {
     "ppo_lag": "PPO-Lag",
 }
 RETURN_THRESHOLD = 5.0  # the paper highlights J^C and J^CR only among algorithms with J^R above this
-LAST_EVALS = 10  # Table values: mean over the last 10 evaluations (the paper's appendix), of the run's second half
+LAST_EVALS = 10  # Table values: mean over the last 10 evaluations (the paper's appendix), at most the later half
 PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: the paper's 10%, 50% and 100% of the smallest final return
 OFF_POLICY = ("ddpg", "td3", "sac", "tqc", "redq", "droq")  # the paper's Table 1 ranks these scripts only
 WINDOW_RULE = (
-    f"the last {LAST_EVALS} evaluations, of those in the run's second half (a short run's last {LAST_EVALS} would "
-    "reach back to its random warm-up)"
+    f"its last {LAST_EVALS} evaluations, and at most the later half of them (a short run's last {LAST_EVALS} would "
+    "reach back into its random warm-up)"
 )
 
 
@@ -118,10 +118,9 @@ class Run:
     def window(self) -> pd.DataFrame:
         """The evaluations J^R and J^C average (WINDOW_RULE): at the paper's scale (an evaluation every 2,000 of
         1,000,000 steps) the last 10, at steps 982,000-1,000,000; in a 30,000-step run evaluated every 3,000,
-        the 5 at steps 18,000-30,000."""
-        steps = self.evals["global_step"]
-        second_half = self.evals[steps > steps.iloc[-1] / 2]
-        return (second_half if len(second_half) else self.evals).tail(LAST_EVALS)
+        the later 5 of its 10, at steps 18,000-30,000. Counted in evaluations, not steps, so that a run whose
+        evaluations land a step late (--action-repeat) gets the same window."""
+        return self.evals.tail(min(LAST_EVALS, (len(self.evals) + 1) // 2))
 
     def j_r(self) -> float:
         return float(self.window()["eval_return_mean"].mean())
@@ -850,24 +849,44 @@ def factor_value(args: dict, factor: str) -> str:
 
 def ablation_table(runs) -> pd.DataFrame:
     """J^R per (env, algorithm, factor, value). A run named algo__ablation=default is the default
-    configuration: it counts in every panel, at the value its config.json records for that factor."""
+    configuration: it counts in the panel of every factor its algorithm varies in that environment, at the
+    value its config.json records for that factor (a factor nobody varied gets no one-point panel)."""
     rows = []
+    varied = {(r.env_id, r.algo, r.variant[0]) for r in runs if r.variant and r.variant[0] != "ablation"}
     for r in runs:
         if r.variant == ("ablation", "default"):
             args = r.config.get("args", {})
-            points = [(factor, factor_value(args, factor)) for factor in ABLATION_FACTORS]
+            points = [(f, factor_value(args, f)) for f in ABLATION_FACTORS if (r.env_id, r.algo, f) in varied]
         elif r.variant:
             points = [r.variant]
         else:
             continue
+        steps = r.window()["global_step"]
         for factor, value in points:
-            rows.append({"env_id": r.env_id, "algo": r.algo, "factor": factor, "value": value, "seed": r.seed, "J_R": r.j_r()})
+            rows.append(
+                {
+                    "env_id": r.env_id,
+                    "algo": r.algo,
+                    "factor": factor,
+                    "value": value,
+                    "seed": r.seed,
+                    "J_R": r.j_r(),
+                    "first": int(steps.iloc[0]),
+                    "last": int(steps.iloc[-1]),
+                }
+            )
     if not rows:
         return pd.DataFrame()
     df = pd.DataFrame(rows)
     table = (
-        df.groupby(["env_id", "algo", "factor", "value"])["J_R"]
-        .agg(J_R_mean="mean", J_R_std=lambda x: float(np.std(x)), n_seeds="count")
+        df.groupby(["env_id", "algo", "factor", "value"])
+        .agg(
+            J_R_mean=("J_R", "mean"),
+            J_R_std=("J_R", lambda x: float(np.std(x))),
+            n_seeds=("J_R", "count"),
+            window_first_step=("first", "min"),
+            window_last_step=("last", "max"),
+        )
         .reset_index()
     )
     order = {f: i for i, f in enumerate(ABLATION_FACTORS)}  # the paper's panels, then values as numbers
@@ -914,9 +933,10 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
     envs = ", ".join(env_title(e) for e in sorted(set(table["env_id"]), key=ENV_RANK.get))
     counts = sorted(set(table["n_seeds"]))
     seeds = f"{counts[0]} seeds" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} seeds (ablation.csv: n_seeds)"
+    steps = f" (here within steps {table['window_first_step'].min():,}–{table['window_last_step'].max():,})"
     note = (
-        f"{envs}. Marker: mean over {seeds} of each run's J^R averaged over {WINDOW_RULE}; bar: ± 1 standard "
-        "deviation over seeds (population). One factor varies per panel, the others at the script's defaults."
+        f"{envs}. Marker: mean over {seeds} of each run's $J^R$ averaged over {WINDOW_RULE}{steps}; bar: ± 1 "
+        "standard deviation over seeds (population). One factor varies per panel, the others at the script's defaults."
     )
     save(fig, path, note)
     return len(factors)
@@ -1411,7 +1431,11 @@ def report(args, argv, runs, skipped, folder: str):
     if not abl.empty:
         abl.to_csv(out("ablation.csv"), index=False)
         with open(out("ablation.md"), "w") as f:
-            f.write(abl.to_markdown(index=False) + "\n")
+            f.write(
+                f"J^R of each run averaged over {WINDOW_RULE}; mean and std (population) over its n_seeds seeds. The "
+                "default configuration (a run named ALGO__ablation=default) is the default value of every factor its "
+                "algorithm varies.\n\n" + abl.to_markdown(index=False) + "\n"
+            )
         n = plot_ablation(abl, out("ablation.png"))
         made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)})")
 

@@ -11,7 +11,7 @@ import pytest
 from conftest import EVAL_HEADER, load_script
 from PIL import Image
 
-STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use those of the second half (7000..12000)
+STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the later half of them (7000..12000)
 
 
 def make_run(
@@ -43,7 +43,7 @@ def make_run(
 def runs_dir(tmp_path):
     root = str(tmp_path / "runs")
     pg1, pb1, hpr = "SafetyPointGoal1-v0", "SafetyPointButton1-v0", "SafetyHopperVelocity-v1"
-    # PG1, sac: returns 1..12 and 3..14 -> second-half means 9.5 and 11.5; costs 10 and 20; cost rates 0.1 and 0.2
+    # PG1, sac: returns 1..12 and 3..14 -> later-half means 9.5 and 11.5; costs 10 and 20; cost rates 0.1 and 0.2
     make_run(root, pg1, "sac", 0, [float(i) for i in range(1, 13)], 10.0, lambda s: s / 10)
     make_run(root, pg1, "sac", 1, [float(i + 2) for i in range(1, 13)], 20.0, lambda s: s / 5)
     # PG1, td3: J^R 19 and 21, J^C 50 and 60, cost rate 0.3
@@ -61,6 +61,7 @@ def runs_dir(tmp_path):
     make_run(root, pb1, "sac__batch_size=64", 1, 6.0, 0.0, lambda s: 0.0)
     make_run(root, pb1, "sac__batch_size=256", 0, 8.0, 0.0, lambda s: 0.0)
     make_run(root, pb1, "td3__buffer_size=10000", 0, 1.0, 0.0, lambda s: 0.0)
+    make_run(root, pb1, "sac__critic=1x256", 0, 5.0, 0.0, lambda s: 0.0, critic_hidden_sizes=[256])
     # the default configuration, run once, belongs in every panel at its recorded values
     default = make_run(root, pb1, "sac__ablation=default", 0, 7.0, 0.0, lambda s: 0.0)
     config = json.load(open(os.path.join(default, "config.json")))
@@ -167,14 +168,17 @@ def test_only_the_off_policy_algorithms_are_ranked_and_small_stds_keep_a_digit(t
     assert shown == ["0.00", "0.01", "0.004", "0.0004", "<0.0001"]
 
 
-def test_the_averaging_window_is_the_last_10_evaluations_of_the_second_half(tmp_path):
+def test_the_averaging_window_is_the_last_10_evaluations_at_most_the_later_half(tmp_path):
     results = load_script("results")
     root, hpr = str(tmp_path / "runs"), "SafetyHopperVelocity-v1"
-    long_steps = [2000 * i for i in range(1, 31)]  # 30 evaluations: the last 10 lie in the second half
+    long_steps = [2000 * i for i in range(1, 31)]  # 30 evaluations: the last 10
     make_run(root, hpr, "sac", 0, [float(i) for i in range(30)], 0.0, lambda s: 0.0, steps=long_steps)
-    make_run(root, hpr, "td3", 0, [float(i) for i in range(12)], 0.0, lambda s: 0.0)  # 12: only 6 in the second half
+    make_run(root, hpr, "td3", 0, [float(i) for i in range(12)], 0.0, lambda s: 0.0)  # 12: the later 6
+    late = [2000 * i + 1 for i in range(1, 11)]  # --action-repeat 2: each evaluation a step late, 2001 .. 20001
+    make_run(root, hpr, "ddpg", 0, [float(i) for i in range(10)], 0.0, lambda s: 0.0, steps=late)
     runs = {r.algo: r for r in results.load_runs([root])[0]}
     assert runs["sac"].window()["global_step"].tolist() == long_steps[-10:] and runs["sac"].j_r() == pytest.approx(24.5)
+    assert runs["ddpg"].window()["global_step"].tolist() == late[5:]  # the later 5 of 10, 10001 not among them
     assert runs["td3"].window()["global_step"].tolist() == STEPS[6:] and runs["td3"].j_r() == pytest.approx(8.5)
     caption = results.table1_caption(results.table1(list(runs.values())), tex=False)
     assert "each cell's steps are in table1.csv" in caption  # two windows: the caption points to the CSV
@@ -311,16 +315,11 @@ def test_ablation_grouping(report):
     abl["value"] = abl["value"].astype(str)
     row = abl[(abl["algo"] == "sac") & (abl["factor"] == "batch_size") & (abl["value"] == "64")].iloc[0]
     assert (row["J_R_mean"], row["J_R_std"], row["n_seeds"]) == (pytest.approx(5.0), pytest.approx(1.0), 2)
-    assert set(zip(abl["algo"], abl["factor"])) == {
-        ("sac", "batch_size"),
-        ("td3", "buffer_size"),
-        ("sac", "buffer_size"),
-        ("sac", "action_repeat"),
-        ("sac", "critic"),
-    }
+    # the default run joins the panels of the factors its algorithm varies, and makes no one-point panels
+    assert set(zip(abl["algo"], abl["factor"])) == {("sac", "batch_size"), ("sac", "critic"), ("td3", "buffer_size")}
     sac = abl[abl["algo"] == "sac"].set_index(["factor", "value"])["J_R_mean"]
-    assert sac[("batch_size", "128")] == sac[("buffer_size", "1000000")] == sac[("critic", "2x256")] == 7.0
-    assert sac[("action_repeat", "1")] == 7.0 and sac[("batch_size", "256")] == 8.0
+    assert sac[("batch_size", "128")] == 7.0 and sac[("batch_size", "256")] == 8.0
+    assert sac[("critic", "2x256")] == 7.0 and sac[("critic", "1x256")] == 5.0  # the default at its recorded size
     table = read(out, "table1.csv")  # ablation runs stay out of Table 1
     assert cell(table, "SafetyPointButton1-v0", "sac")["J_R_mean"] == pytest.approx(2.0)
 
