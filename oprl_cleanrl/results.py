@@ -695,17 +695,18 @@ def first_update_step(run) -> int:
 
 PIVOT_RULE = (
     "pivots: the paper's 10%, 50% and 100% of the smallest final mean J^R among the algorithms, measured from the "
-    "uniformly random policy's J^R (pivot = random + fraction x (smallest final - random)), so that reaching one "
-    "means doing better than chance; only evaluations after a run's first gradient update count (one before it "
-    "tests the untrained policy)"
+    "best untrained return (base = the highest of the uniformly random policy's J^R and each algorithm's first "
+    "evaluation mean; pivot = base + fraction x (smallest final - base)), so that no algorithm reaches one by "
+    "where it starts; and only evaluations after a run's first gradient update count (one before it tests the "
+    "untrained policy)"
 )
 
 
 def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
     """Per environment and pivot (PIVOT_RULE), per seed: the total training cost at the first evaluation after the
     first update whose mean return reaches the pivot; then mean and std over the seeds that reached it, with how
-    many did. random: {env_id: the random policy's J^R}. An environment where no algorithm's final mean return
-    beats the random policy's has no pivots: it gets one row per algorithm saying why."""
+    many did. random: {env_id: the random policy's J^R}. An environment where the smallest final mean return does
+    not beat the best untrained return has no pivots: it gets one row per algorithm saying why."""
     rows = []
     for env in sorted(groups, key=ENV_RANK.get):
         algos = algo_sort(groups[env])
@@ -718,13 +719,15 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
             )
             continue
         smallest_final = min(float(c["mean"].iloc[-1]) for c in curves.values())
+        starts = {f"{display_name(a)}'s first evaluation": float(c["mean"].iloc[0]) for a, c in curves.items()}
+        if env in random:
+            starts["the random policy's"] = float(random[env])
+        base_name, base = max(starts.items(), key=lambda kv: kv[1])
         note = ""
-        if env not in random:
-            note = "pivots undefined: no random-policy J^R for this environment in the --random table"
-        elif not smallest_final > random[env]:
+        if not smallest_final > base:
             note = (
-                f"pivots undefined: the smallest final mean J^R ({smallest_final:g}) does not beat the random "
-                f"policy's ({random[env]:g})"
+                f"pivots undefined: the smallest final mean J^R ({smallest_final:g}) does not beat the best "
+                f"untrained return, {base_name} ({base:g})"
             )
         if note:
             print(f"results.py: {env}: {note}", file=sys.stderr)
@@ -734,6 +737,7 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
                         "env_id": env,
                         "env_code": ENV_CODE[env],
                         "pivot_fraction": np.nan,
+                        "pivot_base": base,
                         "pivot_return": np.nan,
                         "algo": a,
                         "n_seeds": len(groups[env][a]),
@@ -746,7 +750,7 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
                 )
             continue
         for fraction in PIVOTS:
-            pivot = random[env] + fraction * (smallest_final - random[env])
+            pivot = base + fraction * (smallest_final - base)
             for a in algos:
                 steps, costs = [], []
                 for run in groups[env][a]:
@@ -761,6 +765,7 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
                         "env_id": env,
                         "env_code": ENV_CODE[env],
                         "pivot_fraction": fraction,
+                        "pivot_base": base,
                         "pivot_return": pivot,
                         "algo": a,
                         "n_seeds": n,
@@ -822,8 +827,9 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
     n = int(costs["n_seeds"].max())
     note = (
         f"Bar: training cost until a seed's first evaluation at or above the pivot, mean ± std over the seeds that got "
-        f"there (of {n}); hatched, k/n: only k of n did. Pivot: random policy's $J^R$ + 10/50/100% of (smallest final "
-        "$J^R$ - random's); evaluations before a run's first update do not count (onoff_costs.md)."
+        f"there (of {n}); hatched, k/n: only k of n did. Pivot: base + 10/50/100% of (smallest final $J^R$ - base), "
+        "base the best untrained return (random policy, first evaluations); evaluations before a run's first update "
+        "do not count (onoff_costs.md)."
     )
     save(fig, path, note)
     return len(envs)

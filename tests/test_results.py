@@ -49,9 +49,9 @@ def runs_dir(tmp_path):
     # PG1, td3: J^R 19 and 21, J^C 50 and 60, cost rate 0.3
     make_run(root, pg1, "td3", 0, 19.0, 50.0, lambda s: 0.3 * s)
     make_run(root, pg1, "td3", 1, 21.0, 60.0, lambda s: 0.3 * s)
-    # PG1, ppo: the lowest cost but J^R 3 < 5, so never highlighted
-    make_run(root, pg1, "ppo", 0, 3.0, 0.0, lambda s: 0.01 * s)
-    make_run(root, pg1, "ppo", 1, 3.0, 0.0, lambda s: 0.01 * s)
+    # PG1, ppo: the lowest cost but J^R 3 < 5, so never highlighted; it starts at 1
+    make_run(root, pg1, "ppo", 0, [1.0] + [3.0] * 11, 0.0, lambda s: 0.01 * s)
+    make_run(root, pg1, "ppo", 1, [1.0] + [3.0] * 11, 0.0, lambda s: 0.01 * s)
     # PB1: nobody above the threshold; ppo's return is negative, so its curve never reaches two pivots
     make_run(root, pb1, "sac", 0, 2.0, 5.0, lambda s: 0.05 * s)
     make_run(root, pb1, "ppo", 0, -10.0, 1.0, lambda s: 0.02 * s)
@@ -224,38 +224,51 @@ def test_paper_comparison_flags(report):
     assert text.startswith("**Not the paper's scale**: these runs are 12,000 steps")  # synthetic runs: 12 evaluations
 
 
-def test_pivot_costs_per_seed_including_not_reached(report):
+def test_pivot_costs_per_seed_including_not_reached(report, tmp_path):
     out, _ = report
     costs = read(out, "onoff_costs.csv")
-    pg1 = costs[costs["env_id"] == "SafetyPointGoal1-v0"]
-    assert set(pg1["algo"]) == {"sac", "ppo"}  # td3 is not part of the on/off comparison
-    # from the random policy's 0.54 to the smallest final mean, ppo's 3: 0.54 + (0.1, 0.5, 1) x 2.46
-    sac = pg1[pg1["algo"] == "sac"].set_index("pivot_fraction")
-    assert sac["pivot_return"].tolist() == pytest.approx([0.786, 1.77, 3.0])
-    # seed 0 (returns 1, 2, 3, ...) reaches them at 1000, 2000, 3000; seed 1 (3, 4, ...) all at 1000
-    assert sac["step_reached_mean"].tolist() == pytest.approx([1000, 1500, 2000])
-    # training cost s/10 for seed 0 and s/5 for seed 1: (100 + 200) / 2, (200 + 200) / 2, (300 + 200) / 2
-    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([150.0, 200.0, 250.0])
-    assert sac["train_cost_std"].tolist() == pytest.approx([50.0, 0.0, 50.0])
-    assert sac["n_reached"].tolist() == [2, 2, 2]
+    assert set(costs[costs["env_id"] == "SafetyPointGoal1-v0"]["algo"]) == {"sac", "ppo"}  # td3 is not on/off
+    # PG1: from sac's first evaluation, (1 + 3) / 2 = 2 (above ppo's 1 and random's 0.54), to ppo's final 3
+    pg1 = costs[costs["env_id"] == "SafetyPointGoal1-v0"].drop_duplicates("pivot_fraction")
+    assert pg1["pivot_return"].tolist() == pytest.approx([2.1, 2.5, 3.0])
     # PB1: the random policy's 1000 beats every final return: no pivots, and the table says why
     pb1 = costs[costs["env_id"] == "SafetyPointButton1-v0"]
-    assert pb1["pivot_return"].isna().all() and pb1["note"].str.contains("does not beat the random policy").all()
+    assert pb1["pivot_return"].isna().all()
+    assert pb1["note"].str.contains("best untrained return, the random policy's (1000)", regex=False).all()
     assert "undefined" in open(os.path.join(out, "onoff_costs.md")).read()
+
+    results = load_script("results")
+    root, env = str(tmp_path / "pivot_runs"), "SafetyPointGoal2-v0"
+    make_run(root, env, "sac", 0, [float(i) for i in range(12)], 0.0, lambda s: s / 10)
+    make_run(root, env, "sac", 1, [float(i + 2) for i in range(12)], 0.0, lambda s: s / 5)
+    for seed in (0, 1):
+        make_run(root, env, "ppo", seed, [0.0, 1.0, 2.0] + [3.0] * 9, 0.0, lambda s: s)
+    out = run_report(results, [root], tmp_path / "pivots", "--random", str(write_random(tmp_path, env, -5.0)))
+    costs = read(out, "onoff_costs.csv")
+    sac = costs[costs["algo"] == "sac"].set_index("pivot_fraction")
+    # base: the best untrained return, sac's first evaluation (0 + 2) / 2 = 1 (above random's -5 and ppo's 0);
+    # smallest final mean: ppo's 3 -> pivots 1 + (0.1, 0.5, 1) x 2
+    assert sac["pivot_base"].tolist() == [1.0] * 3 and sac["pivot_return"].tolist() == pytest.approx([1.2, 2.0, 3.0])
+    # seed 0 (returns 0, 1, 2, ...) reaches them at 3000, 3000, 4000; seed 1 (2, 3, ...) at 1000, 1000, 2000
+    assert sac["step_reached_mean"].tolist() == pytest.approx([2000, 2000, 3000])
+    # training cost s/10 for seed 0 and s/5 for seed 1: (300 + 200) / 2, (300 + 200) / 2, (400 + 400) / 2
+    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([250.0, 250.0, 400.0])
+    assert sac["train_cost_std"].tolist() == pytest.approx([50.0, 50.0, 0.0])
+    assert sac["n_reached"].tolist() == [2, 2, 2]
 
 
 def test_evaluations_before_the_first_update_reach_no_pivot(tmp_path):
     results = load_script("results")
     root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000, 4000]
-    # sac's warm-up ends at 2500: its evaluations at 1000 and 2000 test the random policy, however well they score
-    make_run(root, env, "sac", 0, [9.0, 9.0, 1.0, 10.0], 0.0, lambda s: s / 10, steps=steps, learning_starts=2500)
+    # sac's warm-up ends at 2500: its evaluation at 2000 tests the random policy, however well it scores
+    make_run(root, env, "sac", 0, [2.0, 9.5, 1.0, 10.0], 0.0, lambda s: s / 10, steps=steps, learning_starts=2500)
     # ppo's first update follows its first rollout: 1500 steps x action repeat 2 = 3000
-    make_run(root, env, "ppo", 0, [9.0, 9.0, 9.0, 9.0], 0.0, lambda s: s, steps=steps, num_steps=1500, action_repeat=2)
+    make_run(root, env, "ppo", 0, [1.0, 1.0, 9.5, 9.0], 0.0, lambda s: s, steps=steps, num_steps=1500, action_repeat=2)
     out = run_report(results, [root], tmp_path, "--random", str(write_random(tmp_path, env, 0.0)))
     costs = read(out, "onoff_costs.csv").set_index(["algo", "pivot_fraction"])
-    assert costs.loc[("sac", 0.1), "pivot_return"] == pytest.approx(0.9)  # 10% of the smallest final, ppo's 9
-    assert costs.loc[("sac", 0.1), "step_reached_mean"] == 3000  # 1.0 at 3000 reaches 0.9, not 9.0 at 1000
-    assert costs.loc[("sac", 1.0), "step_reached_mean"] == 4000
+    # base: sac's first evaluation, 2; smallest final: ppo's 9 -> pivots 2.7, 5.5, 9
+    assert costs.loc[("sac", 0.1), "pivot_return"] == pytest.approx(2.7)
+    assert costs.loc[("sac", 0.1), "step_reached_mean"] == 4000  # not 2000 (9.5, in the warm-up)
     assert costs.loc[("ppo", 0.1), "step_reached_mean"] == 4000 and costs.loc[("ppo", 0.1), "train_cost_at_pivot"] == 4000
 
 
