@@ -1,10 +1,13 @@
 """results.py on synthetic run folders whose answers are known by hand."""
 
+import contextlib
+import io
 import json
 import os
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 
 import pandas as pd
 import pytest
@@ -39,9 +42,10 @@ def make_run(
     return path
 
 
-@pytest.fixture()
-def runs_dir(tmp_path):
-    root = str(tmp_path / "runs")
+@pytest.fixture(scope="module")
+def runs_dir(tmp_path_factory):
+    """The synthetic runs, made once for the module (no test writes into them)."""
+    root = str(tmp_path_factory.mktemp("synthetic") / "runs")
     pg1, pb1, hpr = "SafetyPointGoal1-v0", "SafetyPointButton1-v0", "SafetyHopperVelocity-v1"
     # PG1, sac: returns 1..12 and 3..14 -> later-half means 9.5 and 11.5; costs 10 and 20; cost rates 0.1 and 0.2
     make_run(root, pg1, "sac", 0, [float(i) for i in range(1, 13)], 10.0, lambda s: s / 10)
@@ -85,19 +89,28 @@ Hpr,SafetyHopperVelocity-v1,velocity,20,10.0,1.0,0.0,0.0,20.0
 """  # PG1: the paper's best J^R is REDQ's 26.54, so normalised = (J^R - 0.54) / 26; PB1: random above the paper's best
 
 
-@pytest.fixture()
-def random_csv(tmp_path):
-    path = tmp_path / "random.csv"
+@pytest.fixture(scope="module")
+def random_csv(tmp_path_factory):
+    path = tmp_path_factory.mktemp("random") / "random.csv"
     path.write_text(RANDOM_CSV)
     return str(path)
 
 
-@pytest.fixture()
-def report(runs_dir, random_csv, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def report(runs_dir, random_csv, tmp_path_factory):
+    """The report on the synthetic runs, made once for the module's tests to read: (out folder, what it printed)."""
     results = load_script("results")
-    out = str(tmp_path / "out")
-    assert results.main([runs_dir, "--out", out, "--bootstrap-reps", "200", "--random", random_csv]) == 0
-    return out, capsys.readouterr()
+    out = str(tmp_path_factory.mktemp("report") / "out")
+    printed, errors = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(errors):
+        assert results.main([runs_dir, "--out", out, "--bootstrap-reps", "200", "--random", random_csv]) == 0
+    return out, Printed(printed.getvalue(), errors.getvalue())
+
+
+@dataclass
+class Printed:
+    out: str
+    err: str
 
 
 def read(out, name):
