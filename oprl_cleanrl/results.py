@@ -20,13 +20,8 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 
-import matplotlib
 import numpy as np
 import pandas as pd
-
-matplotlib.use("Agg")  # files only, no screen; before anything (rliable's plots) imports pyplot
-from matplotlib.patches import Rectangle  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER_TABLE = os.path.join(ROOT, "results", "reference", "paper_table1.csv")
@@ -780,6 +775,8 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
 
 
 def plot_onoff(costs: pd.DataFrame, path: str) -> int:
+    from matplotlib.patches import Rectangle
+
     costs = costs[costs["pivot_fraction"].notna()]
     envs = list(dict.fromkeys(costs["env_id"]))
     if not envs:
@@ -949,14 +946,13 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
 
 
 # ===================== Aggregate statistics (rliable) =====================
-def normalizers(paper_csv: str, random_csv: str, log=print) -> dict:
+def normalizers(paper_csv: str, random: dict, log=print) -> dict:
     """{env_id: (random J^R, reference J^R)} for the normalised score (J^R - random) / (reference - random):
-    random from the project's own random-policy measurement, reference the paper's best Table 1 return.
-    Environments where the reference does not exceed random have no normalised score (reported)."""
+    random ({env_id: J^R}) from the project's own random-policy measurement, reference the paper's best Table 1
+    return. Environments where the reference does not exceed random have no normalised score (reported)."""
     paper = pd.read_csv(paper_csv).groupby("env_id")["J_R"].max()
-    random = pd.read_csv(random_csv).set_index("env_id")["J_R"]
     out = {}
-    for env in paper.index.intersection(random.index):
+    for env in paper.index.intersection(list(random)):
         if paper[env] > random[env]:
             out[env] = (float(random[env]), float(paper[env]))
         else:
@@ -1131,6 +1127,7 @@ def runs_note(scores: Scores) -> str:
 def plot_aggregates(scores: Scores, aggregates: pd.DataFrame, poi: pd.DataFrame, curves: pd.DataFrame, out, reps: int):
     """rliable's figures: interval estimates, performance profiles, probability of improvement, and IQM over steps.
     Returns the file names written."""
+    from matplotlib.ticker import MaxNLocator
     from rliable import library as rly
     from rliable import plot_utils
 
@@ -1372,6 +1369,9 @@ def main(argv=None):
 
 
 def report(args, argv, runs, skipped, folder: str):
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no screen; before anything (rliable's plots) imports pyplot
     out = lambda name: os.path.join(folder, name)  # noqa: E731
     made = []
 
@@ -1410,7 +1410,7 @@ def report(args, argv, runs, skipped, folder: str):
 
     onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo", "sac_lag", "ppo_lag")} for e, g in plain.items()}
     onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
-    random = pd.read_csv(args.random).set_index("env_id")["J_R"].to_dict()
+    random = pd.read_csv(args.random).set_index("env_id")["J_R"].to_dict()  # {env_id: the random policy's J^R}
     costs = onoff_costs(onoff, random) if onoff else pd.DataFrame()
     if not costs.empty:
         costs.to_csv(out("onoff_costs.csv"), index=False)
@@ -1446,7 +1446,7 @@ def report(args, argv, runs, skipped, folder: str):
         made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)})")
 
     if plain:
-        norm = normalizers(args.paper, args.random)
+        norm = normalizers(args.paper, random)
         per_env = per_env_statistics(table, norm)
         per_env.to_csv(out("aggregate_per_env.csv"), index=False)
         scores = normalized_scores(plain, norm)
@@ -1471,8 +1471,9 @@ def report(args, argv, runs, skipped, folder: str):
                     "mean of the middle 50% of all run x environment scores; mean and median: over environments of each "
                     "environment's mean over runs; optimality gap: the mean of max(0, 1 - score).\n\n"
                 )
-                if few_runs_caution(scores):
-                    f.write(f"**Few runs**: {few_runs_caution(scores)}.\n\n")
+                caution = few_runs_caution(scores)
+                if caution:
+                    f.write(f"**Few runs**: {caution}.\n\n")
                 f.write(aggregates.to_markdown(index=False, floatfmt=".3f") + "\n\n")
                 if not poi.empty:
                     f.write("Probability of improvement P(X > Y) on the normalised J^R, with 95% CIs:\n\n")
