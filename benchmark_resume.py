@@ -18,7 +18,6 @@ import contextlib
 import glob
 import importlib.util
 import io
-import json
 import os
 import shlex
 import sys
@@ -27,7 +26,7 @@ from dataclasses import asdict
 SCRIPTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "oprl_cleanrl")
 sys.path.insert(0, SCRIPTS_DIR)  # the scripts' package of machinery, harness, as a script finds it
 from harness.args import check_args  # noqa: E402
-from harness.runfolder import IGNORED  # noqa: E402  (the settings rule: fields that do not change the numbers)
+from harness.runfolder import result_fields, run_folders, same_run  # noqa: E402  (the settings rule)
 
 
 def load_script(path: str):
@@ -37,11 +36,6 @@ def load_script(path: str):
     sys.modules[spec.name] = module  # dataclasses with postponed annotations look their module up there
     spec.loader.exec_module(module)  # importing a script has no side effects
     return module
-
-
-def result_fields(args: dict) -> dict:
-    """The fields that change the result, as JSON would record them (tuples become lists)."""
-    return json.loads(json.dumps({k: v for k, v in args.items() if k not in IGNORED}))
 
 
 def intended_run(command: str, scripts: dict):
@@ -67,17 +61,9 @@ def intended_run(command: str, scripts: dict):
 
 def matching_run(script: str, runs_dir: str, fields: dict):
     """The first complete run folder whose recorded configuration is the same run, or None."""
-    pattern = os.path.join(glob.escape(runs_dir), f"{fields['env_id']}__{fields['exp_name']}__{fields['seed']}__*")
-    for folder in sorted(glob.glob(pattern)):
-        try:
-            with open(os.path.join(folder, "config.json")) as f:
-                config = json.load(f)
-            if not os.path.isfile(os.path.join(folder, "summary.json")):
-                continue
-            if config.get("script") == script and result_fields(config.get("args", {})) == fields:
-                return folder
-        except (OSError, ValueError, AttributeError, TypeError):
-            continue  # an unreadable folder is no proof that the run is done
+    for folder in run_folders(runs_dir, fields["env_id"], fields["exp_name"], fields["seed"]):
+        if os.path.isfile(os.path.join(folder, "summary.json")) and same_run(folder, script, fields):
+            return folder
     return None
 
 

@@ -22,6 +22,7 @@ import torch.nn.functional as F
 
 from harness import cli
 from harness.args import CommonArgs
+from harness.checkpoint import Checkpoint
 from harness.envs import make_env
 from harness.evaluation import ActorFactory
 from harness.faults import require, require_memory
@@ -36,6 +37,8 @@ class Args(CommonArgs):
     """name of the experiment; part of the run folder name"""
     total_timesteps: int = 1_000_000
     """environment steps to train for (the paper: 1M for DDPG)"""
+    checkpoint_every: int = 180_000
+    """write a checkpoint every this many env steps (about 30 minutes on 2 cores); 0: none"""
     # --- algorithm ---
     buffer_size: int = 1_000_000
     """replay buffer capacity (Fujimoto et al. 2018, OurDDPG: 1e6)"""
@@ -246,6 +249,16 @@ class ReplayBuffer:
         idx = self.rng.integers(0, self.size, batch_size)
         return torch.from_numpy(self.data[idx]).to(self.device, non_blocking=True).split(self.widths, dim=1)
 
+    def state_dict(self) -> dict:
+        """What a checkpoint keeps: the rows written so far, the ring's position, the sampling stream."""
+        rows = torch.from_numpy(self.data[: self.size])  # no copy: torch.save writes the memory as it is
+        return {"rows": rows, "pos": self.pos, "size": self.size, "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict):
+        self.pos, self.size = state["pos"], state["size"]
+        self.data[: self.size] = state["rows"].numpy()
+        self.rng.bit_generator.state = state["rng"]
+
 
 # ===================== Cost-aware evaluation: one test episode =====================
 def play_test_episode(env, actor: Actor, seed: int) -> tuple[float, float, int]:
@@ -276,9 +289,13 @@ def train(args: Args) -> str:
     # a picklable recipe for the actor: evaluation workers and --load-model rebuild it
     make_actor = ActorFactory(Actor, obs_dim, low, high, args.actor_hidden_sizes)
     logger = RunLogger(args, make_actor, play_test_episode)
+    checkpoint = Checkpoint(args, logger, agent=agent, rb=rb, env=env, action_rng=action_rng)
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     global_step = 0  # environment steps so far: the clock of training, evaluation and J^CR
     next_eval = args.eval_freq
+    if checkpoint.resuming:  # the same command again after a stop: continue where the checkpoint left off
+        loop = checkpoint.restore()
+        obs, global_step, next_eval = loop["obs"], loop["global_step"], loop["next_eval"]
     try:
         while global_step < args.total_timesteps:
             if global_step < args.learning_starts:  # warm-up: uniform random actions
@@ -299,6 +316,8 @@ def train(args: Args) -> str:
             if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
                 logger.evaluate(agent.actor)
                 next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
+            if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
+                checkpoint.save(obs=obs, global_step=global_step, next_eval=next_eval)
         logger.finish(agent.networks())
     finally:
         logger.close()

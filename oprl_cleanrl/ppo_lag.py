@@ -28,6 +28,7 @@ import torch.nn.functional as F
 
 from harness import cli
 from harness.args import CommonArgs
+from harness.checkpoint import Checkpoint
 from harness.envs import make_env
 from harness.evaluation import ActorFactory
 from harness.faults import require, require_memory
@@ -42,6 +43,9 @@ class Args(CommonArgs):
     """name of the experiment; part of the run folder name"""
     total_timesteps: int = 1_000_000
     """environment steps to train for (the paper: 1M for PPO)"""
+    checkpoint_every: int = 350_000
+    """write a checkpoint at the end of the first rollout past every this many env steps (about 30 minutes
+    on 2 cores); 0: none"""
     # --- algorithm (Stable-Baselines3 2.3 PPO defaults, as the paper ran them) ---
     num_steps: int = 2048
     """environment steps per rollout (SB3: n_steps 2048)"""
@@ -260,10 +264,14 @@ def train(args: Args) -> str:
     # a picklable recipe for the actor: evaluation workers and --load-model rebuild it
     make_actor = ActorFactory(Actor, obs_dim, low, high, args.actor_hidden_sizes)
     logger = RunLogger(args, make_actor, play_test_episode)
+    checkpoint = Checkpoint(args, logger, agent=agent, env=env)  # taken between rollouts: none is half-collected
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     global_step = 0  # environment steps so far: the clock of training, evaluation and J^CR
     next_eval = args.eval_freq
     obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+    if checkpoint.resuming:  # the same command again after a stop: continue where the checkpoint left off
+        loop = checkpoint.restore()
+        obs_t, global_step, next_eval = loop["obs"].to(device), loop["global_step"], loop["next_eval"]
     try:
         while global_step < args.total_timesteps:
             # ---- collect a rollout with the current (fixed) policy; every step counts towards J^CR ----
@@ -320,6 +328,8 @@ def train(args: Args) -> str:
             inputs.update(rewards=data["costs"], values=data["cost_values"], next_values=data["next_cost_values"])
             data["cost_advantages"], data["cost_returns"] = gae(**inputs, gamma=args.gamma, lam=args.gae_lambda)
             logger.record_update(agent.update(data))
+            if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
+                checkpoint.save(obs=obs_t, global_step=global_step, next_eval=next_eval)
         logger.finish(agent.networks())
     finally:
         logger.close()

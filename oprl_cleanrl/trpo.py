@@ -21,6 +21,7 @@ import torch.nn.functional as F
 
 from harness import cli
 from harness.args import CommonArgs
+from harness.checkpoint import Checkpoint
 from harness.envs import make_env
 from harness.evaluation import ActorFactory
 from harness.faults import require, require_memory
@@ -35,6 +36,9 @@ class Args(CommonArgs):
     """name of the experiment; part of the run folder name"""
     total_timesteps: int = 1_000_000
     """environment steps to train for (the paper: 1M for TRPO)"""
+    checkpoint_every: int = 350_000
+    """write a checkpoint at the end of the first rollout past every this many env steps (about 30 minutes
+    on 2 cores); 0: none"""
     # --- algorithm (sb3-contrib 2.3 TRPO defaults, as the paper ran them) ---
     num_steps: int = 2048
     """environment steps per rollout (sb3-contrib: n_steps 2048)"""
@@ -156,6 +160,14 @@ def fisher_vector_product(params, kl_grad, vector, damping: float):
     return flat_grad(kl_grad @ vector, params, retain_graph=True) + damping * vector
 
 
+def write_params(params: list, flat: torch.Tensor) -> None:
+    """Copy a flat vector into the parameters, in place. (nn.utils.vector_to_parameters would make each parameter a
+    view into the vector; later products then read memory at other offsets, which can change their last bits, so
+    a run continued from a checkpoint, whose parameters are loaded into their own memory, would drift.)"""
+    for param, value in zip(params, flat.split([p.numel() for p in params])):
+        param.copy_(value.view_as(param))
+
+
 @torch.no_grad()
 def line_search(actor: nn.Module, full_step, objective, kl, old_objective, target_kl, shrink, max_iter):
     """Backtrack from the full step: accept the first step whose mean KL is strictly below the bound and whose
@@ -165,12 +177,12 @@ def line_search(actor: nn.Module, full_step, objective, kl, old_objective, targe
     old_params = nn.utils.parameters_to_vector(params)
     coef = 1.0
     for _ in range(max_iter):
-        nn.utils.vector_to_parameters(old_params + coef * full_step, params)
+        write_params(params, old_params + coef * full_step)
         new_objective, new_kl = objective(), kl()
         if new_kl < target_kl and new_objective > old_objective:
             return True, new_objective, new_kl
         coef *= shrink
-    nn.utils.vector_to_parameters(old_params, params)
+    write_params(params, old_params)
     return False, old_objective, torch.zeros(())
 
 
@@ -294,10 +306,14 @@ def train(args: Args) -> str:
     # a picklable recipe for the actor: evaluation workers and --load-model rebuild it
     make_actor = ActorFactory(Actor, obs_dim, low, high, args.actor_hidden_sizes)
     logger = RunLogger(args, make_actor, play_test_episode)
+    checkpoint = Checkpoint(args, logger, agent=agent, env=env)  # taken between rollouts: none is half-collected
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     global_step = 0  # environment steps so far: the clock of training, evaluation and J^CR
     next_eval = args.eval_freq
     obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+    if checkpoint.resuming:  # the same command again after a stop: continue where the checkpoint left off
+        loop = checkpoint.restore()
+        obs_t, global_step, next_eval = loop["obs"].to(device), loop["global_step"], loop["next_eval"]
     try:
         while global_step < args.total_timesteps:
             # ---- collect a rollout with the current (fixed) policy; every step counts towards J^CR ----
@@ -340,6 +356,8 @@ def train(args: Args) -> str:
             inputs = {k: data[k] for k in ("rewards", "values", "next_values", "terminated", "episode_end")}
             data["advantages"], data["returns"] = gae(**inputs, gamma=args.gamma, lam=args.gae_lambda)
             logger.record_update(agent.update(data))
+            if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
+                checkpoint.save(obs=obs_t, global_step=global_step, next_eval=next_eval)
         logger.finish(agent.networks())
     finally:
         logger.close()

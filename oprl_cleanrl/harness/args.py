@@ -62,6 +62,14 @@ class CommonArgs:
     fast_env: bool = True
     """navigation tasks: run Safety-Gymnasium's Python around the physics through harness/fastenv.py (the same
     numbers, bit for bit, in a fraction of the time); --no-fast-env runs Safety-Gymnasium's own code"""
+    checkpoint_every: int = 100_000
+    """write a checkpoint every this many env steps (and at a stop: Ctrl-C, SIGTERM), from which the same command
+    continues the run exactly; each script's default is about 30 minutes of a paper run on 2 cores; 0: none"""
+    resume: bool = True
+    """continue the newest incomplete run folder of these settings that holds a checkpoint; --no-resume: start a
+    fresh run folder"""
+    resume_from: str = ""
+    """continue this run folder (its checkpoint) instead of the one --resume would find"""
     reseed_every_episode: bool = False
     """reset the training env with --seed at every episode: one layout (or initial state) per seed, as OPRL, the
     paper's library, did; by default the env is seeded once and later episodes draw fresh layouts"""
@@ -83,6 +91,7 @@ def check_args(args, check_algorithm_args=None) -> None:
     if args.capture_video and not args.load_model:
         require(args, "eval_freq", args.eval_freq > 0, "> 0 with --capture-video (the videos are of evaluation episodes)")
     require(args, "threads", args.threads >= 0, "an integer >= 0 (0 = auto)")
+    require(args, "checkpoint_every", args.checkpoint_every >= 0, "an integer >= 0 (0: no checkpoints)")
     require(args, "eval_freq", args.eval_freq >= 0, "an integer >= 0 (0 disables evaluation)")
     if args.eval_freq > 0:
         require(args, "eval_episodes", args.eval_episodes >= 1, "an integer >= 1 while evaluating")

@@ -9,8 +9,9 @@ import threading
 import tyro
 
 from harness.args import check_args
-from harness.faults import ArgumentError, RunState, Terminated, quiet_thread_oserror, stop_on_sigterm
-from harness.models import evaluate_saved_model
+from harness.checkpoint import check_checkpoint
+from harness.faults import ArgumentError, RunState, Terminated, on_stop_signal, quiet_thread_oserror
+from harness.models import evaluate_saved_model, script_file
 
 
 def main(args_class, train, check_algorithm_args, actor_class: type, play_episode) -> None:
@@ -20,12 +21,14 @@ def main(args_class, train, check_algorithm_args, actor_class: type, play_episod
     value (before any work), 130 for Ctrl-C, 143 for SIGTERM, 1 for a failed stage."""
     # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
     # it in the background with SIGINT ignored
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, stop_on_sigterm)
+    signal.signal(signal.SIGINT, on_stop_signal)
+    signal.signal(signal.SIGTERM, on_stop_signal)
     threading.excepthook = quiet_thread_oserror
     args = tyro.cli(args_class)
     try:
         check_args(args, check_algorithm_args)
+        if not args.load_model:
+            check_checkpoint(args, script_file(args))  # which run folder this command continues, if any
         if args.load_model:  # evaluate a saved actor instead of training
             evaluate_saved_model(args, actor_class, play_episode)
             return
@@ -35,7 +38,14 @@ def main(args_class, train, check_algorithm_args, actor_class: type, play_episod
         sys.exit(2)
     except KeyboardInterrupt as e:
         how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
-        print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        if RunState.checkpoint_step is None:
+            print(f"{how}: the run folder has no summary.json and counts as incomplete", file=sys.stderr)
+        else:
+            print(
+                f"{how}: the run folder holds a checkpoint at step {RunState.checkpoint_step:,}; "
+                "the same command continues it",
+                file=sys.stderr,
+            )
         sys.exit(code)
     except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
         print(f"error: {RunState.failure(e)}", file=sys.stderr)

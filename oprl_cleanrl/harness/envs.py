@@ -7,6 +7,8 @@ import difflib
 import re
 import types
 
+import numpy as np
+
 from harness.faults import ArgumentError
 
 PAPER_CODES = {
@@ -42,17 +44,50 @@ def resolve_env_id(name: str) -> str:
     raise ArgumentError(f"--env-id {name!r} is not one of the 30 benchmark environments; closest: {hint}")
 
 
+def random_streams(env) -> dict:
+    """The env's own random generators, by name: gymnasium's (velocity tasks draw their initial state from it)
+    and the navigation task's layout generator (layouts, goals, initial placements)."""
+    unwrapped, streams = env.unwrapped, {}
+    if unwrapped._np_random is not None:  # (the np_random property would seed a fresh one)
+        streams["np_random"] = unwrapped._np_random
+    task = getattr(unwrapped, "task", None)
+    if task is not None:
+        streams["layout"] = task.random_generator.random_generator
+    return streams
+
+
+def stream_state(stream):
+    return stream.bit_generator.state if isinstance(stream, np.random.Generator) else stream.get_state()
+
+
+def set_stream_state(stream, state) -> None:
+    if isinstance(stream, np.random.Generator):
+        stream.bit_generator.state = state
+    else:
+        stream.set_state(state)
+
+
 class ActionRepeat:
-    """Apply each action `repeat` times; rewards and costs are summed, every env step counts."""
+    """Apply each action `repeat` times; rewards and costs are summed, every env step counts.
+
+    It also remembers how the current episode came about, for checkpoints: the seed of its reset (or the state
+    of the env's random generators just before it) and the actions since. Safety-Gymnasium's envs do not
+    pickle, and their state is more than MuJoCo's arrays (layout, goal, button timers, gremlin phases, last
+    distances, the solver's warm start); replaying the episode from its reset rebuilds all of it exactly, since
+    a reset from the same generator state and the same actions give the same numbers bit for bit."""
 
     def __init__(self, env, repeat: int):
         self.env, self.repeat = env, repeat
         self.action_space, self.observation_space = env.action_space, env.observation_space
+        self.episode = {"seed": None, "streams": None, "actions": []}
 
     def reset(self, seed=None):
+        streams = None if seed is not None else {k: stream_state(s) for k, s in random_streams(self.env).items()}
+        self.episode = {"seed": seed, "streams": streams, "actions": []}
         return self.env.reset(seed=seed)
 
     def step(self, action):
+        self.episode["actions"].append(np.array(action, copy=True))
         reward = cost = 0.0
         for n in range(1, self.repeat + 1):  # noqa: B007 (n is read after the loop)
             obs, r, c, terminated, truncated, info = self.env.step(action)
@@ -61,6 +96,25 @@ class ActionRepeat:
                 break
         info["env_steps"] = n
         return obs, reward, cost, terminated, truncated, info
+
+    def state_dict(self) -> dict:
+        """How the current episode came about: its reset and its actions (at most one episode's worth)."""
+        return {"seed": self.episode["seed"], "streams": self.episode["streams"], "actions": list(self.episode["actions"])}
+
+    def load_state_dict(self, state: dict):
+        """Bring the env to where the saved one was, mid-episode: the same reset, then the same actions again.
+        Returns the observation it is at."""
+        if state["seed"] is None:
+            self.env.reset()  # the env's generators exist from a first reset on
+            streams = random_streams(self.env)
+            for name, saved in state["streams"].items():
+                set_stream_state(streams[name], saved)
+        obs, _ = self.reset(seed=state["seed"])
+        if state["seed"] is None:  # reset() recorded the states it found, which are now the saved ones
+            self.episode["streams"] = state["streams"]
+        for action in state["actions"]:
+            obs, *_ = self.step(action)
+        return obs
 
     def render(self):
         return self.env.render()

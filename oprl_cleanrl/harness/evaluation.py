@@ -15,7 +15,7 @@ import torch
 import torch.nn as nn
 
 from harness.envs import make_env
-from harness.faults import RunState
+from harness.faults import RunState, Stop
 from harness.video import record_video
 
 
@@ -100,6 +100,7 @@ class Evaluator:
         self.seeds = seeds = eval_seeds(args.seed, args.eval_episodes)
         self.play_episode = play_episode
         self.on_result, self.say, self.pending, self.workers = on_result, say, {}, []  # step -> [stats, results]
+        self.snapshots = {}  # step -> (actor weights, video path) of each pending evaluation
         self.episodes_done = {}  # step -> test episodes played so far, for the progress display
         self.n_episodes, self.waited_once = len(seeds), False
         self.video_episode = (args.env_id, args.action_repeat, seeds[0])  # what record_video replays
@@ -150,6 +151,14 @@ class Evaluator:
     def submit(self, step: int, actor: nn.Module, train_stats: dict, video_path: str | None = None):
         """Evaluate a snapshot of `actor` (and record its first test episode to `video_path`, when given)."""
         weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
+        self.submit_weights(step, weights, train_stats, video_path)
+
+    def pending_snapshots(self) -> list:
+        """(step, train stats, actor weights, video path) of each evaluation not yet written, in step order: a
+        checkpoint keeps them, and the resumed run submits them again."""
+        return [(step, stats, *self.snapshots[step]) for step, (stats, _) in self.pending.items()]
+
+    def submit_weights(self, step: int, weights: dict, train_stats: dict, video_path: str | None = None):
         if not self.workers:  # inline
             self.actor.load_state_dict(weights)
             episodes = play_test_episodes(self.play_episode, self.env, self.actor, self.seeds)
@@ -167,6 +176,7 @@ class Evaluator:
         if not self.pending:
             self.heard = time.time()  # the clock runs only while the workers owe something
         self.pending[step] = [train_stats, None]
+        self.snapshots[step] = (weights, video_path)
         self.tasks.put((step, weights, video_path))
 
     def finish(self):
@@ -183,7 +193,7 @@ class Evaluator:
                 status, worker, step, sent_at, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
             except queue.Empty:
                 self.check_workers()
-                if block:
+                if block and Stop.requested is None:  # a stop asked for: a checkpoint keeps what is pending
                     continue
                 return
             if worker in self.busy:  # measured on the worker's side, so that the trainer's own pace does not count
@@ -204,6 +214,7 @@ class Evaluator:
             while self.pending and next(iter(self.pending.values()))[1] is not None:  # write in step order
                 first = next(iter(self.pending))
                 stats, results = self.pending.pop(first)
+                self.snapshots.pop(first)
                 self.on_result(first, stats, results)
 
     def check_workers(self):

@@ -4,6 +4,8 @@ error.log), SIGTERM handled as Ctrl-C, a writer thread's failed write reported o
 from __future__ import annotations
 
 import os
+import signal
+import sys
 import threading
 import traceback
 
@@ -32,9 +34,10 @@ def require_memory(n_bytes: int, flag: str, value) -> None:
 
 
 class RunState:
-    """What a failure message names: the stage the run is in and its run folder, set as the run goes."""
+    """What a failure message names: the stage the run is in, its run folder and its last checkpoint's step, set
+    as the run goes."""
 
-    stage, dir = "setting up", None
+    stage, dir, checkpoint_step = "setting up", None, None
 
     @classmethod
     def failure(cls, error: BaseException) -> str:
@@ -58,8 +61,22 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, what Slurm sends at a time limit or on scancel: stops the run as Ctrl-C does."""
 
 
-def stop_on_sigterm(signum, frame):
-    raise Terminated()
+class Stop:
+    """A stop asked for by Ctrl-C or SIGTERM. While the training loop has a checkpoint to write (`defer`), the
+    signal is kept in `requested` and the loop stops at the end of the step in progress, after writing one; a
+    second signal, or one at any other time, stops the run at once."""
+
+    defer, requested = False, None
+
+
+def on_stop_signal(signum, frame):
+    stop = Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+    if Stop.defer and Stop.requested is None:
+        Stop.requested = stop
+        name = "SIGTERM" if signum == signal.SIGTERM else "Ctrl-C"
+        print(f"{name}: writing a checkpoint at the end of this step, then stopping (again: stop now)", file=sys.stderr)
+        return
+    raise stop
 
 
 def quiet_thread_oserror(hook_args):

@@ -7,7 +7,6 @@ import collections
 import csv
 import math
 import os
-import subprocess
 import sys
 import time
 from dataclasses import asdict
@@ -15,11 +14,12 @@ from importlib import metadata
 
 import numpy as np
 
+from harness.checkpoint import git_commit, lock
 from harness.evaluation import ActorFactory, Evaluator
 from harness.faults import RunState
 from harness.machine import machine
 from harness.models import save_model, script_file, script_name
-from harness.runfolder import EVAL_HEADER, write_json_atomic
+from harness.runfolder import CHECKPOINT, CHECKPOINT_STATE, EVAL_HEADER, write_json_atomic
 
 
 class RunLogger:
@@ -32,44 +32,22 @@ class RunLogger:
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
 
-        stamp = int(time.time())
-        while True:  # two runs of one env, experiment and seed started in the same second take the next stamp
-            self.dir = os.path.join(args.runs_dir, f"{args.env_id}__{args.exp_name}__{args.seed}__{stamp}")
-            try:
-                os.makedirs(os.path.dirname(self.dir) or ".", exist_ok=True)
-                os.mkdir(self.dir)
-                break
-            except FileExistsError:
-                stamp += 1
+        if args.resume_from:  # continue a run folder: its files stand as its checkpoint left them (load_state_dict)
+            self.dir = args.resume_from
+        else:
+            self.dir = self.make_run_folder(args)
+        self.lock = lock(self.dir)  # held while this process writes the folder: no second run continues it
         RunState.dir = self.dir
-        versions = {}
-        for pkg in ("torch", "numpy", "gymnasium", "safety-gymnasium", "mujoco", "tyro"):
-            versions[pkg] = metadata.version(pkg)
-        git = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=os.path.dirname(script_file(args)),
-            capture_output=True,
-            text=True,
-        )
-        write_json_atomic(
-            os.path.join(self.dir, "config.json"),
-            {
-                "args": asdict(args),
-                "env_id": args.env_id,
-                "script": script_name(args),
-                "python": sys.version.split()[0],
-                "packages": versions,
-                "git_commit": git.stdout.strip() if git.returncode == 0 else None,
-                "command": sys.argv,
-                "machine": machine(args),
-            },
-        )
-        self.writer = SummaryWriter(self.dir)
-        self.writer.add_text("hyperparameters", "\n".join(f"|{k}|{v}|" for k, v in asdict(args).items()))
-        self.csv_file = open(os.path.join(self.dir, "eval.csv"), "w", newline="")
+        eval_csv = os.path.join(self.dir, "eval.csv")
+        if not args.resume_from:
+            self.write_config(args)
+            with open(eval_csv, "w", newline="") as f:
+                csv.writer(f, lineterminator="\n").writerow(EVAL_HEADER)
+        self.csv_file = open(eval_csv, "a", newline="")
         self.csv = csv.writer(self.csv_file, lineterminator="\n")  # plain lines for cut, awk and pandas alike
-        self.csv.writerow(EVAL_HEADER)
-        self.csv_file.flush()
+        self.writer = None if args.resume_from else SummaryWriter(self.dir)  # resumed: made by load_state_dict
+        if self.writer:
+            self.writer.add_text("hyperparameters", "\n".join(f"|{k}|{v}|" for k, v in asdict(args).items()))
         if args.track:
             import wandb
 
@@ -92,6 +70,73 @@ class RunLogger:
             self.evaluator = Evaluator(args, make_actor, play_episode, self.eval_row, say=self.bar.write)
         RunState.stage = "training"
         self.start = time.time()
+
+    @staticmethod
+    def make_run_folder(args) -> str:
+        stamp = int(time.time())
+        while True:  # two runs of one env, experiment and seed started in the same second take the next stamp
+            folder = os.path.join(args.runs_dir, f"{args.env_id}__{args.exp_name}__{args.seed}__{stamp}")
+            try:
+                os.makedirs(os.path.dirname(folder) or ".", exist_ok=True)
+                os.mkdir(folder)
+                return folder
+            except FileExistsError:
+                stamp += 1
+
+    @staticmethod
+    def write_config(args):
+        versions = {}
+        for pkg in ("torch", "numpy", "gymnasium", "safety-gymnasium", "mujoco", "tyro"):
+            versions[pkg] = metadata.version(pkg)
+        write_json_atomic(
+            os.path.join(RunState.dir, "config.json"),
+            {
+                "args": asdict(args),
+                "env_id": args.env_id,
+                "script": script_name(args),
+                "python": sys.version.split()[0],
+                "packages": versions,
+                "git_commit": git_commit(os.path.dirname(script_file(args))),
+                "command": sys.argv,
+                "machine": machine(args),
+            },
+        )
+
+    # what a checkpoint keeps of the bookkeeping, so that the resumed run writes what the uninterrupted one would
+    COUNTS = ("global_step", "episodes", "updates", "last_loss_step", "train_cost_total", "ep_return", "ep_cost")
+    COUNTS += ("ep_length", "submitted", "scores", "evals")
+
+    def state_dict(self) -> dict:
+        self.csv_file.flush()
+        state = {name: getattr(self, name) for name in self.COUNTS}
+        state["recent_episode_costs"] = list(self.recent_episode_costs)
+        state["elapsed_s"] = time.time() - self.start
+        state["eval_csv_bytes"] = os.fstat(self.csv_file.fileno()).st_size  # the rows written so far, whole
+        state["pending"] = self.evaluator.pending_snapshots() if self.evaluator else []
+        return state
+
+    def load_state_dict(self, state: dict):
+        """The bookkeeping as the checkpoint left it: counts, eval.csv cut back to the rows it had (a row written
+        after it is written again, once), TensorBoard's events after its step hidden, its pending evaluations
+        submitted again."""
+        from torch.utils.tensorboard import SummaryWriter
+
+        for name in self.COUNTS:
+            setattr(self, name, state[name])
+        self.recent_episode_costs.clear()
+        self.recent_episode_costs.extend(state["recent_episode_costs"])
+        self.start = time.time() - state["elapsed_s"]  # sps and wall time count the time before the stop too
+        self.csv_file.close()
+        os.truncate(os.path.join(self.dir, "eval.csv"), state["eval_csv_bytes"])
+        self.csv_file = open(os.path.join(self.dir, "eval.csv"), "a", newline="")
+        self.csv = csv.writer(self.csv_file, lineterminator="\n")
+        self.writer = SummaryWriter(self.dir, purge_step=self.global_step + 1)
+        self.bar.update(self.global_step)
+        for step, stats, weights, video_path in state["pending"]:
+            self.evaluator.submit_weights(step, weights, stats, video_path)
+
+    def say(self, line: str):
+        self.bar.write(line)
 
     def record_step(self, global_step: int, reward: float, cost: float, episode_over: bool):
         """One call of env.step, which brought the step count to `global_step` (several env steps with action
@@ -228,6 +273,9 @@ class RunLogger:
         self.writer.close()
         self.csv_file.close()
         write_json_atomic(os.path.join(self.dir, "summary.json"), summary)  # last: marks the run complete
+        for name in (CHECKPOINT, CHECKPOINT_STATE):  # a complete run continues no more
+            if os.path.exists(os.path.join(self.dir, name)):
+                os.remove(os.path.join(self.dir, name))
 
     def close(self):
         """On the way out, finished or not: the progress bar and the evaluation workers."""

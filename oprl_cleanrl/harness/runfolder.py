@@ -3,6 +3,7 @@ header, the fields that do not change what a run computes, and atomic writes. Li
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 
@@ -47,4 +48,33 @@ IGNORED = {
     "capture_video",
     "video_every",
     "fast_env",
+    "checkpoint_every",
+    "resume",
+    "resume_from",
 }
+
+CHECKPOINT = "checkpoint.pt"  # a run folder holding it and no summary.json is a run in progress
+CHECKPOINT_STATE = "checkpoint.json"  # beside it: its step, read without loading it (benchmark.sh --dry-run)
+LOCK = "run.lock"  # held (flock) by the process writing the run folder
+
+
+def result_fields(args: dict) -> dict:
+    """The fields that change what a run computes, as JSON records them (tuples become lists)."""
+    return json.loads(json.dumps({k: v for k, v in args.items() if k not in IGNORED}))
+
+
+def run_folders(runs_dir: str, env_id: str, exp_name: str, seed: int) -> list:
+    """The folders of one env, experiment and seed, oldest first (by the start time in their names)."""
+    pattern = os.path.join(glob.escape(runs_dir), f"{env_id}__{exp_name}__{seed}__*")
+    stamp = lambda folder: int(folder.rsplit("__", 1)[1]) if folder.rsplit("__", 1)[1].isdigit() else -1  # noqa: E731
+    return sorted(glob.glob(pattern), key=lambda folder: (stamp(folder), folder))
+
+
+def same_run(folder: str, script: str, fields: dict) -> bool:
+    """Whether the folder's config.json records this script and these result fields."""
+    try:
+        with open(os.path.join(folder, "config.json")) as f:
+            config = json.load(f)
+        return config.get("script") == script and result_fields(config.get("args", {})) == fields
+    except (OSError, ValueError, AttributeError, TypeError):
+        return False  # an unreadable folder is no run of these settings
