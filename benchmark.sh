@@ -53,7 +53,14 @@ Options:
   --partition P        Slurm partition           --time T           Slurm time limit (default 2-00:00:00)
   --cpus-per-task N    Slurm CPUs per task (3)    --gpus-per-task N  Slurm GPUs per task (0)
   --max-concurrent N   Slurm array throttle (%N)
+  --signal-before S    Slurm: S seconds before the time limit (default 300), stop each run at a checkpoint and
+                       requeue its task, which continues the run (Slurm sends the warning up to a minute early)
   -h, --help           this help
+
+Continue: a run stopped before it completed (Ctrl-C, SIGTERM, a time limit, a lost node) left a checkpoint in its
+folder (every --checkpoint-every steps, and at a stop); the same command continues that folder from it, in place,
+and --dry-run names the runs that continue and from which step. Slurm tasks are warned before their time limit,
+stop at a checkpoint and requeue themselves, so a run longer than the limit completes over several allocations.
 
 Resume: a run is done when a folder RUNS_DIR/ENV__EXP__SEED__*/ holds summary.json and its config.json
 records the same script and the same value of every field that changes the result as the command would
@@ -106,6 +113,7 @@ case "$PRESET" in paper|paper-code|onoff|lag|ablation|mini|smoke) ;;
 
 ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" FACTORS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
 RUNS_DIR="runs" DRY_RUN=0 SLURM=0 PARTITION="" TIME_LIMIT="2-00:00:00" CPUS_PER_TASK=3 GPUS_PER_TASK=0 MAX_CONCURRENT=""
+SIGNAL_BEFORE=300
 EXTRA=()
 need() { [[ $# -ge 2 && -n "$2" ]] || die "option $1 needs a value"; }
 is_int() { [[ "$1" =~ ^[0-9]+$ ]]; }
@@ -125,6 +133,7 @@ while [[ $# -gt 0 ]]; do
     --time) need "$@"; TIME_LIMIT="$2"; shift 2 ;;
     --cpus-per-task) need "$@"; is_int "$2" || die "--cpus-per-task must be an integer"; CPUS_PER_TASK="$2"; shift 2 ;;
     --gpus-per-task) need "$@"; is_int "$2" || die "--gpus-per-task must be an integer"; GPUS_PER_TASK="$2"; shift 2 ;;
+    --signal-before) need "$@"; is_pos "$2" || die "--signal-before must be a positive number of seconds"; SIGNAL_BEFORE="$2"; shift 2 ;;
     --max-concurrent) need "$@"; is_pos "$2" || die "--max-concurrent must be a positive integer"; MAX_CONCURRENT="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     --) shift; EXTRA=("$@"); break ;;
@@ -275,11 +284,17 @@ if [[ -d "$RUNS_DIR" ]]; then  # nothing can be complete in a folder that does n
   mapfile -t DONE <<<"$answers"
   [[ ${#DONE[@]} -eq $TOTAL ]] || die "could not check which runs are complete (${#DONE[@]} answers for $TOTAL runs)"
 fi
+CONTINUING=()  # "FOLDER from step N" of each run to do that continues its checkpoint
 for i in "${!GRID[@]}"; do
-  if [[ -n "${DONE[$i]:-}" && "${DONE[$i]}" != "-" ]]; then SKIPPED=$((SKIPPED + 1)); else TODO+=("${GRID[$i]}"); fi
+  answer="${DONE[$i]:-}"
+  if [[ -n "$answer" && "$answer" != -* ]]; then SKIPPED=$((SKIPPED + 1)); continue; fi
+  TODO+=("${GRID[$i]}")
+  if [[ "$answer" == "- continues "* ]]; then CONTINUING+=("${answer#- continues }"); fi
 done
 
-echo "benchmark.sh: preset $PRESET: $TOTAL runs, $SKIPPED already complete, ${#TODO[@]} to run" >&2
+echo "benchmark.sh: preset $PRESET: $TOTAL runs, $SKIPPED already complete, ${#TODO[@]} to run" \
+  "(${#CONTINUING[@]} of them continue from a checkpoint)" >&2
+for line in "${CONTINUING[@]}"; do echo "benchmark.sh: continues $line" >&2; done
 if [[ ${#TODO[@]} -eq 0 ]]; then echo "finished 0, skipped $SKIPPED, failed 0"; exit 0; fi
 
 # ---- Slurm: one job array, one task per missing run ----
@@ -308,6 +323,9 @@ if [[ "$SLURM" -eq 1 ]]; then
     echo "#SBATCH --cpus-per-task=$CPUS_PER_TASK"
     echo "#SBATCH --time=$TIME_LIMIT"
     echo "#SBATCH --output=$logs/slurm_%A_%a.out"
+    echo "#SBATCH --open-mode=append"  # a requeued task adds to its log
+    echo "#SBATCH --requeue"
+    echo "#SBATCH --signal=B:USR1@$SIGNAL_BEFORE"  # the warning before the time limit, sent to this script
     if [[ -n "$PARTITION" ]]; then echo "#SBATCH --partition=$PARTITION"; fi
     if [[ "$GPUS_PER_TASK" -gt 0 ]]; then echo "#SBATCH --gpus-per-task=$GPUS_PER_TASK"; fi
     printf 'ROOT=%q WORKDIR=%q COMMANDS=%q LOGS=%q PYTHON=%q\n' "$ROOT" "$PWD" "$commands" "$logs" "$PYTHON"
@@ -319,13 +337,26 @@ set -euo pipefail
 cd "$WORKDIR"
 IFS=$'\t' read -r env exp seed cmd < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$COMMANDS")
 done_folder="$(printf '%s\n' "$cmd" | "$PYTHON" "$ROOT/benchmark_resume.py")"
-if [[ "$done_folder" != "-" ]]; then
+if [[ "$done_folder" != -* ]]; then
   echo "already complete: $env $exp $seed ($done_folder)"
   exit 0
 fi
+if [[ "$done_folder" == "- continues "* ]]; then echo "${done_folder#- }"; fi
 log="$LOGS/${env}__${exp}__${seed}.log"
 if [[ -e "$log" ]]; then mv "$log" "${log%.log}.$(date -r "$log" +%Y%m%d-%H%M%S).log"; fi
-eval "$cmd" >"$log" 2>&1
+# Before the time limit Slurm sends USR1 (--signal): the run gets SIGTERM, writes a checkpoint and stops, and the
+# task puts itself back in the queue; its next allocation continues the run from that checkpoint.
+requeue() {
+  echo "time limit near: stopping the run at a checkpoint and requeueing task $SLURM_JOB_ID"
+  kill -TERM "$run" 2>/dev/null || true
+  wait "$run" || true
+  scontrol requeue "$SLURM_JOB_ID"
+  exit 0
+}
+trap requeue USR1
+eval "$cmd" >"$log" 2>&1 &
+run=$!
+wait "$run"
 EOF
   } >"$script"
   submit=(sbatch --parsable "$script")

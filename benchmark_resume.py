@@ -8,16 +8,21 @@ or `--seed 08` and `--seed 8`, are the same run). A run recorded before a field 
 Fields that do not change the numbers are ignored (IGNORED, from oprl_cleanrl/harness/runfolder.py): where the
 run is written, how evaluation is scheduled, logging, saving the model, videos, and the device request.
 
+A command that still has to run continues, in place, the newest incomplete folder of the same run that holds a
+checkpoint (the scripts' own rule, harness/checkpoint.py), or starts a fresh one.
+
 Usage: python benchmark_resume.py < commands
 One command a line (`python path/to/algo.py --flag value ...`, shell-quoted); prints one line per command, in
-order: the folder of a matching complete run, or "-" when the command still has to run (also when its
-arguments are invalid: running it then reports the error).
+order: the folder of a matching complete run; or, when the command still has to run, "-" (also when its
+arguments are invalid: running it then reports the error), followed by " continues FOLDER from step N" when it
+will continue a checkpoint.
 """
 
 import contextlib
 import glob
 import importlib.util
 import io
+import json
 import os
 import shlex
 import sys
@@ -26,7 +31,7 @@ from dataclasses import asdict
 SCRIPTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "oprl_cleanrl")
 sys.path.insert(0, SCRIPTS_DIR)  # the scripts' package of machinery, harness, as a script finds it
 from harness.args import check_args  # noqa: E402
-from harness.runfolder import result_fields, run_folders, same_run  # noqa: E402  (the settings rule)
+from harness.runfolder import CHECKPOINT, CHECKPOINT_STATE, result_fields, resumable, run_folders, same_run  # noqa: E402
 
 
 def load_script(path: str):
@@ -67,6 +72,19 @@ def matching_run(script: str, runs_dir: str, fields: dict):
     return None
 
 
+def continued_run(script: str, runs_dir: str, fields: dict) -> str:
+    """ " continues FOLDER from step N" for the run folder the command would continue from its checkpoint, or ""."""
+    for folder in reversed(run_folders(runs_dir, fields["env_id"], fields["exp_name"], fields["seed"])):
+        if resumable(folder) and same_run(folder, script, fields):
+            try:
+                with open(os.path.join(folder, CHECKPOINT_STATE)) as f:
+                    step = json.load(f)["global_step"]
+            except (OSError, ValueError, KeyError):
+                step = "?"
+            return f" continues {folder} from step {step}"
+    return ""
+
+
 def named_runs_dir(command: str) -> str:
     """The runs folder a command names (its last --runs-dir, or the scripts' default), read without parsing."""
     runs_dir, words = "runs", shlex.split(command)
@@ -79,19 +97,20 @@ def named_runs_dir(command: str) -> str:
 
 
 def main():
-    scripts, holds_runs = {}, {}  # runs folder -> whether it holds any complete run
+    scripts, holds_runs = {}, {}  # runs folder -> whether it holds any complete run or any checkpoint
     for line in sys.stdin:
         if not line.strip():
             continue
         runs_dir = named_runs_dir(line.strip())
         if runs_dir not in holds_runs:
-            holds_runs[runs_dir] = bool(glob.glob(os.path.join(glob.escape(runs_dir), "*", "summary.json")))
-        if not holds_runs[runs_dir]:  # nothing there is complete: no need to parse the command (tyro: ~6 ms)
+            found = [glob.glob(os.path.join(glob.escape(runs_dir), "*", name)) for name in ("summary.json", CHECKPOINT)]
+            holds_runs[runs_dir] = any(found)
+        if not holds_runs[runs_dir]:  # nothing there to skip or continue: no need to parse the command (tyro: ~6 ms)
             print("-", flush=True)
             continue
         intended = intended_run(line.strip(), scripts)
         folder = matching_run(*intended) if intended else None
-        print(folder or "-", flush=True)
+        print(folder or "-" + (continued_run(*intended) if intended else ""), flush=True)
 
 
 if __name__ == "__main__":

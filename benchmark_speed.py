@@ -3,6 +3,7 @@
     python benchmark_speed.py                      # all eight scripts on PointGoal1 and Hopper, then the table
     python benchmark_speed.py --algos sac td3 --envs PG1 --steps 4000
     python benchmark_speed.py --fast-env           # the env alone, stock against harness/fastenv.py, all 30 envs
+    python benchmark_speed.py --checkpoint         # a full checkpoint's size, write and load time per env family
 
 For every script and env it runs two real training runs (with the script's defaults, `--learning-starts` aside),
 one with evaluation off (`--eval-freq 0`) and one with the paper's evaluation (every 2,000 steps, 10 test
@@ -189,6 +190,62 @@ def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list
     return lines
 
 
+def checkpoint_costs(envs: list, buffer_rows: int) -> list:
+    """Size, write time (fsync included) and load time of a full SAC checkpoint per env: the real Checkpoint of
+    harness/checkpoint.py on a replay buffer holding `buffer_rows` random transitions, and its share of the 30
+    minutes between two checkpoints at the scripts' defaults."""
+    import numpy as np
+    import tyro
+
+    from harness.checkpoint import Checkpoint, check_checkpoint
+    from harness.envs import make_env, resolve_env_id
+    from harness.logger import RunLogger
+
+    sac = load_script(os.path.join(ROOT, "oprl_cleanrl", "sac.py"))
+    lines = [
+        f"Machine: {machine()}. SAC with a full replay buffer of {buffer_rows:,} transitions (float32).",
+        "",
+        "| env | obs dim | checkpoint size | write s (fsync) | load s | write / 30 min |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for env_id in envs:
+        with tempfile.TemporaryDirectory(dir=ROOT) as runs_dir:
+            cli = ["--env-id", env_id, "--runs-dir", runs_dir, "--eval-freq", "0", "--buffer-size", str(buffer_rows)]
+            args = tyro.cli(sac.Args, args=[*cli, "--checkpoint-every", "1", "--no-resume"])
+            args.env_id = resolve_env_id(args.env_id)
+            env = make_env(args.env_id, 1)
+            obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
+            agent = sac.SAC(args, obs_dim, low, high, "cpu")
+            rb = sac.ReplayBuffer(buffer_rows, obs_dim, len(low), "cpu", 0)
+            rb.data[:] = np.random.default_rng(0).standard_normal(rb.data.shape, dtype=np.float32)
+            rb.size = buffer_rows
+            logger = RunLogger(args)
+            checkpoint = Checkpoint(args, logger, agent=agent, rb=rb, env=env, action_rng=np.random.default_rng(0))
+            obs, _ = env.reset(seed=0)
+            for _ in range(500):  # mid-episode: the env's state is its reset and 500 actions
+                obs, *_ = env.step(env.action_space.sample())
+            start = time.time()
+            checkpoint.save(obs=obs, global_step=1, next_eval=0)
+            write_s = time.time() - start
+            size = os.path.getsize(checkpoint.path)
+            logger.close()
+            logger.lock.close()
+            resumed = tyro.cli(sac.Args, args=[*cli, "--resume-from", logger.dir])
+            resumed.env_id = args.env_id
+            start = time.time()
+            check_checkpoint(resumed, os.path.join(ROOT, "oprl_cleanrl", "sac.py"))  # torch.load of the file
+            logger2 = RunLogger(resumed)
+            restore = Checkpoint(resumed, logger2, agent=agent, rb=rb, env=env, action_rng=np.random.default_rng(0))
+            restore.restore()
+            load_s = time.time() - start
+            logger2.close()
+            lines.append(
+                f"| {env_id} | {obs_dim} | {size / 2**20:,.0f} MiB | {write_s:.2f} | {load_s:.2f} | {write_s / 1800:.2%} |"
+            )
+            print(lines[-1], flush=True)
+    return lines
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--algos", nargs="+", default=SCRIPTS, choices=SCRIPTS)
@@ -201,11 +258,22 @@ def main():
     parser.add_argument("--env-steps", type=int, default=3000, help="--fast-env: steps per measurement (default 3000)")
     parser.add_argument("--rounds", type=int, default=3, help="--fast-env: measurements per side (default 3)")
     parser.add_argument("--run-steps", type=int, default=4000, help="--fast-env: steps of the whole runs (0: none)")
+    parser.add_argument("--checkpoint", action="store_true", help="measure checkpoints' size, write and load times")
+    parser.add_argument("--buffer-rows", type=int, default=1_000_000, help="--checkpoint: transitions held (1M)")
     opts = parser.parse_args()
     if opts.steps < 1 or opts.learning_starts < 0 or opts.update_repeats < 1 or opts.env_steps < 1 or opts.rounds < 1:
         parser.error("--steps, --update-repeats, --env-steps and --rounds must be >= 1 and --learning-starts >= 0")
     if opts.run_steps != 0 and opts.run_steps <= 1000:
         parser.error("--run-steps must be 0 (no whole runs) or more than the 1,000 warm-up steps")
+    if opts.checkpoint:
+        envs = opts.envs if "--envs" in sys.argv else ["SafetyPointGoal1-v0", "SafetyDoggoGoal1-v0"]
+        envs += [] if "--envs" in sys.argv else ["SafetyHopperVelocity-v1", "SafetyHumanoidVelocity-v1"]
+        lines = checkpoint_costs(envs, opts.buffer_rows)
+        print("\n" + "\n".join(lines))
+        if opts.out:
+            with open(opts.out, "w") as f:
+                f.write("\n".join(lines) + "\n")
+        return
     if opts.fast_env:
         envs = [] if "--envs" not in sys.argv else opts.envs
         lines = fast_env_tables(envs, opts.env_steps, opts.rounds, opts.run_steps)

@@ -155,9 +155,9 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == 143, err
-    assert err.strip().splitlines() == ["terminated (SIGTERM): the run folder has no summary.json and counts as incomplete"], (
-        err
-    )  # one line: no traceback, no leaked-semaphore warning
+    lines = err.strip().splitlines()  # what it does at the signal, how it ended: no traceback, no leaked semaphore
+    assert len(lines) == 2 and lines[0].startswith("SIGTERM: writing a checkpoint at the end of this step"), err
+    assert re.fullmatch(r"terminated \(SIGTERM\): the run folder holds a checkpoint at step [\d,]+; .*", lines[1]), err
     time.sleep(1)
     assert not [w for w in workers if os.path.exists(f"/proc/{w}") and open(f"/proc/{w}/stat").read().split()[2] != "Z"]
     assert not glob.glob(str(tmp_path / "*" / "summary.json"))

@@ -29,7 +29,17 @@ import torch.nn as nn
 
 from harness.faults import ArgumentError, RunState, Stop
 from harness.models import script_file
-from harness.runfolder import CHECKPOINT, CHECKPOINT_STATE, LOCK, result_fields, run_folders, same_run, write_json_atomic
+from harness.runfolder import (
+    CHECKPOINT,
+    CHECKPOINT_STATE,
+    LOCK,
+    locked,
+    result_fields,
+    resumable,
+    run_folders,
+    same_run,
+    write_json_atomic,
+)
 
 FORMAT = 1  # the layout of the checkpoint's dict; a checkpoint of another format is refused
 
@@ -100,19 +110,6 @@ def set_random_state(state: dict) -> None:
 
 
 # ---- which run a command continues ----
-def locked(folder: str) -> bool:
-    """Whether a live process holds the run folder (its lock goes with the process, however it ends)."""
-    try:
-        with open(os.path.join(folder, LOCK), "a") as f:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            fcntl.flock(f, fcntl.LOCK_UN)
-        return False
-    except BlockingIOError:
-        return True
-    except OSError:
-        return False
-
-
 def lock(folder: str):
     """Hold the run folder for this process (released when it exits); refused while another holds it."""
     f = open(os.path.join(folder, LOCK), "a")
@@ -122,11 +119,6 @@ def lock(folder: str):
         f.close()
         raise ArgumentError(f"run folder {folder} is being written by another process (it holds {LOCK})") from None
     return f
-
-
-def resumable(folder: str) -> bool:
-    has = lambda name: os.path.isfile(os.path.join(folder, name))  # noqa: E731
-    return has(CHECKPOINT) and not has("summary.json") and not locked(folder)
 
 
 def find_run_to_continue(args, script: str) -> str | None:

@@ -3,6 +3,7 @@ header, the fields that do not change what a run computes, and atomic writes. Li
 
 from __future__ import annotations
 
+import fcntl
 import glob
 import json
 import os
@@ -78,3 +79,21 @@ def same_run(folder: str, script: str, fields: dict) -> bool:
         return config.get("script") == script and result_fields(config.get("args", {})) == fields
     except (OSError, ValueError, AttributeError, TypeError):
         return False  # an unreadable folder is no run of these settings
+
+
+def locked(folder: str) -> bool:
+    """Whether a live process holds the run folder (its lock goes with the process, however it ends)."""
+    try:
+        with open(os.path.join(folder, LOCK), "a") as f:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(f, fcntl.LOCK_UN)
+        return False
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+
+
+def resumable(folder: str) -> bool:
+    has = lambda name: os.path.isfile(os.path.join(folder, name))  # noqa: E731
+    return has(CHECKPOINT) and not has("summary.json") and not locked(folder)
