@@ -354,7 +354,7 @@ requeue() {
   exit 0
 }
 trap requeue USR1
-eval "$cmd" >"$log" 2>&1 &
+eval "exec $cmd" >"$log" 2>&1 &  # exec: the signal below reaches the run itself
 run=$!
 wait "$run"
 EOF

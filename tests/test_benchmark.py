@@ -374,3 +374,88 @@ def test_speed_benchmark_measures_the_env_path_stock_against_fast(tmp_path):
         assert float(stock) > 0 and float(fast) > 0 and float(physics) > 0 and 0 < float(share.strip(" %")) <= 100
         assert float(ratio.strip(" x")) == pytest.approx(float(fast) / float(stock), rel=0.02)
     assert "Whole runs" not in out.read_text()
+
+
+def checkpoint_steps(runs_dir) -> list:
+    steps = []
+    for path in glob.glob(os.path.join(str(runs_dir), "*", "checkpoint.json")):
+        with open(path) as f:
+            steps.append(json.load(f)["global_step"])
+    return steps
+
+
+def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
+    """Ctrl-C on benchmark.sh: each run writes a checkpoint as it stops; --dry-run names the runs that continue and
+    from which step, and the same command completes them in their own folders."""
+    runs = tmp_path / "runs"
+    args = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "20000", "--runs-dir", str(runs)]
+    args += ["--", "--eval-freq", "1000", "--checkpoint-every", "500"]
+    env = dict(os.environ, PYTHON=sys.executable)
+    proc = subprocess.Popen(
+        [BENCH, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    deadline = time.time() + 300
+    while time.time() < deadline and not checkpoint_steps(runs):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=180)
+    assert proc.returncode == 130
+    (folder,) = glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*"))
+    (step,) = checkpoint_steps(runs)
+    assert not summaries(runs) and 500 <= step < 20000
+    dry = bench(*args[:-5], "--dry-run", *args[-5:])
+    assert dry.returncode == 0 and "(1 of them continue from a checkpoint)" in dry.stderr, dry.stderr
+    assert f"continues {folder} from step {step}" in dry.stderr
+    again = bench(*args)
+    assert again.returncode == 0 and "finished 1, skipped 0, failed 0" in again.stdout, again.stderr
+    assert glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*")) == [folder]  # in place
+    assert summaries(runs) == [os.path.join(folder, "summary.json")]
+    log = open(glob.glob(str(runs / "logs" / "*.log"))[-1]).read()
+    assert "from its checkpoint at step" in log
+
+
+@pytest.mark.skipif(shutil.which("sbatch") is None, reason="sbatch is not installed (.ci/run installs Slurm)")
+def test_slurm_task_warned_before_its_time_limit_requeues_itself_and_completes_the_same_run(tmp_path):
+    """An array task with a short --time gets Slurm's warning (USR1, --signal-before; sent here by the test with
+    scancel once the run holds a checkpoint, so that the test does not depend on the machine's speed): the run
+    stops at a checkpoint, the task requeues itself, and its next allocation completes the run in place, with the
+    eval.csv of the same run uninterrupted."""
+    runs, plain = tmp_path / "runs", tmp_path / "plain"
+    grid = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "6000"]
+    extra = ["--", "--eval-freq", "1000", "--checkpoint-every", "500", "--threads", "1"]
+    slurm = ["--slurm", "--time", "3", "--signal-before", "60", "--cpus-per-task", "1"]
+    submitted = bench(*grid, "--runs-dir", str(runs), *slurm, *extra)
+    assert submitted.returncode == 0, submitted.stderr
+    array = re.search(r"submitted job array (\d+)", submitted.stdout).group(1)
+    (script,) = glob.glob(str(runs / "slurm" / "*.sbatch"))
+    directives = open(script).read()
+    assert "#SBATCH --requeue" in directives and "#SBATCH --signal=B:USR1@60" in directives
+    task = f"{array}_0"
+    deadline = time.time() + 300
+    while not checkpoint_steps(runs):
+        assert time.time() < deadline, "the run wrote no checkpoint"
+        time.sleep(0.2)
+    subprocess.run(["scancel", "--signal=USR1", "--batch", task], check=True)
+    while "Restarts=1" not in subprocess.run(["scontrol", "show", "job", task], capture_output=True, text=True).stdout:
+        assert time.time() < deadline, "the task did not requeue itself"
+        time.sleep(0.5)
+    wait_for_job(array, timeout=600)  # Slurm holds a requeued task for about 2 minutes before it starts again
+    (folder,) = glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*"))
+    assert os.path.isfile(os.path.join(folder, "summary.json"))
+    out = "".join(open(p).read() for p in glob.glob(str(runs / "logs" / "slurm_*.out")))
+    assert "requeueing task" in out and "continues" in out, out
+    local = bench(*grid, "--runs-dir", str(plain), *extra)
+    assert local.returncode == 0, local.stderr
+    (reference,) = glob.glob(str(plain / "SafetyHopperVelocity-v1__sac__0__*"))
+
+    def columns(run_dir):
+        with open(os.path.join(run_dir, "eval.csv")) as f:
+            return [line.rsplit(",", 2)[0] for line in f]  # columns 1-9: all but sps and wall time
+
+    assert columns(folder) == columns(reference)
