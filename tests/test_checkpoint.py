@@ -138,3 +138,108 @@ def test_a_signal_writes_a_checkpoint_and_the_run_resumes(script, sig, code, tmp
     assert resumed.returncode == 0, resumed.stderr
     assert f"from its checkpoint at step {stopped_at:,}" in resumed.stderr
     assert_same(uninterrupted(script), run_dir)
+
+
+def run_in_process(script: str, monkeypatch, capsys, *argv) -> tuple:
+    """main() as the command line runs it, in this process: (exit code, stderr lines)."""
+    from conftest import load_script
+
+    m = load_script(script)
+    monkeypatch.setattr(sys, "argv", [script, "--no-cuda", *argv])
+    try:
+        m.main()
+        code = 0
+    except SystemExit as e:
+        code = e.code
+    captured = capsys.readouterr()
+    return code, (captured.out + captured.err).strip().splitlines()
+
+
+def test_a_full_disk_during_a_checkpoint_keeps_the_previous_one_and_every_row(monkeypatch, capsys, tmp_path, uninterrupted):
+    """The second checkpoint's write fails half-way (ENOSPC): the run says so in one line and goes on, the first
+    checkpoint stays whole (loaded back before the third is written), no temporary file is left, and the run's
+    numbers are those of the same run with no fault."""
+    import errno
+
+    import harness.checkpoint as checkpoint
+
+    real_save, calls, seen = checkpoint.torch.save, [], []
+
+    def save(state, f):
+        if "loop" not in state:  # model.pt
+            return real_save(state, f)
+        calls.append(state["loop"]["global_step"])
+        if len(calls) in (2, 4):  # the second and the last (at the loop's end)
+            f.write(b"\0" * 1000)  # part of it reached the disk
+            raise OSError(errno.ENOSPC, "No space left on device")
+        if len(calls) == 3:
+            (path,) = glob.glob(os.path.join(str(tmp_path), "*", "checkpoint.pt"))
+            seen.append(torch.load(path, map_location="cpu", weights_only=False)["loop"]["global_step"])
+        return real_save(state, f)
+
+    monkeypatch.setattr(checkpoint.torch, "save", save)
+    args = short_run("sac", tmp_path) + ["--checkpoint-every", "300", "--eval-mode", "inline"]
+    code, err = run_in_process("sac", monkeypatch, capsys, *args)
+    assert code == 0, err
+    assert calls == [300, 600, 900, 1200] and seen == [300]
+    assert [line for line in err if "checkpoint not written" in line] == [
+        f"step {step}: checkpoint not written (No space left on device); the previous one is kept" for step in (600, 1200)
+    ]
+    (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
+    assert not os.path.exists(os.path.join(run_dir, "checkpoint.pt")) and not glob.glob(os.path.join(run_dir, "*.tmp"))
+    assert_same(uninterrupted("sac"), run_dir)
+
+
+@pytest.fixture
+def stopped_run(tmp_path):
+    """A SAC run on Hopper killed after its checkpoint at step 500: (its arguments, its folder)."""
+    args = short_run("ddpg", tmp_path)[2:]  # the off-policy arguments, on Hopper
+    args = ["--env-id", "Hpr", *args, "--checkpoint-every", "500", "--eval-mode", "inline"]
+    stop_after_checkpoint("sac", args, tmp_path, 500)
+    (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
+    return args, run_dir
+
+
+def folder_bytes(run_dir: str) -> dict:
+    out = {}
+    for path in sorted(glob.glob(os.path.join(run_dir, "*"))):
+        with open(path, "rb") as f:
+            out[os.path.basename(path)] = f.read()
+    return out
+
+
+def test_a_damaged_checkpoint_is_refused_in_one_line_and_nothing_changes(stopped_run, tmp_path):
+    args, run_dir = stopped_run
+    path = os.path.join(run_dir, "checkpoint.pt")
+    os.truncate(path, os.path.getsize(path) // 2)  # cut off, as by a copy that did not finish
+    before = folder_bytes(run_dir)
+    result = run_script("sac", *args)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"error: checkpoint {path} is unreadable (RuntimeError: truncated or damaged); nothing was changed: delete it "
+        "to continue from scratch, or --no-resume for a fresh run folder"
+    ]
+    assert folder_bytes(run_dir) == before and glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]
+
+
+def test_a_checkpoint_of_other_settings_or_other_code_is_refused(stopped_run, tmp_path):
+    args, run_dir = stopped_run
+    before = folder_bytes(run_dir)
+    other = run_script("sac", *args, "--gamma", "0.9", "--resume-from", run_dir)
+    assert other.returncode == 2
+    assert other.stderr.strip().splitlines() == [
+        f"error: checkpoint {run_dir}/checkpoint.pt was written with other settings (--gamma); nothing was changed"
+    ]
+    # a checkpoint that another version of sac.py wrote: its script's digest differs from this file's
+    path = os.path.join(run_dir, "checkpoint.pt")
+    saved = torch.load(path, map_location="cpu", weights_only=False)
+    saved["script_sha256"], saved["git_commit"] = "0" * 64, "abc1234"
+    torch.save(saved, path)
+    before["checkpoint.pt"] = open(path, "rb").read()
+    older = run_script("sac", *args)
+    assert older.returncode == 2
+    assert older.stderr.strip().splitlines() == [
+        f"error: checkpoint {path} was written by another version of sac.py (commit abc1234): continue it with that "
+        "code (e.g. git worktree add), or --no-resume for a fresh run folder"
+    ]
+    assert folder_bytes(run_dir) == before and glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]

@@ -10,7 +10,7 @@ import tyro
 
 from harness.args import check_args
 from harness.checkpoint import check_checkpoint
-from harness.faults import ArgumentError, RunState, Terminated, on_stop_signal, quiet_thread_oserror
+from harness.faults import ArgumentError, RunState, Stop, Terminated, on_stop_signal, quiet_thread_oserror
 from harness.models import evaluate_saved_model, script_file
 
 
@@ -50,4 +50,6 @@ def main(args_class, train, check_algorithm_args, actor_class: type, play_episod
     except (RuntimeError, OSError) as e:  # a failed evaluation worker, torch, a full disk: which stage, in one line
         print(f"error: {RunState.failure(e)}", file=sys.stderr)
         sys.exit(1)
+    finally:
+        Stop.defer, Stop.requested = False, None
     print(f"run folder: {run_dir}")
