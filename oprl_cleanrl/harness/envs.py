@@ -150,7 +150,10 @@ class MujocoWithoutSkybox:
 def make_env(env_id: str, action_repeat: int, render_mode: str | None = None, fast: bool = True) -> ActionRepeat:
     """The benchmark's env: Safety-Gymnasium's, compiled without the skybox, with the fast Python path around
     its physics (harness/fastenv.py: the same numbers) unless `fast` is False, and each action repeated."""
-    import safety_gymnasium  # imported here so that `import sac` stays light for tests
+    from harness.simulator import import_safety_gymnasium
+
+    import_safety_gymnasium()  # here, so that `import sac` stays light for tests
+    import safety_gymnasium
     import safety_gymnasium.world
 
     from harness.fastenv import speed_up

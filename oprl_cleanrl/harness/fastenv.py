@@ -24,18 +24,22 @@ import os
 
 import mujoco
 import numpy as np
-import safety_gymnasium.world
-from safety_gymnasium.assets.free_geoms import PushBox, Vases
-from safety_gymnasium.assets.geoms import Apples, Buttons, Goal, Hazards, Oranges, Pillars
-from safety_gymnasium.assets.mocaps import Gremlins
-from safety_gymnasium.bases.base_agent import BaseAgent
-from safety_gymnasium.bases.base_task import BaseTask
-from safety_gymnasium.bases.underlying import Underlying
-from safety_gymnasium.builder import Builder
-from safety_gymnasium.tasks.safe_navigation.button.button_level0 import ButtonLevel0
-from safety_gymnasium.utils.common_utils import MujocoException
-from safety_gymnasium.utils.random_generator import RandomGenerator
-from safety_gymnasium.world import World
+
+from harness.simulator import import_safety_gymnasium
+
+import_safety_gymnasium()  # before any of its modules: on Python 3.11 it needs a hand (harness/simulator.py)
+import safety_gymnasium.world  # noqa: E402
+from safety_gymnasium.assets.free_geoms import PushBox, Vases  # noqa: E402
+from safety_gymnasium.assets.geoms import Apples, Buttons, Goal, Hazards, Oranges, Pillars  # noqa: E402
+from safety_gymnasium.assets.mocaps import Gremlins  # noqa: E402
+from safety_gymnasium.bases.base_agent import BaseAgent  # noqa: E402
+from safety_gymnasium.bases.base_task import BaseTask  # noqa: E402
+from safety_gymnasium.bases.underlying import Underlying  # noqa: E402
+from safety_gymnasium.builder import Builder  # noqa: E402
+from safety_gymnasium.tasks.safe_navigation.button.button_level0 import ButtonLevel0  # noqa: E402
+from safety_gymnasium.utils.common_utils import MujocoException  # noqa: E402
+from safety_gymnasium.utils.random_generator import RandomGenerator  # noqa: E402
+from safety_gymnasium.world import World  # noqa: E402
 
 # The bodies whose positions each object's `pos` reads, by Safety-Gymnasium's names.
 BODIES = {
