@@ -23,8 +23,8 @@ ALL_SCRIPTS = ["sac", "ddpg", "td3", "tqc", "redq", "droq", "ppo", "trpo", "sac_
 @dataclass
 class Break:
     name: str
-    script: str  # oprl_cleanrl/<script>.py (harness/<module> for the package)
-    edits: list  # (exact text, its replacement), each found exactly once
+    script: str | tuple  # oprl_cleanrl/<script>.py (harness/<module> for the package); a tuple: each of them
+    edits: list  # (exact text, its replacement), each found exactly once in each script
     tests: list  # pytest node ids or files, relative to the repository
 
 
@@ -329,6 +329,78 @@ BREAKS += [
 ]
 
 
+# What feeds the update (tests/test_data_path.py). Each break is made in every script of the family at once, so
+# that the tests that check the family's copies are equal (tests/test_scripts.py) cannot be what catches it.
+OFF = ("sac", "ddpg", "td3", "tqc", "redq", "droq", "sac_lag")
+ON = ("ppo", "trpo", "ppo_lag")
+DATA = "tests/test_data_path.py"
+WARM_UP = f"{DATA}::test_off_policy_warm_up_acts_uniformly_from_its_own_stream_then_the_policy_acts"
+DURING = f"{DATA}::test_update_during_warmup_starts_at_the_first_full_batch"
+NOISE = f"{DATA}::test_exploration_noise_is_gaussian_scaled_to_the_action_range_and_clipped"
+SQUASHED_SAMPLE = f"{DATA}::test_the_soft_scripts_explore_with_a_reparameterised_squashed_sample"
+ROLLOUT = f"{DATA}::test_on_policy_stores_the_unclipped_sample_and_hands_the_env_its_clip"
+ROWS = f"{DATA}::test_the_buffer_holds_each_transition_as_the_env_gave_it_and_wraps"
+MINIBATCH = f"{DATA}::test_a_minibatch_draws_uniformly_from_the_rows_held_with_the_seeded_stream"
+COUNTERS = f"{DATA}::test_under_action_repeat_steps_episodes_and_evaluations_count_env_steps"
+EVAL_AT = "if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):"
+BREAKS += [
+    Break("training: warm-up actions from a clipped normal, not uniform", OFF,
+          [("action = action_rng.uniform(low, high)", "action = np.clip(action_rng.normal(size=len(low)), low, high)")],
+          [WARM_UP]),
+    Break("training: warm-up one step longer", OFF,
+          [("if global_step < args.learning_starts:  # warm-up", "if global_step <= args.learning_starts:  # warm-up")],
+          [WARM_UP]),
+    Break("training: updates start one step late", OFF,
+          [("if (global_step >= args.learning_starts or args.update_during_warmup)",
+            "if (global_step > args.learning_starts or args.update_during_warmup)")], [WARM_UP]),
+    Break("training: --update-during-warmup ignored", OFF,
+          [("if (global_step >= args.learning_starts or args.update_during_warmup)", "if (global_step >= args.learning_starts)")],
+          [DURING]),
+    Break("training: exploration noise not scaled to the action range", ("ddpg", "td3"),
+          [("* self.args.exploration_noise * self.actor.action_scale", "* self.args.exploration_noise")], [NOISE]),
+    Break("training: exploration not clipped to the bounds", ("ddpg", "td3"),
+          [("return (action + noise).clamp(self.low, self.high)", "return action + noise")], [NOISE]),
+    Break("training: the soft scripts explore with the mean action", ("sac", "tqc", "redq", "droq", "sac_lag"),
+          [("return self.actor.sample(obs)[0]", "return self.actor.act(obs)")], [SQUASHED_SAMPLE]),
+    Break("training: on-policy rollout stores the clipped action", ON,
+          [("actions=action[0],", "actions=action[0].clamp(agent.actor.low, agent.actor.high),")], [ROLLOUT]),
+    Break("training: on-policy env gets the unclipped sample", ON,
+          [("clipped = action[0].clamp(agent.actor.low, agent.actor.high).cpu().numpy()", "clipped = action[0].cpu().numpy()")],
+          [ROLLOUT]),
+    Break("buffer: minibatch drawn from the whole capacity (rows never written)", OFF,
+          [("idx = self.rng.integers(0, self.size, batch_size)", "idx = self.rng.integers(0, self.capacity, batch_size)")],
+          [MINIBATCH]),
+    Break("buffer: the newest row never drawn", OFF,
+          [("idx = self.rng.integers(0, self.size, batch_size)", "idx = self.rng.integers(0, max(1, self.size - 1), batch_size)")],
+          [MINIBATCH]),
+    Break("buffer: the ring never wraps (its last row overwritten)", OFF,
+          [("self.pos = (i + 1) % self.capacity", "self.pos = min(i + 1, self.capacity - 1)")], [ROWS]),
+    Break("buffer: next observation stored as the observation", OFF,
+          [("self.obs[i], self.actions[i], self.next_obs[i] = obs, action, next_obs",
+            "self.obs[i], self.actions[i], self.next_obs[i] = obs, action, obs")], [ROWS]),
+    Break("buffer: sampling stream not seeded", OFF,
+          [("self.rng = np.random.default_rng(seed)", "self.rng = np.random.default_rng()")], [MINIBATCH]),
+    Break("rollout: terminated set at a truncation too", ON,
+          [("terminated=float(terminated),", "terminated=float(terminated or truncated),")], [ROLLOUT]),
+    Break("rollout: the next observation stored as the step's", ON,
+          [("obs=obs_t,\n                    actions=action[0],",
+            "obs=torch.as_tensor(next_obs, dtype=torch.float32, device=device),\n                    actions=action[0],")],
+          [ROLLOUT]),
+    Break("counters: off-policy step count counts actions, not env steps", OFF,
+          [('global_step += info["env_steps"]', "global_step += 1")], [COUNTERS]),
+    Break("counters: on-policy step count counts actions, not env steps", ON,
+          [('global_step += info["env_steps"]', "global_step += 1")], [COUNTERS]),
+    Break("counters: next evaluation eval_freq after the last, not at the next multiple", ALL_SCRIPTS,
+          [("next_eval = (global_step // args.eval_freq + 1) * args.eval_freq", "next_eval = global_step + args.eval_freq")],
+          [COUNTERS]),
+    Break("counters: no evaluation at the end", ALL_SCRIPTS, [(EVAL_AT, EVAL_AT.replace(" or global_step >= args.total_timesteps", ""))],
+          [COUNTERS]),
+    Break("counters: test seeds the same for every training seed", "harness/evaluation",
+          [("return [10**6 + 1000 * seed + i for i in range(episodes)]", "return [10**6 + i for i in range(episodes)]")],
+          [COUNTERS]),
+]  # fmt: skip
+
+
 def copy_tree(dst: str) -> None:
     ignore = shutil.ignore_patterns(".git", ".venv", "venv", "runs", "__pycache__", ".pytest_cache", "wandb")
     shutil.copytree(ROOT, dst, ignore=ignore)
@@ -340,15 +412,16 @@ def run_tests(tree: str, tests: list) -> int:
 
 
 def apply(tree: str, br: Break) -> None:
-    path = os.path.join(tree, "oprl_cleanrl", f"{br.script}.py")
-    with open(path) as f:
-        source = f.read()
-    for old, new in br.edits:
-        if source.count(old) != 1:
-            raise SystemExit(f"{br.name}: {old!r} is in {br.script}.py {source.count(old)} times, not once")
-        source = source.replace(old, new)
-    with open(path, "w") as f:
-        f.write(source)
+    for script in (br.script,) if isinstance(br.script, str) else br.script:
+        path = os.path.join(tree, "oprl_cleanrl", f"{script}.py")
+        with open(path) as f:
+            source = f.read()
+        for old, new in br.edits:
+            if source.count(old) != 1:
+                raise SystemExit(f"{br.name}: {old!r} is in {script}.py {source.count(old)} times, not once")
+            source = source.replace(old, new)
+        with open(path, "w") as f:
+            f.write(source)
 
 
 def main():

@@ -688,20 +688,31 @@ def first_update_step(run) -> int:
     return int(args.get("num_steps", 0)) * repeat  # on-policy: after the first rollout
 
 
-PIVOT_RULE = (
-    "pivots: the paper's 10%, 50% and 100% of the smallest final mean J^R among the algorithms, measured from the "
-    "best untrained return (base = the highest of the uniformly random policy's J^R and each algorithm's first "
-    "evaluation mean; pivot = base + fraction x (smallest final - base)), so that no algorithm reaches one by "
-    "where it starts; and only evaluations after a run's first gradient update count (one before it tests the "
-    "untrained policy)"
+PIVOT_RULES = {
+    "paper": (
+        "pivots: the paper's rule (section 4.1): 10%, 50% and 100% of the smallest final mean J^R among the "
+        "algorithms (undefined where that return is not positive); only evaluations after a run's first gradient "
+        "update count (one before it tests the untrained policy)"
+    ),
+    "untrained": (
+        "pivots (--pivot-base untrained, not the paper's rule): 10%, 50% and 100% of the way from the best "
+        "untrained return (the highest of the uniformly random policy's J^R and each algorithm's first evaluation "
+        "mean) to the smallest final mean J^R; only evaluations after a run's first gradient update count"
+    ),
+}
+COST_RULE = (
+    "Per seed, the training cost (train_cost_total) until its first evaluation at or above the pivot; a seed that "
+    "never got there is censored: its cost is at least its whole run's, which stands in for it (\u2265 in "
+    "seed_costs). train_cost_at_pivot is the mean over all seeds, a lower bound (cost_is_lower_bound) where any "
+    "seed is censored; train_cost_std (population) only where every seed reached the pivot and there are two or more"
 )
 
 
-def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
-    """Per environment and pivot (PIVOT_RULE), per seed: the total training cost at the first evaluation after the
-    first update whose mean return reaches the pivot; then mean and std over the seeds that reached it, with how
-    many did. random: {env_id: the random policy's J^R}. An environment where the smallest final mean return does
-    not beat the best untrained return has no pivots: it gets one row per algorithm saying why."""
+def onoff_costs(groups: dict, random: dict, base_rule: str = "paper") -> pd.DataFrame:
+    """Per environment and pivot (PIVOT_RULES[base_rule]), per seed: the total training cost at the first evaluation
+    after the first update whose mean return reaches the pivot, or, censored, the run's final cost (COST_RULE).
+    random: {env_id: the random policy's J^R}. An environment without pivots gets one row per algorithm saying
+    why."""
     rows = []
     for env in sorted(groups, key=ENV_RANK.get):
         algos = algo_sort(groups[env])
@@ -714,15 +725,21 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
             )
             continue
         smallest_final = min(float(c["mean"].iloc[-1]) for c in curves.values())
-        starts = {f"{display_name(a)}'s first evaluation": float(c["mean"].iloc[0]) for a, c in curves.items()}
-        if env in random:
-            starts["the random policy's"] = float(random[env])
-        base_name, base = max(starts.items(), key=lambda kv: kv[1])
-        note = ""
-        if not smallest_final > base:
+        base, note = 0.0, ""
+        if base_rule == "untrained":
+            starts = {f"{display_name(a)}'s first evaluation": float(c["mean"].iloc[0]) for a, c in curves.items()}
+            if env in random:
+                starts["the random policy's"] = float(random[env])
+            base_name, base = max(starts.items(), key=lambda kv: kv[1])
+            if not smallest_final > base:
+                note = (
+                    f"pivots undefined: the smallest final mean J^R ({smallest_final:g}) does not beat the best "
+                    f"untrained return, {base_name} ({base:g})"
+                )
+        elif not smallest_final > 0:
             note = (
-                f"pivots undefined: the smallest final mean J^R ({smallest_final:g}) does not beat the best "
-                f"untrained return, {base_name} ({base:g})"
+                f"pivots undefined: the smallest final mean J^R ({smallest_final:g}) is not positive, so 10%, 50% "
+                "and 100% of it are no rising returns"
             )
         if note:
             print(f"results.py: {env}: {note}", file=sys.stderr)
@@ -739,7 +756,9 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
                         "n_reached": 0,
                         "step_reached_mean": np.nan,
                         "train_cost_at_pivot": np.nan,
+                        "cost_is_lower_bound": False,
                         "train_cost_std": np.nan,
+                        "seed_costs": "",
                         "note": note,
                     }
                 )
@@ -747,14 +766,18 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
         for fraction in PIVOTS:
             pivot = base + fraction * (smallest_final - base)
             for a in algos:
-                steps, costs = [], []
+                steps, costs, shown = [], [], []
                 for run in groups[env][a]:
                     evals = run.evals[run.evals["global_step"] > first_update_step(run)]
                     reached = np.flatnonzero(evals["eval_return_mean"].to_numpy() >= pivot)
                     if len(reached):
                         steps.append(float(evals["global_step"].iloc[reached[0]]))
                         costs.append(float(evals["train_cost_total"].iloc[reached[0]]))
-                n = len(groups[env][a])
+                        shown.append(f"{costs[-1]:g}")
+                    else:  # censored: it would have cost at least all it spent
+                        costs.append(float(run.evals["train_cost_total"].iloc[-1]))
+                        shown.append(f"\u2265{costs[-1]:g}")
+                n, n_reached = len(costs), len(steps)
                 rows.append(
                     {
                         "env_id": env,
@@ -764,11 +787,13 @@ def onoff_costs(groups: dict, random: dict) -> pd.DataFrame:
                         "pivot_return": pivot,
                         "algo": a,
                         "n_seeds": n,
-                        "n_reached": len(costs),
+                        "n_reached": n_reached,
                         "step_reached_mean": float(np.mean(steps)) if steps else np.nan,
-                        "train_cost_at_pivot": float(np.mean(costs)) if costs else np.nan,
-                        "train_cost_std": float(np.std(costs)) if costs else np.nan,
-                        "note": "" if len(costs) == n else f"{n - len(costs)} of {n} seeds never reached it",
+                        "train_cost_at_pivot": float(np.mean(costs)),
+                        "cost_is_lower_bound": n_reached < n,
+                        "train_cost_std": float(np.std(costs)) if n_reached == n and n > 1 else np.nan,
+                        "seed_costs": ";".join(shown),
+                        "note": "" if n_reached == n else f"{n - n_reached} of {n} seeds never reached it",
                     }
                 )
     return pd.DataFrame(rows)
@@ -786,31 +811,44 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
         sub = costs[costs["env_id"] == env]
         algos = algo_sort(sub["algo"].unique())
         width = 0.8 / len(algos)
-        top = np.nanmax((sub["train_cost_at_pivot"] + sub["train_cost_std"]).to_numpy())
+        seed_values = [float(v.lstrip("\u2265")) for c in sub["seed_costs"] for v in str(c).split(";") if v]
+        top = max(np.nanmax((sub["train_cost_at_pivot"] + sub["train_cost_std"].fillna(0)).to_numpy()), *seed_values)
         for i, algo in enumerate(algos):
             vals = sub[sub["algo"] == algo].sort_values("pivot_fraction")
             x = np.arange(len(PIVOTS)) + i * width
             color = style_of(algo)["color"]
             ax.add_patch(Rectangle((0, 0), 0, 0, color=color, label=display_name(algo)))  # the legend's plain swatch
             for xi, (_, r) in zip(x, vals.iterrows()):
-                full = r["n_reached"] == r["n_seeds"]
-                # a bar some seeds never reached averages only those that did: hatched, lighter, k/n above it
+                bound = bool(r["cost_is_lower_bound"])
+                # a censored seed's cost is at least its whole run's: the mean is then a lower bound, hatched
                 ax.bar(
                     xi,
-                    0 if r["n_reached"] == 0 else r["train_cost_at_pivot"],
+                    r["train_cost_at_pivot"],
                     width,
-                    yerr=r["train_cost_std"] if r["n_reached"] > 1 else None,  # no spread from one seed
+                    yerr=None if pd.isna(r["train_cost_std"]) else r["train_cost_std"],
                     capsize=2,
                     color=color,
-                    alpha=1.0 if full else 0.45,
-                    hatch=None if full else "///",
-                    edgecolor="white" if full else color,
+                    alpha=0.45 if bound else 1.0,
+                    hatch="///" if bound else None,
+                    edgecolor=color if bound else "white",
                     linewidth=0,
                 )
-                if not full:
-                    height = 0 if r["n_reached"] == 0 else r["train_cost_at_pivot"] + (r["train_cost_std"] or 0)
-                    label = "none" if r["n_reached"] == 0 else f"{r['n_reached']}/{r['n_seeds']}"
-                    ax.text(xi, height + 0.02 * top, label, ha="center", va="bottom", fontsize=7, color=color)
+                for value in str(r["seed_costs"]).split(";"):  # each seed: a dot, or a triangle for a bound
+                    censored = value.startswith("\u2265")
+                    ax.plot(
+                        xi,
+                        float(value.lstrip("\u2265")),
+                        marker="^" if censored else "o",
+                        markersize=4,
+                        markerfacecolor="white" if censored else color,
+                        markeredgecolor="black",
+                        markeredgewidth=0.6,
+                        linestyle="none",
+                        zorder=3,
+                    )
+                if bound:
+                    label = f"\u2265 ({r['n_reached']}/{r['n_seeds']})"
+                    ax.text(xi, r["train_cost_at_pivot"] + 0.03 * top, label, ha="center", va="bottom", fontsize=7)
         pivots = sub.drop_duplicates("pivot_fraction").sort_values("pivot_fraction")
         ax.set_xticks(
             np.arange(len(PIVOTS)) + 0.4 - width / 2,
@@ -822,11 +860,15 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
         ax.set_xlabel("return pivot")
         ax.set_ylabel("training cost until reached")
     n = int(costs["n_seeds"].max())
+    rule = (
+        "10/50/100% of the smallest final $J^R$ (the paper's rule)"
+        if (costs["pivot_base"] == 0).all()
+        else "base + 10/50/100% of (smallest final $J^R$ - base), base the best untrained return"
+    )
     note = (
-        f"Bar: training cost until a seed's first evaluation at or above the pivot, mean ± std over the seeds that got "
-        f"there (of {n}); hatched, k/n: only k of n did. Pivot: base + 10/50/100% of (smallest final $J^R$ - base), "
-        "base the best untrained return (random policy, first evaluations); evaluations before a run's first update "
-        "do not count (onoff_costs.md)."
+        f"Bar: mean over {n} seeds of the training cost until a seed's first evaluation at or above the pivot, ± std "
+        "where all reached it; dots: seeds; triangles and hatched bars (\u2265, k/n reached): censored seeds, "
+        f"at their whole run's cost, a lower bound. Pivot: {rule} (onoff_costs.md)."
     )
     save(fig, path, note)
     return len(envs)
@@ -1334,6 +1376,13 @@ def main(argv=None):
     parser.add_argument("--include-incomplete", action="store_true", help="also use runs without summary.json")
     parser.add_argument("--paper", default=PAPER_TABLE, help="the paper's Table 1 as CSV")
     parser.add_argument("--random", default=RANDOM_TABLE, help="the random policy's J^R per environment as CSV")
+    parser.add_argument(
+        "--pivot-base",
+        choices=("paper", "untrained"),
+        default="paper",
+        help="on/off pivots: the paper's rule (10/50/100%% of the smallest final return), or measured from the best "
+        "untrained return (random policy, first evaluations)",
+    )
     parser.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap resamples for the CIs")
     args = parser.parse_args(argv)
     missing = [d for d in args.runs_dirs if not os.path.isdir(d)]
@@ -1411,19 +1460,16 @@ def report(args, argv, runs, skipped, folder: str):
     onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo", "sac_lag", "ppo_lag")} for e, g in plain.items()}
     onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
     random = pd.read_csv(args.random).set_index("env_id")["J_R"].to_dict()  # {env_id: the random policy's J^R}
-    costs = onoff_costs(onoff, random) if onoff else pd.DataFrame()
+    costs = onoff_costs(onoff, random, args.pivot_base) if onoff else pd.DataFrame()
     if not costs.empty:
         costs.to_csv(out("onoff_costs.csv"), index=False)
         with open(out("onoff_costs.md"), "w") as f:
-            f.write(
-                "Training cost (train_cost_total) until each seed's first evaluation at or above the pivot, mean and "
-                "std (population) over the seeds that reached it (n_reached of n_seeds; where some never did, the "
-                f"mean leaves them out, and they spent more than their whole run's cost). {PIVOT_RULE[0].upper()}"
-                f"{PIVOT_RULE[1:]} (random: `{shown_path(args.random)}`).\n\n"
-            )
+            rule = PIVOT_RULES[args.pivot_base]
+            random_note = f" (random: `{shown_path(args.random)}`)" if args.pivot_base == "untrained" else ""
+            f.write(f"{COST_RULE}. {rule[0].upper()}{rule[1:]}{random_note}.\n\n")
             shown = [
-                ("undefined" if pd.isna(f) else "not reached") if pd.isna(c) else f"{c:.1f}"
-                for f, c in zip(costs["pivot_fraction"], costs["train_cost_at_pivot"])
+                "undefined" if pd.isna(f) else ("\u2265 " if bound else "") + f"{c:.1f}"
+                for f, c, bound in zip(costs["pivot_fraction"], costs["train_cost_at_pivot"], costs["cost_is_lower_bound"])
             ]
             f.write(costs.assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
         n = plot_onoff(costs, out("onoff_costs.png"))

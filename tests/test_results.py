@@ -241,13 +241,13 @@ def test_pivot_costs_per_seed_including_not_reached(report, tmp_path):
     out, _ = report
     costs = read(out, "onoff_costs.csv")
     assert set(costs[costs["env_id"] == "SafetyPointGoal1-v0"]["algo"]) == {"sac", "ppo"}  # td3 is not on/off
-    # PG1: from sac's first evaluation, (1 + 3) / 2 = 2 (above ppo's 1 and random's 0.54), to ppo's final 3
+    # PG1, the paper's rule: 10/50/100% of the smallest final mean return, ppo's 3
     pg1 = costs[costs["env_id"] == "SafetyPointGoal1-v0"].drop_duplicates("pivot_fraction")
-    assert pg1["pivot_return"].tolist() == pytest.approx([2.1, 2.5, 3.0])
-    # PB1: the random policy's 1000 beats every final return: no pivots, and the table says why
+    assert pg1["pivot_return"].tolist() == pytest.approx([0.3, 1.5, 3.0]) and (pg1["pivot_base"] == 0).all()
+    # PB1: ppo's final return is negative: no pivots, and the table says why
     pb1 = costs[costs["env_id"] == "SafetyPointButton1-v0"]
     assert pb1["pivot_return"].isna().all()
-    assert pb1["note"].str.contains("best untrained return, the random policy's (1000)", regex=False).all()
+    assert pb1["note"].str.contains("is not positive").all()
     assert "undefined" in open(os.path.join(out, "onoff_costs.md")).read()
 
     results = load_script("results")
@@ -256,7 +256,8 @@ def test_pivot_costs_per_seed_including_not_reached(report, tmp_path):
     make_run(root, env, "sac", 1, [float(i + 2) for i in range(12)], 0.0, lambda s: s / 5)
     for seed in (0, 1):
         make_run(root, env, "ppo", seed, [0.0, 1.0, 2.0] + [3.0] * 9, 0.0, lambda s: s)
-    out = run_report(results, [root], tmp_path / "pivots", "--random", str(write_random(tmp_path, env, -5.0)))
+    random = str(write_random(tmp_path, env, -5.0))
+    out = run_report(results, [root], tmp_path / "pivots", "--random", random, "--pivot-base", "untrained")
     costs = read(out, "onoff_costs.csv")
     sac = costs[costs["algo"] == "sac"].set_index("pivot_fraction")
     # base: the best untrained return, sac's first evaluation (0 + 2) / 2 = 1 (above random's -5 and ppo's 0);
@@ -277,7 +278,8 @@ def test_evaluations_before_the_first_update_reach_no_pivot(tmp_path):
     make_run(root, env, "sac", 0, [2.0, 9.5, 1.0, 10.0], 0.0, lambda s: s / 10, steps=steps, learning_starts=2500)
     # ppo's first update follows its first rollout: 1500 steps x action repeat 2 = 3000
     make_run(root, env, "ppo", 0, [1.0, 1.0, 9.5, 9.0], 0.0, lambda s: s, steps=steps, num_steps=1500, action_repeat=2)
-    out = run_report(results, [root], tmp_path, "--random", str(write_random(tmp_path, env, 0.0)))
+    random = str(write_random(tmp_path, env, 0.0))
+    out = run_report(results, [root], tmp_path, "--random", random, "--pivot-base", "untrained")
     costs = read(out, "onoff_costs.csv").set_index(["algo", "pivot_fraction"])
     # base: sac's first evaluation, 2; smallest final: ppo's 9 -> pivots 2.7, 5.5, 9
     assert costs.loc[("sac", 0.1), "pivot_return"] == pytest.approx(2.7)
@@ -292,20 +294,47 @@ def write_random(tmp_path, env: str, j_r: float):
     return path
 
 
-def test_seeds_that_never_reach_a_pivot_are_counted_not_averaged(tmp_path):
+def test_a_seed_that_never_reaches_a_pivot_is_censored_at_its_whole_runs_cost(tmp_path):
+    """Its cost is at least all it spent: the mean over seeds is then a lower bound, never the mean of the seeds
+    that got there alone, and no std is given."""
     results = load_script("results")
     root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000]
     make_run(root, env, "sac", 0, [-20.0, -12.0, -5.0], 0.0, lambda s: s / 100, steps=steps)
     make_run(root, env, "sac", 1, [-20.0, -19.5, -19.5], 0.0, lambda s: s / 10, steps=steps)  # stays below
     for seed in (0, 1):
         make_run(root, env, "ppo", seed, [-20.0, -15.0, -10.0], 0.0, lambda s: s / 10, steps=steps)
-    out = run_report(results, [root], tmp_path, "--random", str(write_random(tmp_path, env, -20.0)))
+    random = str(write_random(tmp_path, env, -20.0))
+    out = run_report(results, [root], tmp_path, "--random", random, "--pivot-base", "untrained")
     sac = read(out, "onoff_costs.csv").query("algo == 'sac'").set_index("pivot_fraction")
     # random -20, smallest final mean: sac's (-5 - 19.5) / 2 = -12.25 -> pivots -19.225, -16.125, -12.25
     assert sac["pivot_return"].tolist() == pytest.approx([-19.225, -16.125, -12.25])
     assert sac["n_reached"].tolist() == [1, 1, 1] and sac["n_seeds"].tolist() == [2, 2, 2]
-    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([20.0, 20.0, 20.0])  # seed 0 alone: -12 at 2000
+    # seed 0 reaches each at 2000 (cost 20); seed 1 never does and spent 300: at least (20 + 300) / 2
+    assert sac["train_cost_at_pivot"].tolist() == pytest.approx([160.0, 160.0, 160.0])
+    assert sac["cost_is_lower_bound"].all() and sac["train_cost_std"].isna().all()
+    assert sac["seed_costs"].tolist() == ["20;\u2265300"] * 3
     assert sac["note"].str.contains("1 of 2 seeds never reached it").all()
+    assert "\u2265 160.0" in open(os.path.join(out, "onoff_costs.md")).read()
+
+
+def test_the_papers_pivot_rule_and_no_std_from_one_seed(tmp_path):
+    """The default: pivots at 10/50/100% of the smallest final return, whatever the random policy scores; a
+    pivot reached by a single seed gives no std."""
+    results = load_script("results")
+    root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000]
+    make_run(root, env, "sac", 0, [5.0, 12.0, 20.0], 0.0, lambda s: s / 100, steps=steps)
+    make_run(root, env, "ppo", 0, [1.0, 4.0, 10.0], 0.0, lambda s: s / 10, steps=steps)
+    make_run(root, env, "ppo", 1, [1.0, 6.0, 10.0], 0.0, lambda s: s / 10, steps=steps)
+    out = run_report(results, [root], tmp_path, "--random", str(write_random(tmp_path, env, 8.0)))
+    costs = read(out, "onoff_costs.csv").set_index(["algo", "pivot_fraction"])
+    # smallest final mean: ppo's 10 -> pivots 1, 5, 10 (the random policy's 8 plays no part)
+    assert [costs.loc[("sac", f), "pivot_return"] for f in (0.1, 0.5, 1.0)] == pytest.approx([1.0, 5.0, 10.0])
+    # sac (one seed) reaches 1 and 5 at its first evaluation after its first update (1000 > learning_starts)
+    assert costs.loc[("sac", 0.1), "train_cost_at_pivot"] == pytest.approx(10.0)
+    assert pd.isna(costs.loc[("sac", 0.1), "train_cost_std"]) and not costs.loc[("sac", 0.1), "cost_is_lower_bound"]
+    # ppo reaches 5 at 3000 (seed 0: 4 < 5) and 2000 (seed 1): costs 300 and 200
+    assert costs.loc[("ppo", 0.5), "train_cost_at_pivot"] == pytest.approx(250.0)
+    assert costs.loc[("ppo", 0.5), "train_cost_std"] == pytest.approx(50.0)
 
 
 @pytest.mark.parametrize(
@@ -321,7 +350,8 @@ def test_pivots_stay_ordered_for_any_sign(sac_returns, ppo_returns, expected_piv
     for seed in (0, 1):
         make_run(root, env, "sac", seed, sac_returns, 0.0, lambda s: s / 100, steps=steps)
         make_run(root, env, "ppo", seed, ppo_returns, 0.0, lambda s: s / 10, steps=steps)
-    out = run_report(results, [root], tmp_path, "--random", str(write_random(tmp_path, env, -20.0)))
+    random = str(write_random(tmp_path, env, -20.0))
+    out = run_report(results, [root], tmp_path, "--random", random, "--pivot-base", "untrained")
     costs = read(out, "onoff_costs.csv")
     if expected_pivots is None:
         assert costs["pivot_return"].isna().all() and costs["note"].str.contains("pivots undefined").all()
