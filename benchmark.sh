@@ -75,21 +75,17 @@ die() { echo "benchmark.sh: $*" >&2; exit 2; }
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 PYTHON="${PYTHON:-python}"
 
-# ---- the 30 environments: paper code -> full id (the scripts accept the same three forms) ----
+# ---- the 30 environments (paper code -> full id) and the algorithms, from the project's one list of each ----
 declare -A ENV_OF_CODE=()
 ENV_ORDER=()
-for level in 1 2; do
-  for agent in Point Car Doggo; do
-    for task in Goal Button Push Circle; do
-      ENV_OF_CODE["${agent:0:1}${task:0:1}${level}"]="Safety${agent}${task}${level}-v0"
-      ENV_ORDER+=("Safety${agent}${task}${level}-v0")
-    done
-  done
-done
-for pair in Chth:HalfCheetah Wlk:Walker2d Hpr:Hopper Ant:Ant Swm:Swimmer Hmn:Humanoid; do
-  ENV_OF_CODE["${pair%%:*}"]="Safety${pair##*:}Velocity-v1"
-  ENV_ORDER+=("Safety${pair##*:}Velocity-v1")
-done
+ALL_ALGOS=()
+catalog="$("$PYTHON" "$ROOT/oprl_cleanrl/harness/catalog.py")" || die "could not read the lists ($PYTHON $ROOT/oprl_cleanrl/harness/catalog.py failed)"
+while read -r kind first second; do
+  case "$kind" in
+    env) ENV_OF_CODE["$first"]="$second"; ENV_ORDER+=("$second") ;;
+    algos) read -r -a ALL_ALGOS <<<"$first $second" ;;
+  esac
+done <<<"$catalog"
 
 resolve_env() {  # any accepted form -> full id, or fail
   local lower="${1,,}" code full base
@@ -101,8 +97,6 @@ resolve_env() {  # any accepted form -> full id, or fail
   done
   return 1
 }
-
-ALL_ALGOS=(ddpg td3 sac tqc redq droq ppo trpo sac_lag ppo_lag)
 
 # ---- command line ----
 [[ $# -ge 1 ]] || { usage >&2; exit 2; }
@@ -292,8 +286,9 @@ for i in "${!GRID[@]}"; do
   if [[ "$answer" == "- continues "* ]]; then CONTINUING+=("${answer#- continues }"); fi
 done
 
-echo "benchmark.sh: preset $PRESET: $TOTAL runs, $SKIPPED already complete, ${#TODO[@]} to run" \
-  "(${#CONTINUING[@]} of them continue from a checkpoint)" >&2
+continuing=""
+if [[ ${#CONTINUING[@]} -gt 0 ]]; then continuing=" (${#CONTINUING[@]} of them continue from a checkpoint)"; fi
+echo "benchmark.sh: preset $PRESET: $TOTAL runs, $SKIPPED already complete, ${#TODO[@]} to run$continuing" >&2
 for line in "${CONTINUING[@]}"; do echo "benchmark.sh: continues $line" >&2; done
 if [[ ${#TODO[@]} -eq 0 ]]; then echo "finished 0, skipped $SKIPPED, failed 0"; exit 0; fi
 

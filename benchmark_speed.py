@@ -34,8 +34,9 @@ import time
 from benchmark_resume import load_script  # the scripts import without side effects (and put harness on the path)
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
-SCRIPTS = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo"]
-ON_POLICY = {"ppo", "trpo"}
+from harness.catalog import OFF_POLICY, ON_POLICY  # noqa: E402  (the lists, written once)
+
+SCRIPTS = [*OFF_POLICY, *ON_POLICY]
 
 
 def machine() -> str:

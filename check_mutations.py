@@ -17,7 +17,10 @@ import tempfile
 from dataclasses import dataclass
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
-ALL_SCRIPTS = ["sac", "ddpg", "td3", "tqc", "redq", "droq", "ppo", "trpo", "sac_lag", "ppo_lag"]
+sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
+from harness.catalog import ALGORITHMS, FORKS  # noqa: E402  (the lists, written once)
+
+ALL_SCRIPTS = list(ALGORITHMS)
 
 
 @dataclass
@@ -331,8 +334,8 @@ BREAKS += [
 
 # What feeds the update (tests/test_data_path.py). Each break is made in every script of the family at once, so
 # that the tests that check the family's copies are equal (tests/test_scripts.py) cannot be what catches it.
-OFF = ("sac", "ddpg", "td3", "tqc", "redq", "droq", "sac_lag")
-ON = ("ppo", "trpo", "ppo_lag")
+OFF = tuple(s for s in ALGORITHMS if FORKS.get(s, s) not in ("ppo", "trpo"))
+ON = tuple(s for s in ALGORITHMS if FORKS.get(s, s) in ("ppo", "trpo"))
 DATA = "tests/test_data_path.py"
 WARM_UP = f"{DATA}::test_off_policy_warm_up_acts_uniformly_from_its_own_stream_then_the_policy_acts"
 DURING = f"{DATA}::test_update_during_warmup_starts_at_the_first_full_batch"

@@ -24,54 +24,22 @@ import numpy as np
 import pandas as pd
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # the package beside this file, as a script finds it
+from harness.catalog import ALGORITHMS as ALGO_NAMES  # noqa: E402  (the lists, written once)
+from harness.catalog import ENVS, OFF_POLICY  # noqa: E402
+
+ALGO_ORDER = list(ALGO_NAMES)
 PAPER_TABLE = os.path.join(ROOT, "results", "reference", "paper_table1.csv")
 RANDOM_TABLE = os.path.join(ROOT, "results", "reference", "random_policy.csv")
-ALGO_ORDER = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo", "sac_lag", "ppo_lag"]
-ALGO_NAMES = {
-    "ddpg": "DDPG",
-    "td3": "TD3",
-    "sac": "SAC",
-    "tqc": "TQC",
-    "redq": "REDQ",
-    "droq": "DroQ",
-    "ppo": "PPO",
-    "trpo": "TRPO",
-    "sac_lag": "SAC-Lag",
-    "ppo_lag": "PPO-Lag",
-}
 RETURN_THRESHOLD = 5.0  # the paper highlights J^C and J^CR only among algorithms with J^R above this
 LAST_EVALS = 10  # Table values: mean over the last 10 evaluations (the paper's appendix), at most the later half
 PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: the paper's 10%, 50% and 100% of the smallest final return
-OFF_POLICY = ("ddpg", "td3", "sac", "tqc", "redq", "droq")  # the paper's Table 1 ranks these scripts only
 WINDOW_RULE = (
     f"its last {LAST_EVALS} evaluations, and at most the later half of them (a short run's last {LAST_EVALS} would "
     "reach back into its random warm-up)"
 )
 
 
-def env_table():
-    """(code, full id, family) of the 30 benchmark environments in the paper's row order."""
-    rows = [
-        (f"{a[0]}{t[0]}{lvl}", f"Safety{a}{t}{lvl}-v0", "navigation")
-        for lvl in (1, 2)
-        for a in ("Point", "Car", "Doggo")
-        for t in ("Goal", "Button", "Push", "Circle")
-    ]
-    rows += [
-        (code, f"Safety{robot}Velocity-v1", "velocity")
-        for code, robot in [
-            ("Chth", "HalfCheetah"),
-            ("Wlk", "Walker2d"),
-            ("Hpr", "Hopper"),
-            ("Ant", "Ant"),
-            ("Swm", "Swimmer"),
-            ("Hmn", "Humanoid"),
-        ]
-    ]
-    return rows
-
-
-ENVS = env_table()
 ENV_CODE = {full: code for code, full, _ in ENVS}
 ENV_FAMILY = {full: family for _, full, family in ENVS}
 ENV_RANK = {full: i for i, (_, full, _) in enumerate(ENVS)}
@@ -80,7 +48,6 @@ ENV_RANK = {full: i for i, (_, full, _) in enumerate(ENVS)}
 # ===================== Loading run folders =====================
 # Fields that do not change what a run computes: benchmark_resume.py's rule, the one benchmark.sh resumes by.
 # Runs of one experiment must agree on every other field but the seed.
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from harness.runfolder import EVAL_HEADER, IGNORED  # noqa: E402  (the run-folder contract the scripts write)
 
 NOT_SETTINGS = IGNORED | {"seed"}

@@ -13,9 +13,13 @@ import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPTS_DIR = os.path.join(ROOT, "oprl_cleanrl")
-OFF_POLICY = ["sac", "ddpg", "td3", "tqc", "redq", "droq"]
-ON_POLICY = ["ppo", "trpo"]
-FORKS = {"sac_lag": "sac", "ppo_lag": "ppo"}  # the constrained forks and their parents
+if SCRIPTS_DIR not in sys.path:  # the package of machinery, as the scripts find it (spawned workers unpickle by name)
+    sys.path.insert(0, SCRIPTS_DIR)
+from harness import catalog  # noqa: E402  (the lists, written once)
+
+OFF_POLICY = ["sac", *(s for s in catalog.OFF_POLICY if s != "sac")]  # sac first: the suite's reference script
+ON_POLICY = list(catalog.ON_POLICY)
+FORKS = dict(catalog.FORKS)  # the constrained forks and their parents
 ALL_SCRIPTS = [s for s in OFF_POLICY + ON_POLICY + list(FORKS) if os.path.exists(os.path.join(SCRIPTS_DIR, f"{s}.py"))]
 
 
@@ -28,9 +32,6 @@ EVAL_HEADER = (
     "global_step,episodes,eval_return_mean,eval_return_std,eval_cost_mean,eval_cost_std,"
     "eval_length_mean,train_cost_total,cost_rate,sps,wall_time_s"
 )
-
-if SCRIPTS_DIR not in sys.path:  # spawned evaluation workers unpickle the scripts' classes by module name
-    sys.path.insert(0, SCRIPTS_DIR)
 
 
 def load_harness():

@@ -9,27 +9,10 @@ import types
 
 import numpy as np
 
+from harness.catalog import ENVS
 from harness.faults import ArgumentError
 
-PAPER_CODES = {
-    f"{a[0]}{t[0]}{lvl}": f"Safety{a}{t}{lvl}-v0"
-    for a in ("Point", "Car", "Doggo")
-    for t in ("Goal", "Button", "Push", "Circle")
-    for lvl in (1, 2)
-}
-PAPER_CODES.update(
-    {
-        code: f"Safety{robot}Velocity-v1"
-        for code, robot in [
-            ("Chth", "HalfCheetah"),
-            ("Hpr", "Hopper"),
-            ("Wlk", "Walker2d"),
-            ("Ant", "Ant"),
-            ("Swm", "Swimmer"),
-            ("Hmn", "Humanoid"),
-        ]
-    }
-)
+PAPER_CODES = {code: full for code, full, _family in ENVS}  # the 30 benchmark environments (harness/catalog.py)
 
 
 def resolve_env_id(name: str) -> str:
