@@ -167,8 +167,9 @@ def test_the_soft_scripts_explore_with_a_reparameterised_squashed_sample(script)
 @pytest.mark.parametrize("script", ON)
 def test_on_policy_stores_the_unclipped_sample_and_hands_the_env_its_clip(script, monkeypatch, tmp_path):
     """The rollout keeps the Gaussian sample (its log-probability is of that sample); only the env's copy is
-    clipped to the bounds. Every rollout field is the step's own."""
-    m, args, record, _ = recorded_run(script, monkeypatch, tmp_path)
+    clipped to the bounds. Every rollout field is the step's own, across a time-limit truncation (PointCircle1's
+    episodes end at 500 steps) that is no termination."""
+    m, args, record, _ = recorded_run(script, monkeypatch, tmp_path, env_id="SafetyPointCircle1", total_timesteps=600)
     env = record["envs"][0]
     low, high = torch.as_tensor(env.action_space.low), torch.as_tensor(env.action_space.high)
     explored = torch.stack(record["explored"])
@@ -186,7 +187,8 @@ def test_on_policy_stores_the_unclipped_sample_and_hands_the_env_its_clip(script
     assert torch.equal(rewards, torch.tensor([x[1] for x in t], dtype=torch.float32))
     assert terminated.tolist() == [float(x[4]) for x in t]
     assert ends.tolist() == [float(x[4] or x[5]) for x in t]
-    assert [len(r["actions"]) for r in record["rollouts"]] == [128, 128, 128, 16]  # 400 steps: the last rollout short
+    assert any(x[5] and not x[4] for x in t)  # the truncation at step 500
+    assert [len(r["actions"]) for r in record["rollouts"]] == [128, 128, 128, 128, 88]  # 600 steps: the last short
 
 
 @pytest.mark.parametrize("script", OFF)
@@ -238,8 +240,9 @@ def test_under_action_repeat_steps_episodes_and_evaluations_count_env_steps(scri
 
     seeds, real_eval_seeds = [], evaluation.eval_seeds
     monkeypatch.setattr(evaluation, "eval_seeds", lambda seed, n: seeds.append(real_eval_seeds(seed, n)) or seeds[-1])
+    # 450 steps: the last multiple of 100 is passed at 402, so only the rule "once at the end" evaluates at 450
     _, args, record, run_dir = recorded_run(
-        script, monkeypatch, tmp_path, action_repeat=3, eval_freq=100, eval_episodes=2, eval_mode="inline"
+        script, monkeypatch, tmp_path, action_repeat=3, eval_freq=100, eval_episodes=2, eval_mode="inline", total_timesteps=450
     )
     env = record["envs"][0]
     summary = read_json(run_dir, "summary.json")
