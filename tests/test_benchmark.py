@@ -388,7 +388,7 @@ def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
     """Ctrl-C on benchmark.sh: each run writes a checkpoint as it stops; --dry-run names the runs that continue and
     from which step, and the same command completes them in their own folders."""
     runs = tmp_path / "runs"
-    args = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "20000", "--runs-dir", str(runs)]
+    args = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "5000", "--runs-dir", str(runs)]
     args += ["--", "--eval-freq", "1000", "--checkpoint-every", "500"]
     env = dict(os.environ, PYTHON=sys.executable)
     proc = subprocess.Popen(
@@ -408,7 +408,7 @@ def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
     assert proc.returncode == 130
     (folder,) = glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*"))
     (step,) = checkpoint_steps(runs)
-    assert not summaries(runs) and 500 <= step < 20000
+    assert not summaries(runs) and 500 <= step < 5000
     dry = bench(*args[:-5], "--dry-run", *args[-5:])
     assert dry.returncode == 0 and "(1 of them continue from a checkpoint)" in dry.stderr, dry.stderr
     assert f"continues {folder} from step {step}" in dry.stderr
@@ -416,8 +416,8 @@ def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
     assert again.returncode == 0 and "finished 1, skipped 0, failed 0" in again.stdout, again.stderr
     assert glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*")) == [folder]  # in place
     assert summaries(runs) == [os.path.join(folder, "summary.json")]
-    log = open(glob.glob(str(runs / "logs" / "*.log"))[-1]).read()
-    assert "from its checkpoint at step" in log
+    log = open(runs / "logs" / "SafetyHopperVelocity-v1__sac__0.log").read()  # this attempt's (the first's is kept)
+    assert f"from its checkpoint at step {step:,}" in log
 
 
 @pytest.mark.skipif(shutil.which("sbatch") is None, reason="sbatch is not installed (.ci/run installs Slurm)")
