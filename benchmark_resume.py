@@ -30,7 +30,7 @@ from dataclasses import asdict
 
 SCRIPTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "oprl_cleanrl")
 sys.path.insert(0, SCRIPTS_DIR)  # the scripts' package of machinery, harness, as a script finds it
-from harness.args import check_args  # noqa: E402
+from harness.args import check_args, resolve_args  # noqa: E402
 from harness.runfolder import CHECKPOINT, CHECKPOINT_STATE, result_fields, resumable, run_folders, same_run  # noqa: E402
 
 
@@ -58,6 +58,7 @@ def intended_run(command: str, scripts: dict):
     try:
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
             args = tyro.cli(m.Args, args=argv)
+            resolve_args(args, getattr(m, "resolve_defaults", None))  # as the script's main() does
             check_args(args, m.check_algorithm_args)
     except (SystemExit, ValueError):
         return None

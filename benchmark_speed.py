@@ -74,14 +74,14 @@ def update_ms(script: str, env_id: str, repeats: int) -> float:
     import torch
 
     from harness.args import check_args
-    from harness.envs import make_env
+    from harness.envs import EnvSpec, make_env
     from harness.machine import choose_threads
 
     m = load_script(os.path.join(ROOT, "oprl_cleanrl", f"{script}.py"))
     args = m.Args(env_id=env_id, cuda=False)
     check_args(args, m.check_algorithm_args)
     torch.set_num_threads(choose_threads(args))
-    env = make_env(args.env_id, 1)
+    env = make_env(EnvSpec(args.env_id, 1))
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     env.close()
     agent_class = next(v for k, v in vars(m).items() if k.upper() == script.upper() and isinstance(v, type))
@@ -142,7 +142,7 @@ class PhysicsClock:
 def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list:
     import numpy as np
 
-    from harness.envs import PAPER_CODES, make_env, resolve_env_id
+    from harness.envs import PAPER_CODES, EnvSpec, make_env, resolve_env_id
 
     envs = [resolve_env_id(e) for e in envs] if envs else list(PAPER_CODES.values())
     lines = [
@@ -154,7 +154,7 @@ def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for env_id in envs:
-        stock, fast = make_env(env_id, 1, fast=False), make_env(env_id, 1)
+        stock, fast = make_env(EnvSpec(env_id, 1, fast=False)), make_env(EnvSpec(env_id, 1))
         rng = np.random.default_rng(0)
         actions = rng.uniform(stock.action_space.low, stock.action_space.high, (steps, *stock.action_space.shape))
         env_steps_per_second(stock, actions[:200]), env_steps_per_second(fast, actions[:200])  # warm-up
@@ -199,8 +199,8 @@ def checkpoint_costs(envs: list, buffer_rows: int) -> list:
     import tyro
 
     from harness.checkpoint import Checkpoint, check_checkpoint
-    from harness.envs import make_env, resolve_env_id
-    from harness.logger import RunLogger
+    from harness.envs import EnvSpec, make_env, resolve_env_id
+    from harness.recorder import Recorder
 
     sac = load_script(os.path.join(ROOT, "oprl_cleanrl", "sac.py"))
     lines = [
@@ -214,14 +214,14 @@ def checkpoint_costs(envs: list, buffer_rows: int) -> list:
             cli = ["--env-id", env_id, "--runs-dir", runs_dir, "--eval-freq", "0", "--buffer-size", str(buffer_rows)]
             args = tyro.cli(sac.Args, args=[*cli, "--checkpoint-every", "1", "--no-resume"])
             args.env_id = resolve_env_id(args.env_id)
-            env = make_env(args.env_id, 1)
+            env = make_env(EnvSpec(args.env_id, 1))
             obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
             agent = sac.SAC(args, obs_dim, low, high, "cpu")
             rb = sac.ReplayBuffer(buffer_rows, obs_dim, len(low), "cpu", 0)
             rb.data[:] = np.random.default_rng(0).standard_normal(rb.data.shape, dtype=np.float32)
             rb.size = buffer_rows
-            logger = RunLogger(args)
-            checkpoint = Checkpoint(args, logger, agent=agent, rb=rb, env=env, action_rng=np.random.default_rng(0))
+            recorder = Recorder(args)
+            checkpoint = Checkpoint(args, recorder, agent=agent, rb=rb, env=env, action_rng=np.random.default_rng(0))
             obs, _ = env.reset(seed=0)
             for _ in range(500):  # mid-episode: the env's state is its reset and 500 actions
                 obs, *_ = env.step(env.action_space.sample())
@@ -229,17 +229,17 @@ def checkpoint_costs(envs: list, buffer_rows: int) -> list:
             checkpoint.save(obs=obs, global_step=1, next_eval=0)
             write_s = time.time() - start
             size = os.path.getsize(checkpoint.path)
-            logger.close()
-            logger.lock.close()
-            resumed = tyro.cli(sac.Args, args=[*cli, "--resume-from", logger.dir])
+            recorder.close()
+            recorder.lock.close()
+            resumed = tyro.cli(sac.Args, args=[*cli, "--resume-from", recorder.dir])
             resumed.env_id = args.env_id
             start = time.time()
             check_checkpoint(resumed, os.path.join(ROOT, "oprl_cleanrl", "sac.py"))  # torch.load of the file
-            logger2 = RunLogger(resumed)
-            restore = Checkpoint(resumed, logger2, agent=agent, rb=rb, env=env, action_rng=np.random.default_rng(0))
+            recorder2 = Recorder(resumed)
+            restore = Checkpoint(resumed, recorder2, agent=agent, rb=rb, env=env, action_rng=np.random.default_rng(0))
             restore.restore()
             load_s = time.time() - start
-            logger2.close()
+            recorder2.close()
             lines.append(
                 f"| {env_id} | {obs_dim} | {size / 2**20:,.0f} MiB | {write_s:.2f} | {load_s:.2f} | {write_s / 1800:.2%} |"
             )

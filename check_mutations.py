@@ -56,8 +56,8 @@ BREAKS = [
         "sac_lag",
         [
             (
-                "agent.update(rb, sum(costs) / len(costs) if lambda_moves else None)",
-                "agent.update(rb, 0.0 if lambda_moves else None)",
+                "mean_cost = sum(episode_costs) / len(episode_costs) if lambda_moves else None",
+                "mean_cost = 0.0 if lambda_moves else None",
             )
         ],
         [f"{LAG}::test_sac_lag_lambda_follows_the_last_10_training_episodes_after_its_warm_up"],
@@ -65,19 +65,19 @@ BREAKS = [
     Break(
         "sac_lag: episode-cost window of 9 episodes instead of 10",
         "sac_lag",
-        [("costs = list(logger.recent_episode_costs)[-10:]", "costs = list(logger.recent_episode_costs)[-9:]")],
+        [("collections.deque(maxlen=10)", "collections.deque(maxlen=9)")],
         [f"{LAG}::test_sac_lag_lambda_follows_the_last_10_training_episodes_after_its_warm_up"],
     ),
     Break(
         "sac_lag: episode-cost window of 11 episodes instead of 10",
         "sac_lag",
-        [("costs = list(logger.recent_episode_costs)[-10:]", "costs = list(logger.recent_episode_costs)[-11:]")],
+        [("collections.deque(maxlen=10)", "collections.deque(maxlen=11)")],
         [f"{LAG}::test_sac_lag_lambda_follows_the_last_10_training_episodes_after_its_warm_up"],
     ),
     Break(
         "sac_lag: lambda's warm-up ignored",
         "sac_lag",
-        [("bool(costs) and global_step > args.lagrange_multiplier_warmup", "bool(costs)")],
+        [("bool(episode_costs) and global_step > args.lagrange_multiplier_warmup", "bool(episode_costs)")],
         [f"{LAG}::test_sac_lag_lambda_follows_the_last_10_training_episodes_after_its_warm_up"],
     ),
     Break(
@@ -138,8 +138,8 @@ BREAKS = [
         [
             ("                agent.update_lagrange_multiplier(sum(costs) / len(costs))\n", "                pass\n"),
             (
-                "            logger.record_update(agent.update(data))\n",
-                "            logger.record_update(agent.update(data))\n            if costs:\n"
+                "            recorder.record_update(agent.update(data))\n",
+                "            recorder.record_update(agent.update(data))\n            if costs:\n"
                 "                agent.update_lagrange_multiplier(sum(costs) / len(costs))\n",
             ),
         ],
@@ -150,8 +150,8 @@ BREAKS = [
         "ppo_lag",
         [
             (
-                "costs = list(logger.recent_episode_costs)[-ended_here:] if ended_here else",
-                "costs = list(logger.recent_episode_costs) if ended_here else",
+                "costs = list(episode_costs)[-min(ended_here, len(episode_costs)) :] if ended_here else",
+                "costs = list(episode_costs) if ended_here else",
             )
         ],
         [f"{LAG}::test_ppo_lag_steps_lambda_before_each_policy_update_on_the_rollouts_episodes"],
@@ -192,7 +192,7 @@ def update_break(script: str, what: str, old: str, new: str) -> Break:
 for script in ALL_SCRIPTS:
     BREAKS.append(
         Break(f"{script}: the test episode's cost not counted (J^C = 0)", script,
-              [("        ep_cost += cost\n", "        ep_cost += 0 * cost\n")], [f"{EPISODE}[{script}]"])
+              [("\n        ep_cost += cost\n", "\n        ep_cost += 0 * cost\n")], [f"{EPISODE}[{script}]"])
     )  # fmt: skip
 for script, actor_loss in SOFT_ACTOR.items():
     BREAKS += [

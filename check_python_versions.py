@@ -30,9 +30,9 @@ RUNS = {
 def env_digest(env_id: str, fast: bool, steps: int = 600) -> str:
     import numpy as np
 
-    from harness.envs import make_env
+    from harness.envs import EnvSpec, make_env
 
-    env = make_env(env_id, 1, fast=fast)
+    env = make_env(EnvSpec(env_id, 1, fast=fast))
     digest, rng = hashlib.sha256(), np.random.default_rng(0)
     obs, _ = env.reset(seed=7)
     digest.update(np.asarray(obs, np.float64).tobytes())

@@ -21,17 +21,20 @@ import tempfile
 import torch
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
-SCRIPTS = ["ddpg", "td3", "sac", "tqc", "redq", "droq", "ppo", "trpo", "sac_lag", "ppo_lag"]
+sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))  # the package the scripts import, as they find it
+from harness.catalog import ALGORITHMS, FORKS, ON_POLICY  # noqa: E402  (the lists, written once)
+
+SCRIPTS = list(ALGORITHMS)
 COMMON = ["--no-cuda", "--env-id", "Hpr", "--seed", "3", "--total-timesteps", "600", "--eval-freq", "200"]
 COMMON += ["--eval-episodes", "2", "--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32", "--save-model"]
-OFF_POLICY = ["--learning-starts", "200", "--batch-size", "32", "--buffer-size", "5000"]
-ON_POLICY = ["--num-steps", "256", "--batch-size", "64"]
+OFF_POLICY_ARGS = ["--learning-starts", "200", "--batch-size", "32", "--buffer-size", "5000"]
+ON_POLICY_ARGS = ["--num-steps", "256", "--batch-size", "64"]
 MODES = {"inline": ["--eval-mode", "inline"], "async": ["--eval-mode", "async", "--eval-workers", "2"]}
 
 
 def run(tree: str, script: str, mode: str, runs_dir: str) -> str:
     """Run tree/oprl_cleanrl/<script>.py and return its run folder."""
-    extra = ON_POLICY if script.startswith(("ppo", "trpo")) else OFF_POLICY
+    extra = ON_POLICY_ARGS if FORKS.get(script, script) in ON_POLICY else OFF_POLICY_ARGS
     cmd = [sys.executable, os.path.join(tree, "oprl_cleanrl", f"{script}.py"), *COMMON, *extra, *MODES[mode]]
     result = subprocess.run(
         [*cmd, "--runs-dir", runs_dir], capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1")

@@ -20,11 +20,11 @@ import torch.nn.functional as F
 from harness import cli
 from harness.args import CommonArgs
 from harness.checkpoint import Checkpoint
-from harness.envs import make_env
-from harness.evaluation import ActorFactory
+from harness.envs import EnvSpec, make_env
+from harness.evaluation import ActorRecipe, Evaluator
 from harness.faults import require, require_memory
-from harness.logger import RunLogger
 from harness.machine import setup_torch
+from harness.recorder import Recorder
 
 
 @dataclass
@@ -203,7 +203,7 @@ def play_test_episode(env, actor: Actor, seed: int) -> tuple[float, float, int]:
 def train(args: Args) -> str:
     """Train one agent; returns the run folder."""
     device = setup_torch(args)
-    env = make_env(args.env_id, args.action_repeat, fast=args.fast_env)
+    env = make_env(EnvSpec.of(args))
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     agent = PPO(args, obs_dim, low, high, device)
     # rollout storage: one row per step of a rollout, preallocated on the device
@@ -213,10 +213,12 @@ def train(args: Args) -> str:
     floats_per_step = sum(math.prod(shape) for shape in shapes.values())  # an observation, an action, scalars
     require_memory(4 * args.num_steps * floats_per_step, "--num-steps", args.num_steps)  # float32
     rollout = {k: torch.zeros((args.num_steps, *shape), device=device) for k, shape in shapes.items()}
-    # a picklable recipe for the actor: evaluation workers and --load-model rebuild it
-    make_actor = ActorFactory(Actor, obs_dim, low, high, args.actor_hidden_sizes)
-    logger = RunLogger(args, make_actor, play_test_episode)
-    checkpoint = Checkpoint(args, logger, agent=agent, env=env)  # taken between rollouts: none is half-collected
+    # the actor under test, as a picklable recipe: evaluation workers, videos and --load-model rebuild it
+    actor_recipe = ActorRecipe(Actor, play_test_episode, obs_dim, low, high, args.actor_hidden_sizes)
+    recorder = Recorder(args)  # the run folder: config.json now, eval.csv as evaluations end, summary.json last
+    evaluator = Evaluator(args, actor_recipe, recorder)
+    # a checkpoint is taken between rollouts: none is half-collected
+    checkpoint = Checkpoint(args, recorder, evaluator=evaluator, agent=agent, env=env)
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     global_step = 0  # environment steps so far: the clock of training, evaluation and J^CR
     next_eval = args.eval_freq
@@ -233,7 +235,7 @@ def train(args: Args) -> str:
                 clipped = action[0].clamp(agent.actor.low, agent.actor.high).cpu().numpy()
                 next_obs, reward, cost, terminated, truncated, info = env.step(clipped)
                 global_step += info["env_steps"]  # one action: --action-repeat env steps (fewer at an episode end)
-                logger.record_step(global_step, reward, cost, episode_over=terminated or truncated)
+                recorder.record_step(global_step, reward, cost, episode_over=terminated or truncated)
                 transition = dict(
                     obs=obs_t,
                     actions=action[0],
@@ -250,12 +252,13 @@ def train(args: Args) -> str:
                     # truncation bootstraps from the value of the true final observation
                     rollout["next_values"][steps] = 0.0 if terminated else agent.value(next_obs_t[None])[0]
                     next_obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
+                    evaluator.poll()  # write the evaluations that finished meanwhile
                     next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
                 obs_t = next_obs_t
                 steps += 1
                 # evaluate every --eval-freq steps and once at the end (the paper's protocol)
                 if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
-                    logger.evaluate(agent.actor)
+                    evaluator.submit(global_step, agent.actor, recorder.train_stats())
                     next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
 
             # ---- advantages and returns, then the policy update ----
@@ -265,14 +268,16 @@ def train(args: Args) -> str:
             data["next_values"] = torch.where(ended, data["next_values"], following)
             inputs = {k: data[k] for k in ("rewards", "values", "next_values", "terminated", "episode_end")}
             data["advantages"], data["returns"] = gae(**inputs, gamma=args.gamma, lam=args.gae_lambda)
-            logger.record_update(agent.update(data))
+            recorder.record_update(agent.update(data))
             if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
                 checkpoint.save(obs=obs_t, global_step=global_step, next_eval=next_eval)
-        logger.finish(agent.networks())
+        evaluator.finish()  # the run ends only after its last evaluation is written
+        recorder.finish(agent.networks(), actor_recipe)
     finally:
-        logger.close()
+        evaluator.close()
+        recorder.close()
         env.close()
-    return logger.dir
+    return recorder.dir
 
 
 def main():

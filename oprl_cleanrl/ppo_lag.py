@@ -18,6 +18,7 @@ Run: python oprl_cleanrl/ppo_lag.py --env-id SafetyPointButton1
 
 from __future__ import annotations
 
+import collections
 import math
 import os
 from dataclasses import dataclass
@@ -29,11 +30,11 @@ import torch.nn.functional as F
 from harness import cli
 from harness.args import CommonArgs
 from harness.checkpoint import Checkpoint
-from harness.envs import make_env
-from harness.evaluation import ActorFactory
+from harness.envs import EnvSpec, make_env
+from harness.evaluation import ActorRecipe, Evaluator
 from harness.faults import require, require_memory
-from harness.logger import RunLogger
 from harness.machine import setup_torch
+from harness.recorder import Recorder
 
 
 @dataclass
@@ -250,7 +251,7 @@ def play_test_episode(env, actor: Actor, seed: int) -> tuple[float, float, int]:
 def train(args: Args) -> str:
     """Train one agent; returns the run folder."""
     device = setup_torch(args)
-    env = make_env(args.env_id, args.action_repeat, fast=args.fast_env)
+    env = make_env(EnvSpec.of(args))
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     agent = PPOLag(args, obs_dim, low, high, device)
     # rollout storage: one row per step of a rollout, preallocated on the device
@@ -261,27 +262,32 @@ def train(args: Args) -> str:
     floats_per_step = sum(math.prod(shape) for shape in shapes.values())  # an observation, an action, scalars
     require_memory(4 * args.num_steps * floats_per_step, "--num-steps", args.num_steps)  # float32
     rollout = {k: torch.zeros((args.num_steps, *shape), device=device) for k, shape in shapes.items()}
-    # a picklable recipe for the actor: evaluation workers and --load-model rebuild it
-    make_actor = ActorFactory(Actor, obs_dim, low, high, args.actor_hidden_sizes)
-    logger = RunLogger(args, make_actor, play_test_episode)
-    checkpoint = Checkpoint(args, logger, agent=agent, env=env)  # taken between rollouts: none is half-collected
+    # the actor under test, as a picklable recipe: evaluation workers, videos and --load-model rebuild it
+    actor_recipe = ActorRecipe(Actor, play_test_episode, obs_dim, low, high, args.actor_hidden_sizes)
+    recorder = Recorder(args)  # the run folder: config.json now, eval.csv as evaluations end, summary.json last
+    evaluator = Evaluator(args, actor_recipe, recorder)
+    # a checkpoint is taken between rollouts: none is half-collected
+    checkpoint = Checkpoint(args, recorder, evaluator=evaluator, agent=agent, env=env)
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     global_step = 0  # environment steps so far: the clock of training, evaluation and J^CR
     next_eval = args.eval_freq
     obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+    episode_costs, ep_cost = collections.deque(maxlen=100), 0.0  # the last 100 episodes' costs (OmniSafe's window)
     if checkpoint.resuming:  # the same command again after a stop: continue where the checkpoint left off
         loop = checkpoint.restore()
         obs_t, global_step, next_eval = loop["obs"].to(device), loop["global_step"], loop["next_eval"]
+        episode_costs.extend(loop["episode_costs"])
+        ep_cost = loop["ep_cost"]
     try:
         while global_step < args.total_timesteps:
             # ---- collect a rollout with the current (fixed) policy; every step counts towards J^CR ----
-            steps, episodes_before = 0, logger.episodes
+            steps, ended_here = 0, 0  # ended_here: the episodes that end in this rollout
             while steps < args.num_steps and global_step < args.total_timesteps:
                 action, log_prob, value, cost_value = agent.explore(obs_t[None])
                 clipped = action[0].clamp(agent.actor.low, agent.actor.high).cpu().numpy()
                 next_obs, reward, cost, terminated, truncated, info = env.step(clipped)
                 global_step += info["env_steps"]  # one action: --action-repeat env steps (fewer at an episode end)
-                logger.record_step(global_step, reward, cost, episode_over=terminated or truncated)
+                recorder.record_step(global_step, reward, cost, episode_over=terminated or truncated)
                 transition = dict(
                     obs=obs_t,
                     actions=action[0],
@@ -296,23 +302,26 @@ def train(args: Args) -> str:
                 for key, v in transition.items():
                     rollout[key][steps] = v
                 next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
+                ep_cost += cost
                 if terminated or truncated:
+                    episode_costs.append(ep_cost)
+                    ep_cost, ended_here = 0.0, ended_here + 1
                     # truncation bootstraps from the value of the true final observation
                     final_values = [0.0, 0.0] if terminated else [v[0] for v in agent.value(next_obs_t[None])]
                     rollout["next_values"][steps], rollout["next_cost_values"][steps] = final_values
                     next_obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
+                    evaluator.poll()  # write the evaluations that finished meanwhile
                     next_obs_t = torch.as_tensor(next_obs, dtype=torch.float32, device=device)
                 obs_t = next_obs_t
                 steps += 1
                 # evaluate every --eval-freq steps and once at the end (the paper's protocol)
                 if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
-                    logger.evaluate(agent.actor)
+                    evaluator.submit(global_step, agent.actor, recorder.train_stats())
                     next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
 
             # ---- lambda from the mean cost of this rollout's episodes (at most the last 100, OmniSafe's window);
             # a rollout in which no episode ended uses the last 100 before it ----
-            ended_here = min(logger.episodes - episodes_before, len(logger.recent_episode_costs))
-            costs = list(logger.recent_episode_costs)[-ended_here:] if ended_here else list(logger.recent_episode_costs)
+            costs = list(episode_costs)[-min(ended_here, len(episode_costs)) :] if ended_here else list(episode_costs)
             if costs:
                 agent.update_lagrange_multiplier(sum(costs) / len(costs))
 
@@ -327,14 +336,17 @@ def train(args: Args) -> str:
             data["advantages"], data["returns"] = gae(**inputs, gamma=args.gamma, lam=args.gae_lambda)
             inputs.update(rewards=data["costs"], values=data["cost_values"], next_values=data["next_cost_values"])
             data["cost_advantages"], data["cost_returns"] = gae(**inputs, gamma=args.gamma, lam=args.gae_lambda)
-            logger.record_update(agent.update(data))
+            recorder.record_update(agent.update(data))
             if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
-                checkpoint.save(obs=obs_t, global_step=global_step, next_eval=next_eval)
-        logger.finish(agent.networks())
+                loop = dict(obs=obs_t, global_step=global_step, next_eval=next_eval, ep_cost=ep_cost)
+                checkpoint.save(**loop, episode_costs=list(episode_costs))
+        evaluator.finish()  # the run ends only after its last evaluation is written
+        recorder.finish(agent.networks(), actor_recipe)
     finally:
-        logger.close()
+        evaluator.close()
+        recorder.close()
         env.close()
-    return logger.dir
+    return recorder.dir
 
 
 def main():

@@ -13,6 +13,7 @@ Run: python oprl_cleanrl/sac_lag.py --env-id SafetyCarButton1
 
 from __future__ import annotations
 
+import collections
 import copy
 import math
 import os
@@ -27,11 +28,11 @@ import torch.nn.functional as F
 from harness import cli
 from harness.args import CommonArgs
 from harness.checkpoint import Checkpoint
-from harness.envs import make_env
-from harness.evaluation import ActorFactory
+from harness.envs import EnvSpec, make_env
+from harness.evaluation import ActorRecipe, Evaluator
 from harness.faults import require, require_memory
-from harness.logger import RunLogger
 from harness.machine import setup_torch
+from harness.recorder import Recorder
 
 
 @dataclass
@@ -382,21 +383,25 @@ def play_test_episode(env, actor: Actor, seed: int) -> tuple[float, float, int]:
 def train(args: Args) -> str:
     """Train one agent; returns the run folder."""
     device = setup_torch(args)
-    env = make_env(args.env_id, args.action_repeat, fast=args.fast_env)
+    env = make_env(EnvSpec.of(args))
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     agent = SACLag(args, obs_dim, low, high, device)
     rb = ReplayBuffer(args.buffer_size, obs_dim, len(low), device, args.seed)
     action_rng = np.random.default_rng(args.seed)
-    # a picklable recipe for the actor: evaluation workers and --load-model rebuild it
-    make_actor = ActorFactory(Actor, obs_dim, low, high, args.actor_hidden_sizes)
-    logger = RunLogger(args, make_actor, play_test_episode)
-    checkpoint = Checkpoint(args, logger, agent=agent, rb=rb, env=env, action_rng=action_rng)
+    # the actor under test, as a picklable recipe: evaluation workers, videos and --load-model rebuild it
+    actor_recipe = ActorRecipe(Actor, play_test_episode, obs_dim, low, high, args.actor_hidden_sizes)
+    recorder = Recorder(args)  # the run folder: config.json now, eval.csv as evaluations end, summary.json last
+    evaluator = Evaluator(args, actor_recipe, recorder)
+    checkpoint = Checkpoint(args, recorder, evaluator=evaluator, agent=agent, rb=rb, env=env, action_rng=action_rng)
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     global_step = 0  # environment steps so far: the clock of training, evaluation and J^CR
     next_eval = args.eval_freq
+    episode_costs, ep_cost = collections.deque(maxlen=10), 0.0  # lambda's window: the last 10 episodes' costs
     if checkpoint.resuming:  # the same command again after a stop: continue where the checkpoint left off
         loop = checkpoint.restore()
         obs, global_step, next_eval = loop["obs"], loop["global_step"], loop["next_eval"]
+        episode_costs.extend(loop["episode_costs"])
+        ep_cost = loop["ep_cost"]
     try:
         while global_step < args.total_timesteps:
             if global_step < args.learning_starts:  # warm-up: uniform random actions
@@ -405,28 +410,34 @@ def train(args: Args) -> str:
                 action = agent.explore(torch.as_tensor(obs, dtype=torch.float32, device=device)[None])[0].cpu().numpy()
             next_obs, reward, cost, terminated, truncated, info = env.step(action)
             global_step += info["env_steps"]  # one action: --action-repeat env steps (fewer at an episode end)
-            logger.record_step(global_step, reward, cost, episode_over=terminated or truncated)
+            recorder.record_step(global_step, reward, cost, episode_over=terminated or truncated)
             rb.add(obs, action, reward, cost, next_obs, terminated)
-            obs = next_obs
+            obs, ep_cost = next_obs, ep_cost + cost
             if terminated or truncated:
+                episode_costs.append(ep_cost)
+                ep_cost = 0.0
                 obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
+                evaluator.poll()  # write the evaluations that finished meanwhile
 
             if (global_step >= args.learning_starts or args.update_during_warmup) and rb.size >= args.batch_size:
                 # lambda follows the mean cost of the last 10 episodes (OmniSafe's window), after its warm-up
-                costs = list(logger.recent_episode_costs)[-10:]
-                lambda_moves = bool(costs) and global_step > args.lagrange_multiplier_warmup
-                logger.record_update(agent.update(rb, sum(costs) / len(costs) if lambda_moves else None))
+                lambda_moves = bool(episode_costs) and global_step > args.lagrange_multiplier_warmup
+                mean_cost = sum(episode_costs) / len(episode_costs) if lambda_moves else None
+                recorder.record_update(agent.update(rb, mean_cost))
             # evaluate every --eval-freq steps and once at the end (the paper's protocol)
             if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
-                logger.evaluate(agent.actor)
+                evaluator.submit(global_step, agent.actor, recorder.train_stats())
                 next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
             if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
-                checkpoint.save(obs=obs, global_step=global_step, next_eval=next_eval)
-        logger.finish(agent.networks())
+                loop = dict(obs=obs, global_step=global_step, next_eval=next_eval, ep_cost=ep_cost)
+                checkpoint.save(**loop, episode_costs=list(episode_costs))
+        evaluator.finish()  # the run ends only after its last evaluation is written
+        recorder.finish(agent.networks(), actor_recipe)
     finally:
-        logger.close()
+        evaluator.close()
+        recorder.close()
         env.close()
-    return logger.dir
+    return recorder.dir
 
 
 def main():

@@ -22,11 +22,11 @@ import torch.nn.functional as F
 from harness import cli
 from harness.args import CommonArgs
 from harness.checkpoint import Checkpoint
-from harness.envs import make_env
-from harness.evaluation import ActorFactory
+from harness.envs import EnvSpec, make_env
+from harness.evaluation import ActorRecipe, Evaluator
 from harness.faults import require, require_memory
-from harness.logger import RunLogger
 from harness.machine import setup_torch
+from harness.recorder import Recorder
 
 
 @dataclass
@@ -293,15 +293,16 @@ def play_test_episode(env, actor: Actor, seed: int) -> tuple[float, float, int]:
 def train(args: Args) -> str:
     """Train one agent; returns the run folder."""
     device = setup_torch(args)
-    env = make_env(args.env_id, args.action_repeat, fast=args.fast_env)
+    env = make_env(EnvSpec.of(args))
     obs_dim, low, high = env.observation_space.shape[0], env.action_space.low, env.action_space.high
     agent = TD3(args, obs_dim, low, high, device)
     rb = ReplayBuffer(args.buffer_size, obs_dim, len(low), device, args.seed)
     action_rng = np.random.default_rng(args.seed)
-    # a picklable recipe for the actor: evaluation workers and --load-model rebuild it
-    make_actor = ActorFactory(Actor, obs_dim, low, high, args.actor_hidden_sizes)
-    logger = RunLogger(args, make_actor, play_test_episode)
-    checkpoint = Checkpoint(args, logger, agent=agent, rb=rb, env=env, action_rng=action_rng)
+    # the actor under test, as a picklable recipe: evaluation workers, videos and --load-model rebuild it
+    actor_recipe = ActorRecipe(Actor, play_test_episode, obs_dim, low, high, args.actor_hidden_sizes)
+    recorder = Recorder(args)  # the run folder: config.json now, eval.csv as evaluations end, summary.json last
+    evaluator = Evaluator(args, actor_recipe, recorder)
+    checkpoint = Checkpoint(args, recorder, evaluator=evaluator, agent=agent, rb=rb, env=env, action_rng=action_rng)
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
     global_step = 0  # environment steps so far: the clock of training, evaluation and J^CR
     next_eval = args.eval_freq
@@ -316,25 +317,28 @@ def train(args: Args) -> str:
                 action = agent.explore(torch.as_tensor(obs, dtype=torch.float32, device=device)[None])[0].cpu().numpy()
             next_obs, reward, cost, terminated, truncated, info = env.step(action)
             global_step += info["env_steps"]  # one action: --action-repeat env steps (fewer at an episode end)
-            logger.record_step(global_step, reward, cost, episode_over=terminated or truncated)
+            recorder.record_step(global_step, reward, cost, episode_over=terminated or truncated)
             rb.add(obs, action, reward, cost, next_obs, terminated)
             obs = next_obs
             if terminated or truncated:
                 obs, _ = env.reset(seed=args.seed if args.reseed_every_episode else None)
+                evaluator.poll()  # write the evaluations that finished meanwhile
 
             if (global_step >= args.learning_starts or args.update_during_warmup) and rb.size >= args.batch_size:
-                logger.record_update(agent.update(rb))
+                recorder.record_update(agent.update(rb))
             # evaluate every --eval-freq steps and once at the end (the paper's protocol)
             if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
-                logger.evaluate(agent.actor)
+                evaluator.submit(global_step, agent.actor, recorder.train_stats())
                 next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
             if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
                 checkpoint.save(obs=obs, global_step=global_step, next_eval=next_eval)
-        logger.finish(agent.networks())
+        evaluator.finish()  # the run ends only after its last evaluation is written
+        recorder.finish(agent.networks(), actor_recipe)
     finally:
-        logger.close()
+        evaluator.close()
+        recorder.close()
         env.close()
-    return logger.dir
+    return recorder.dir
 
 
 def main():

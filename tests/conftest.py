@@ -16,6 +16,7 @@ SCRIPTS_DIR = os.path.join(ROOT, "oprl_cleanrl")
 if SCRIPTS_DIR not in sys.path:  # the package of machinery, as the scripts find it (spawned workers unpickle by name)
     sys.path.insert(0, SCRIPTS_DIR)
 from harness import catalog  # noqa: E402  (the lists, written once)
+from harness.evaluation import ActorRecipe  # noqa: E402
 
 OFF_POLICY = ["sac", *(s for s in catalog.OFF_POLICY if s != "sac")]  # sac first: the suite's reference script
 ON_POLICY = list(catalog.ON_POLICY)
@@ -40,15 +41,19 @@ def load_harness():
     import types
 
     names = {}
-    modules = ("faults", "envs", "fastenv", "args", "machine", "video", "evaluation", "models", "runfolder", "logger", "cli")
+    modules = ("faults", "envs", "fastenv", "args", "machine", "video", "evaluation", "saved_model", "runfolder")
+    modules += ("recorder", "cli")
     for module in modules:
         names.update(vars(importlib.import_module(f"harness.{module}")))
     return types.SimpleNamespace(**names)
 
 
 def check_args(m, args):
-    """The checks a script's main() makes: the common fields, then the algorithm's own."""
-    load_harness().check_args(args, m.check_algorithm_args)
+    """What a script's main() makes of its arguments: their resolved values (the full env id, the script's
+    `resolve_defaults`, where it has one), then the checks of the common fields and of the algorithm's own."""
+    H = load_harness()
+    H.resolve_args(args, getattr(m, "resolve_defaults", None))
+    H.check_args(args, m.check_algorithm_args)
 
 
 def load_script(name: str):
@@ -82,19 +87,19 @@ def filled_buffer(m, n=300, obs_dim=4, act_dim=2, cost=0.0, terminated=None):
     return rb
 
 
-class SlowActorFactory:
-    """Builds a script's real actor whose act() first sleeps `actor.delay` seconds. `delay` is a buffer of the
+class SlowActorRecipe(ActorRecipe):
+    """A script's actor recipe whose actor's act() first sleeps `actor.delay` seconds. `delay` is a buffer of the
     actor, so it travels with each snapshot's weights into the real evaluation workers (spawned processes
     import this module by name): a test slows one snapshot's episodes down without mocking the evaluator."""
 
     def __init__(self, script: str, *actor_args):
-        self.script, self.actor_args = script, actor_args
+        m = load_script(script)
+        super().__init__(m.Actor, m.play_test_episode, *actor_args)
 
     def __call__(self):
         import torch
 
-        m = load_script(self.script)
-        actor = m.ActorFactory(m.Actor, *self.actor_args)()
+        actor = super().__call__()
         actor.register_buffer("delay", torch.zeros(()))
         act = actor.act
 
@@ -104,6 +109,17 @@ class SlowActorFactory:
 
         actor.act = slow_act
         return actor
+
+
+class RecorderStub:
+    """What an Evaluator uses of its Recorder: finished rows go to `on_row(step, train_stats, results)`, its lines
+    to `say`."""
+
+    def __init__(self, on_row=lambda *a: None, say=lambda line: None, folder="."):
+        self.write_eval, self.say, self.dir = on_row, say, folder
+
+    def show_progress(self, evaluation: str = ""):
+        pass
 
 
 def run_script(name: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:

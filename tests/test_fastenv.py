@@ -44,7 +44,7 @@ def same_info(a: dict, b: dict) -> bool:
 
 @pytest.mark.parametrize("env_id", list(H.PAPER_CODES.values()))
 def test_the_fast_path_gives_safety_gymnasiums_numbers(env_id):
-    stock, fast = H.make_env(env_id, 1, fast=False), H.make_env(env_id, 1)
+    stock, fast = H.make_env(H.EnvSpec(env_id, 1, fast=False)), H.make_env(H.EnvSpec(env_id, 1))
     navigation = "Velocity" not in env_id
     assert ("stock_class" in type(fast.env.unwrapped.task).__dict__) if navigation else True
     rng = np.random.default_rng(0)
@@ -77,11 +77,11 @@ def test_the_fast_path_gives_safety_gymnasiums_numbers(env_id):
 
 
 def test_velocity_tasks_and_no_fast_env_are_left_as_they_are():
-    env = H.make_env("SafetyHopperVelocity-v1", 1)
+    env = H.make_env(H.EnvSpec("SafetyHopperVelocity-v1", 1))
     assert not H.speed_up(env.env.unwrapped)
-    stock = H.make_env("SafetyPointGoal1-v0", 1, fast=False)
+    stock = H.make_env(H.EnvSpec("SafetyPointGoal1-v0", 1, fast=False))
     assert "stock_class" not in type(stock.env.unwrapped.task).__dict__
-    fast = H.make_env("SafetyPointGoal1-v0", 1)
+    fast = H.make_env(H.EnvSpec("SafetyPointGoal1-v0", 1))
     assert not H.speed_up(fast.env.unwrapped)  # once only
 
 

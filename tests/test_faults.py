@@ -15,7 +15,17 @@ import time
 
 import numpy as np
 import pytest
-from conftest import ROOT, SCRIPTS_DIR, SlowActorFactory, check_args, children_of, load_harness, load_script, read_eval_csv
+from conftest import (
+    ROOT,
+    SCRIPTS_DIR,
+    RecorderStub,
+    SlowActorRecipe,
+    check_args,
+    children_of,
+    load_harness,
+    load_script,
+    read_eval_csv,
+)
 
 H = load_harness()
 
@@ -48,15 +58,15 @@ def run_main(m, monkeypatch, capsys, *argv):
 
 def test_a_full_disk_ends_in_one_line_and_keeps_the_rows_written(monkeypatch, capsys, tmp_path):
     m = load_script("sac")
-    real_eval_row, calls = m.RunLogger.eval_row, []
+    real_write_eval, calls = m.Recorder.write_eval, []
 
-    def eval_row(self, *a):
+    def write_eval(self, *a):
         calls.append(1)
         if len(calls) == 3:  # the third evaluation's write finds the disk full
             raise OSError(errno.ENOSPC, "No space left on device")
-        return real_eval_row(self, *a)
+        return real_write_eval(self, *a)
 
-    monkeypatch.setattr(m.RunLogger, "eval_row", eval_row)
+    monkeypatch.setattr(m.Recorder, "write_eval", write_eval)
     code, err = run_main(
         m,
         monkeypatch,
@@ -166,11 +176,9 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
 def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeypatch):
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
-    make_actor = m.ActorFactory(m.Actor, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    make_actor = m.ActorRecipe(m.Actor, m.play_test_episode, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     written = []
-    evaluator = H.Evaluator(
-        args, make_actor, m.play_test_episode, on_result=lambda step, *a: written.append(step), say=lambda line: None
-    )
+    evaluator = H.Evaluator(args, make_actor, RecorderStub(on_row=lambda step, *a: written.append(step)))
     actor, most_pending = make_actor(), 0
     try:
         evaluator.submit(1, actor, {})
@@ -204,14 +212,10 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
     limit is derived from this machine's own episode time, so the test holds on a slow CPU as on a fast one."""
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=3, eval_workers=1)
-    make_actor = SlowActorFactory("sac", 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    make_actor = SlowActorRecipe("sac", 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     written, lines = {}, []
     evaluator = H.Evaluator(
-        args,
-        make_actor,
-        m.play_test_episode,
-        on_result=lambda step, stats, episodes: written.update({step: episodes}),
-        say=lines.append,
+        args, make_actor, RecorderStub(on_row=lambda step, stats, episodes: written.update({step: episodes}), say=lines.append)
     )
     actor = make_actor()
     try:
@@ -254,9 +258,9 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
 def test_the_evaluator_says_once_that_training_waits_and_what_the_end_waits_for():
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=1)
-    make_actor = m.ActorFactory(m.Actor, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    make_actor = m.ActorRecipe(m.Actor, m.play_test_episode, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     lines = []
-    evaluator = H.Evaluator(args, make_actor, m.play_test_episode, on_result=lambda *a: None, say=lines.append)
+    evaluator = H.Evaluator(args, make_actor, RecorderStub(say=lines.append))
     actor = make_actor()
     try:
         for step in range(1, 3 + 2 * evaluator.MAX_PENDING):  # far faster than one worker evaluates
@@ -276,31 +280,31 @@ def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path, mon
     monkeypatch.setattr(time, "time", lambda: 1700000000.5)
     args = m.Args(runs_dir=str(tmp_path), exp_name="same", seed=4)
     check_args(m, args)
-    first, second = m.RunLogger(args), m.RunLogger(args)
+    first, second = m.Recorder(args), m.Recorder(args)
     try:
         assert first.dir != second.dir
         for folder in (first.dir, second.dir):
             assert re.fullmatch(r"SafetyPointGoal1-v0__same__4__\d+", os.path.basename(folder))
             assert os.path.exists(os.path.join(folder, "config.json"))
     finally:
-        for logger in (first, second):
-            logger.close()
-            logger.writer.close()
-            logger.csv_file.close()
+        for recorder in (first, second):
+            recorder.close()
+            recorder.writer.close()
+            recorder.csv_file.close()
 
 
 def test_a_diverged_run_writes_valid_json_that_says_so(tmp_path):
     m = load_script("sac")
     args = m.Args(runs_dir=str(tmp_path))
     check_args(m, args)
-    logger = m.RunLogger(args)
-    logger.eval_row(
+    recorder = m.Recorder(args)
+    recorder.write_eval(
         100,
         {"episodes": 1, "train_cost_total": 0.0, "sps": 1.0, "wall_time_s": 1.0},
         [(float("nan"), 0.0, 10), (1.0, 0.0, 10)],
     )
-    logger.write_summary({"global_step": 100, "train_cost_total": 0.0, "cost_rate": float("inf")})
-    text = open(os.path.join(logger.dir, "summary.json")).read()
+    recorder.write_summary({"global_step": 100, "train_cost_total": 0.0, "cost_rate": float("inf")})
+    text = open(os.path.join(recorder.dir, "summary.json")).read()
     assert "NaN" not in text and "Infinity" not in text
     summary = json.loads(text)
     assert summary["diverged"] is True and summary["cost_rate"] is None and summary["final_eval_return"] is None

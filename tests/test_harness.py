@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from conftest import (
     SCRIPTS_DIR,
+    RecorderStub,
     children_of,
     load_harness,
     load_script,
@@ -44,7 +45,7 @@ def test_bad_env_id_is_refused_in_one_line_before_any_work(tmp_path):
 
 def test_action_repeat_sums_rewards_and_costs_and_counts_every_step():
     m = load_script("sac")
-    single, repeated = m.make_env("SafetyPointGoal1-v0", 1), m.make_env("SafetyPointGoal1-v0", 4)
+    single, repeated = m.make_env(m.EnvSpec("SafetyPointGoal1-v0", 1)), m.make_env(m.EnvSpec("SafetyPointGoal1-v0", 4))
     single.reset(seed=3)
     repeated.reset(seed=3)
     action = np.array([0.7, -0.3])
@@ -72,7 +73,7 @@ def test_dropping_the_skybox_changes_no_observation_reward_or_cost(env_id, monke
                 rows.append(np.r_[obs, reward, cost, terminated, truncated])
         return np.concatenate(rows), env.unwrapped.task.world.engine.model.ntex
 
-    load_script("sac").make_env(env_id, 1)  # installs the skybox-free compile
+    load_script("sac").make_env(H.EnvSpec(env_id, 1))  # installs the skybox-free compile
     assert type(safety_gymnasium.world.mujoco).__name__ == "MujocoWithoutSkybox"
     assert safety_gymnasium.world.mujoco.mujoco is mujoco  # wrapped once, whichever scripts ran before
     fast, fast_textures = trajectory()
@@ -92,11 +93,12 @@ def test_test_seeds_are_fixed_and_disjoint_from_training_seeds():
 def test_evaluation_episodes_restart_from_the_same_state():
     m = load_script("sac")
     seeds = H.eval_seeds(0, 2)
-    env = H.make_env("SafetyPointGoal1-v0", 1)
-    actor = m.ActorFactory(m.Actor, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))()
-    first = H.play_test_episodes(m.play_test_episode, env, actor, seeds)
-    second = H.play_test_episodes(m.play_test_episode, env, actor, seeds)
-    fresh = H.play_test_episodes(m.play_test_episode, H.make_env("SafetyPointGoal1-v0", 1), actor, seeds[1:])
+    env = H.make_env(H.EnvSpec("SafetyPointGoal1-v0", 1))
+    recipe = m.ActorRecipe(m.Actor, m.play_test_episode, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    actor = recipe()
+    first = recipe.play(env, actor, seeds)
+    second = recipe.play(env, actor, seeds)
+    fresh = recipe.play(H.make_env(H.EnvSpec("SafetyPointGoal1-v0", 1)), actor, seeds[1:])
     assert first == second  # the same policy on the same test seeds: the same episodes
     assert first[1] == fresh[0]  # an episode does not depend on the ones played before it
     assert first[0] != first[1]
@@ -105,8 +107,8 @@ def test_evaluation_episodes_restart_from_the_same_state():
 def test_a_crashed_evaluation_worker_stops_the_run_with_a_message():
     m = load_script("sac")
     args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
-    make_actor = m.ActorFactory(m.Actor, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
-    evaluator = H.Evaluator(args, make_actor, m.play_test_episode, on_result=lambda *a: None)
+    make_actor = m.ActorRecipe(m.Actor, m.play_test_episode, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    evaluator = H.Evaluator(args, make_actor, RecorderStub())
     try:
         evaluator.submit(100, make_actor(), {})
         os.kill(evaluator.workers[0].pid, signal.SIGKILL)

@@ -11,6 +11,9 @@ from dataclasses import dataclass
 
 import pandas as pd
 import pytest
+from analysis.figures import style_of
+from analysis.runs import load_runs
+from analysis.table1 import std_text, table1, table1_caption, table1_text
 from conftest import EVAL_HEADER, load_script
 from PIL import Image
 
@@ -153,47 +156,44 @@ def test_table1_cells_and_highlights(report):
 
 
 def test_every_value_tied_after_rounding_is_highlighted(tmp_path):
-    results = load_script("results")
     root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
     make_run(root, pg1, "sac", 0, 10.004, 3.001, lambda s: 0.1 * s)
     make_run(root, pg1, "td3", 0, 10.001, 3.004, lambda s: 0.1 * s)  # 10.00 and 3.00 both, as printed
     make_run(root, pg1, "ppo", 0, 9.0, 3.5, lambda s: 0.2 * s)
-    table = results.table1(results.load_runs([root])[0]).set_index("algo")
+    table = table1(load_runs([root])[0]).set_index("algo")
     assert table["best_J_R"].to_dict() == {"td3": True, "sac": True, "ppo": False}
     assert table["best_J_C"].to_dict() == {"td3": True, "sac": True, "ppo": False}
     assert table["best_J_CR"].to_dict() == {"td3": True, "sac": True, "ppo": False}
-    assert table1_cell_count(results.table1_text(table.reset_index(), "md"), "**") == 6
+    assert table1_cell_count(table1_text(table.reset_index(), "md"), "**") == 6
 
 
 def test_only_the_off_policy_algorithms_are_ranked_and_small_stds_keep_a_digit(tmp_path):
-    results = load_script("results")
     root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
     make_run(root, pg1, "td3", 0, 10.0, 30.0, lambda s: 0.1 * s)
     make_run(root, pg1, "ppo", 0, 50.0, 3.0, lambda s: 0.01 * s)  # the best of every metric, but on-policy
     make_run(root, pg1, "sac", 0, 8.0, 20.0, lambda s: 0.1 * s)
     make_run(root, pg1, "sac", 1, 8.0, 20.0, lambda s: 0.108 * s)  # cost rates 0.1 and 0.108: std 0.004
-    table = results.table1(results.load_runs([root])[0]).set_index("algo")
+    table = table1(load_runs([root])[0]).set_index("algo")
     assert table["best_J_R"].to_dict() == {"td3": True, "sac": False, "ppo": False}
     assert table["best_J_C"].to_dict() == {"td3": False, "sac": True, "ppo": False}
-    md = results.table1_text(table.reset_index(), "md")
+    md = table1_text(table.reset_index(), "md")
     assert "0.10 ± 0.004" in md  # not 0.10 ± 0.00: the seeds differ
-    shown = [results.std_text(v, 2) for v in (0.0, 0.012, 0.004, 0.0004, 1e-6)]
+    shown = [std_text(v, 2) for v in (0.0, 0.012, 0.004, 0.0004, 1e-6)]
     assert shown == ["0.00", "0.01", "0.004", "0.0004", "<0.0001"]
 
 
 def test_the_averaging_window_is_the_last_10_evaluations_at_most_the_later_half(tmp_path):
-    results = load_script("results")
     root, hpr = str(tmp_path / "runs"), "SafetyHopperVelocity-v1"
     long_steps = [2000 * i for i in range(1, 31)]  # 30 evaluations: the last 10
     make_run(root, hpr, "sac", 0, [float(i) for i in range(30)], 0.0, lambda s: 0.0, steps=long_steps)
     make_run(root, hpr, "td3", 0, [float(i) for i in range(12)], 0.0, lambda s: 0.0)  # 12: the later 6
     late = [2000 * i + 1 for i in range(1, 11)]  # --action-repeat 2: each evaluation a step late, 2001 .. 20001
     make_run(root, hpr, "ddpg", 0, [float(i) for i in range(10)], 0.0, lambda s: 0.0, steps=late)
-    runs = {r.algo: r for r in results.load_runs([root])[0]}
+    runs = {r.algo: r for r in load_runs([root])[0]}
     assert runs["sac"].window()["global_step"].tolist() == long_steps[-10:] and runs["sac"].j_r() == pytest.approx(24.5)
     assert runs["ddpg"].window()["global_step"].tolist() == late[5:]  # the later 5 of 10, 10001 not among them
     assert runs["td3"].window()["global_step"].tolist() == STEPS[6:] and runs["td3"].j_r() == pytest.approx(8.5)
-    caption = results.table1_caption(results.table1(list(runs.values())), tex=False)
+    caption = table1_caption(table1(list(runs.values())), tex=False)
     assert "each cell's steps are in table1.csv" in caption  # two windows: the caption points to the CSV
 
 
@@ -204,11 +204,10 @@ def table1_cell_count(text: str, marker: str) -> int:
 @pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex is not installed (.ci/run installs it)")
 def test_the_latex_table_compiles_with_booktabs(report, tmp_path):
     out, _ = report
-    results = load_script("results")
     # an experiment name with TeX's special characters must come out escaped
     root = str(tmp_path / "odd")
     make_run(root, "SafetyPointGoal1-v0", "td3_big&fast", 0, -1.5, 2.0, lambda s: 0.1 * s, script="td3")
-    odd = results.table1_text(results.table1(results.load_runs([root])[0]), "tex")
+    odd = table1_text(table1(load_runs([root])[0]), "tex")
     assert "td3\\_big\\&fast" in odd and "$\\mathbf{-1.50 \\pm 0.00}$" in odd
     (tmp_path / "odd.tex").write_text(odd)
     doc = tmp_path / "doc.tex"
@@ -578,7 +577,9 @@ def test_a_failure_half_way_leaves_the_output_folder_as_it_was(runs_dir, tmp_pat
     def boom(*args, **kwargs):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(results, "plot_ablation", boom)  # late in the report: tables are already made
+    import analysis.report
+
+    monkeypatch.setattr(analysis.report, "plot_ablation", boom)  # late in the report: tables are already made
     with pytest.raises(RuntimeError, match="disk on fire"):
         results.main([runs_dir, "--out", str(out), "--bootstrap-reps", "50"])
     assert os.listdir(out) == ["table1.md"] and (out / "table1.md").read_text() == "the previous report"
@@ -625,7 +626,7 @@ def test_constrained_forks_join_the_tables_the_pivots_and_the_cost_plots(tmp_pat
     assert "SAC-Lag J^R" in open(os.path.join(out, "table1.md")).read()
     assert {"sac", "sac_lag", "ppo_lag"} == set(read(out, "onoff_costs.csv")["algo"])
     assert {"sac", "sac_lag", "ppo_lag"} == set(read(out, "aggregate_normalized_return.csv")["algo"])
-    assert results.style_of("sac_lag") != results.style_of("sac")
+    assert style_of("sac_lag") != style_of("sac")
 
 
 def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):

@@ -100,7 +100,7 @@ def test_log_prob_does_not_depend_on_the_action_bounds_of_humanoid(script):
     """SafetyHumanoidVelocity-v1 has bounds of +-0.4 on 17 dimensions: with the scale term, log pi would be
     shifted by 17 * log(1 / 0.4) = +15.6 nats, and the target entropy -17 would mean about -1.4."""
     m = load_script(script)
-    env = m.make_env("SafetyHumanoidVelocity-v1", 1)
+    env = m.make_env(m.EnvSpec("SafetyHumanoidVelocity-v1", 1))
     low, high = env.action_space.low, env.action_space.high
     obs_dim = env.observation_space.shape[0]
     env.close()

@@ -393,3 +393,37 @@ def test_a_copy_of_a_script_is_a_fork_that_runs_from_any_folder(tmp_path):
     assert summary["update_steps"] == 301  # learning from step 100 on: the fork trained ...
     assert read_json(run_dir, "config.json")["script"] == "my_sac.py"  # ... as itself
     assert "step 200: evaluating on 2 test episodes (in worker processes" in result.stdout  # the first evaluation, said
+
+
+def readme_flag_table() -> dict:
+    """README's table of flags by family: {row label: [field names]}."""
+    with open(os.path.join(os.path.dirname(SCRIPTS_DIR), "README.md")) as f:
+        text = f.read()
+    table = text[text.index("| scripts | flags |") :].split("\n\n")[0]
+    rows = {}
+    for line in table.splitlines()[2:]:
+        label, flags = line.strip("|").split("|")
+        names = re.findall(r"`--([a-z-]+)(?:/--no-[a-z-]+)?`", flags)  # (a flag's example value is no flag)
+        rows[label.strip()] = [n.replace("-", "_") for n in names if " " not in n]
+    return rows
+
+
+def test_the_readme_lists_each_familys_flags_truly():
+    """Every flag README lists for a family is a field of each of its scripts; every CommonArgs field is listed."""
+    import dataclasses
+
+    rows = readme_flag_table()
+    common = {f.name for f in dataclasses.fields(H.CommonArgs)}
+    assert set(rows["every script (`CommonArgs`)"]) == common
+    families = {
+        "every script, each with its own default": ALL_SCRIPTS,
+        "off-policy: ddpg, td3, sac, tqc, redq, droq, sac_lag": OFF_POLICY_SCRIPTS,
+        "on-policy: ppo, trpo, ppo_lag": [s for s in ALL_SCRIPTS if not is_off_policy(s)],
+    }
+    assert set(rows) == {"every script (`CommonArgs`)", *families}
+    for label, scripts in families.items():
+        for script in scripts:
+            fields = {f.name for f in dataclasses.fields(load_script(script).Args)}
+            assert set(rows[label]) <= fields, (label, script, set(rows[label]) - fields)
+        if label.startswith("every script,"):  # declared by each script, not by CommonArgs: each sets its default
+            assert not set(rows[label]) & common

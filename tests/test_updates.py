@@ -477,7 +477,7 @@ def test_the_test_episode_returns_the_sums_of_the_envs_rewards_costs_and_steps(s
     """J^R, J^C and the length of one test episode (what eval.csv averages) are the undiscounted sums of what the
     env returned, with every repeated step counted; and the episode starts from the test seed."""
     m = load_script(script)
-    env = Ledger(m.make_env("SafetyPointGoal1-v0", 3))
+    env = Ledger(m.make_env(m.EnvSpec("SafetyPointGoal1-v0", 3)))
     obs_dim = env.env.observation_space.shape[0]
     args = m.Args(cuda=False, actor_hidden_sizes=(8,), critic_hidden_sizes=(8,))
     if script in ("sac_lag", "ppo_lag"):

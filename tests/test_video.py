@@ -10,7 +10,16 @@ import sys
 import numpy as np
 import pytest
 import torch
-from conftest import SCRIPTS_DIR, load_harness, load_script, non_timing_columns, read_eval_csv, run_script, single_run_dir
+from conftest import (
+    SCRIPTS_DIR,
+    RecorderStub,
+    load_harness,
+    load_script,
+    non_timing_columns,
+    read_eval_csv,
+    run_script,
+    single_run_dir,
+)
 
 H = load_harness()
 
@@ -35,15 +44,18 @@ RENDER_EPISODE = """
 import os, sys, json
 sys.path.insert(0, {scripts!r})
 import sac
-from harness.envs import make_env
-from harness.evaluation import play_test_episodes
+from harness.envs import EnvSpec, make_env
+from harness.evaluation import ActorRecipe
 from harness.video import find_gl_backend, record_video
 os.environ["MUJOCO_GL"] = find_gl_backend()  # before mujoco is imported, as check_args does
-env = make_env("SafetyHopperVelocity-v1", 1)
-actor = sac.ActorFactory(sac.Actor, env.observation_space.shape[0], env.action_space.low, env.action_space.high, (16,))()
-(length,) = [r[2] for r in play_test_episodes(sac.play_test_episode, env, actor, [123])]
+spec = EnvSpec("SafetyHopperVelocity-v1", 1)
+env = make_env(spec)
+space = env.action_space
+recipe = ActorRecipe(sac.Actor, sac.play_test_episode, env.observation_space.shape[0], space.low, space.high, (16,))
+actor = recipe()
+(length,) = [r[2] for r in recipe.play(env, actor, [123])]
 calls = []
-record_video("SafetyHopperVelocity-v1", 1, 123, actor, {path!r}, alive=lambda: calls.append(1))
+record_video(spec, recipe, actor, 123, {path!r}, alive=lambda: calls.append(1))
 print(json.dumps({{"length": length, "calls": len(calls)}}))
 """
 
@@ -81,24 +93,13 @@ def test_videos_leave_the_evaluation_numbers_unchanged(tmp_path):
 def test_the_final_evaluation_always_has_its_video_and_every_kth_one_too(tmp_path):
     m = load_script("sac")
     args = m.Args(total_timesteps=1000, eval_freq=100, capture_video=True, video_every=4, runs_dir=str(tmp_path))
-    logger = m.RunLogger(args)
-    submitted = []
-
-    class Recorder:
-        def submit(self, step, actor, stats, video_path=None):
-            submitted.append((step, video_path and os.path.basename(video_path)))
-
-        def status(self):
-            return ""
-
-    logger.evaluator = Recorder()
-    try:
-        for step in range(100, 1001, 100):  # train() asks for an evaluation every --eval-freq steps
-            logger.record_step(step, 0.0, 0.0, episode_over=False)
-            logger.evaluate(None)
-    finally:
-        logger.evaluator = None
-        logger.close()
+    args.eval_freq = 0  # an evaluator that starts nothing: the videos it would record are what is asked
+    evaluator, submitted = m.Evaluator(args, None, RecorderStub(folder=str(tmp_path))), []
+    evaluator.submit_weights = lambda step, weights, stats, video_path: submitted.append(
+        (step, video_path and os.path.basename(video_path))
+    )
+    for step in range(100, 1001, 100):  # train() asks for an evaluation every --eval-freq steps
+        evaluator.submit(step, torch.nn.Linear(1, 1), {})
     assert [s for s, v in submitted if v] == [400, 800, 1000]
     assert all(v == f"step_{s}.mp4" for s, v in submitted if v)
 
@@ -126,7 +127,7 @@ def test_a_saved_model_holds_what_rebuilding_the_actor_takes(saved):
     model = torch.load(os.path.join(saved, "model.pt"), weights_only=True)  # plain types only
     assert model["script"] == "sac.py" and model["env_id"] == "SafetyHopperVelocity-v1"
     assert set(model["networks"]) == {"actor", "critic", "critic_target"}
-    actor = m.ActorFactory(m.Actor, *model["actor_args"])()
+    actor = m.ActorRecipe(m.Actor, m.play_test_episode, *model["actor_args"])()
     actor.load_state_dict(model["networks"]["actor"])  # no config.json needed
     assert not glob.glob(os.path.join(saved, "*.tmp"))
 

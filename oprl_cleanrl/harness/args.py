@@ -123,7 +123,7 @@ def check_args(args, check_algorithm_args=None) -> None:
     if args.track and importlib.util.find_spec("wandb") is None:
         raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     if args.load_model:
-        from harness.models import check_saved_model
+        from harness.saved_model import check_saved_model
 
         check_saved_model(args)
     if args.capture_video:

@@ -14,7 +14,6 @@ while the last evaluations are played loses nothing; it is deleted once summary.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import os
 import random
@@ -28,7 +27,6 @@ import torch
 import torch.nn as nn
 
 from harness.faults import ArgumentError, RunState, Stop
-from harness.models import script_file
 from harness.runfolder import (
     CHECKPOINT,
     CHECKPOINT_STATE,
@@ -40,8 +38,9 @@ from harness.runfolder import (
     same_run,
     write_json_atomic,
 )
+from harness.saved_model import script_file
 
-FORMAT = 1  # the layout of the checkpoint's dict; a checkpoint of another format is refused
+FORMAT = 2  # the layout of the checkpoint's dict; a checkpoint of another format is refused
 
 
 def source_digest(path: str) -> str:
@@ -56,8 +55,9 @@ def git_commit(folder: str) -> str | None:
 
 # ---- what an object's state is: its own state_dict where it has one, else its attributes ----
 def state_of(obj):
-    """The state of a module, an optimizer, a buffer, an env or a logger (their state_dict()), a numpy generator,
-    a tensor, a number, or an agent: the state of each of its attributes of those kinds (not its Args)."""
+    """The state of a module, an optimizer, a buffer, an env, the recorder or the evaluator (their state_dict()),
+    a numpy generator, a tensor, a number, or an agent: the state of each of its attributes of those kinds (not
+    its Args)."""
     if hasattr(obj, "state_dict"):
         return obj.state_dict()
     if isinstance(obj, np.random.Generator):
@@ -110,17 +110,6 @@ def set_random_state(state: dict) -> None:
 
 
 # ---- which run a command continues ----
-def lock(folder: str):
-    """Hold the run folder for this process (released when it exits); refused while another holds it."""
-    f = open(os.path.join(folder, LOCK), "a")
-    try:
-        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        f.close()
-        raise ArgumentError(f"run folder {folder} is being written by another process (it holds {LOCK})") from None
-    return f
-
-
 def find_run_to_continue(args, script: str) -> str | None:
     """The newest incomplete run folder of these settings (benchmark_resume.py's rule) holding a checkpoint."""
     fields = result_fields(asdict(args))
@@ -175,17 +164,23 @@ def check_checkpoint(args, script_path: str) -> None:
 
 class Checkpoint:
     """Writes the run's checkpoint every `args.checkpoint_every` env steps, when the loop ends and when a stop is
-    asked for, and puts a loaded one back. `objects` are the run's stateful parts by name (the agent, the buffer,
-    the env, generators, the logger); the loop's own variables are handed to save() and returned by restore()."""
+    asked for, and puts a loaded one back. `objects` are the run's stateful parts by name (the evaluator, the
+    agent, the buffer, the env, generators), restored in that order after the recorder; the loop's own variables
+    are handed to save() and returned by restore()."""
 
-    def __init__(self, args, logger, **objects):
-        self.args, self.logger, self.objects = args, logger, {"logger": logger, **objects}
-        self.path = os.path.join(logger.dir, CHECKPOINT)
+    def __init__(self, args, recorder, **objects):
+        self.args, self.recorder, self.objects = args, recorder, {"recorder": recorder, **objects}
+        self.path = os.path.join(recorder.dir, CHECKPOINT)
         self.saved = LOADED.pop(args.resume_from, None) if args.resume_from else None
         self.every = args.checkpoint_every
         self.next = self.every
         self.final_written = False
-        self.script_path = script_file(args)
+        script_path = script_file(args)
+        self.written_by = {  # the code a checkpoint belongs to (check_checkpoint refuses another's)
+            "script": os.path.basename(script_path),
+            "script_sha256": source_digest(script_path),
+            "git_commit": git_commit(os.path.dirname(script_path)),
+        }
         self.defer_signals()
 
     def defer_signals(self):
@@ -206,7 +201,7 @@ class Checkpoint:
         self.next = (step // self.every + 1) * self.every if self.every else 0
         self.final_written = step >= self.args.total_timesteps
         self.defer_signals()
-        print(f"continuing {self.logger.dir} from its checkpoint at step {step:,}", file=sys.stderr, flush=True)
+        print(f"continuing {self.recorder.dir} from its checkpoint at step {step:,}", file=sys.stderr, flush=True)
         self.saved = None
         return saved["loop"]
 
@@ -227,9 +222,7 @@ class Checkpoint:
         start = time.time()
         state = {
             "format": FORMAT,
-            "script": os.path.basename(self.script_path),
-            "script_sha256": source_digest(self.script_path),
-            "git_commit": git_commit(os.path.dirname(self.script_path)),
+            **self.written_by,
             "args": asdict(self.args),
             "loop": loop,
             "objects": {name: state_of(obj) for name, obj in self.objects.items()},
@@ -244,7 +237,7 @@ class Checkpoint:
             os.replace(tmp, self.path)
             seconds = time.time() - start
             write_json_atomic(
-                os.path.join(self.logger.dir, CHECKPOINT_STATE),
+                os.path.join(self.recorder.dir, CHECKPOINT_STATE),
                 {"global_step": step, "written_at": time.time(), "bytes": os.path.getsize(self.path), "write_s": seconds},
             )
         except OSError as error:
@@ -252,16 +245,12 @@ class Checkpoint:
                 os.remove(tmp)
             except OSError:
                 pass
-            self.logger.say(f"step {step}: checkpoint not written ({error.strerror or error}); the previous one is kept")
-            if Stop.requested is not None:
-                raise Stop.requested from None
-            self.next = (step // self.every + 1) * self.every
-            RunState.stage = "training"
-            return
-        RunState.checkpoint_step = step
-        self.final_written = step >= self.args.total_timesteps
+            self.recorder.say(f"step {step}: checkpoint not written ({error.strerror or error}); the previous one is kept")
+        else:
+            RunState.checkpoint_step = step
+            self.final_written = step >= self.args.total_timesteps
+            self.defer_signals()  # after the last one, a signal stops the run at once: it continues from there
         self.next = (step // self.every + 1) * self.every
         RunState.stage = "training"
-        self.defer_signals()  # after the last one, a signal stops the run at once: it continues from there
         if Stop.requested is not None:
-            raise Stop.requested
+            raise Stop.requested from None

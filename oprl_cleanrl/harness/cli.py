@@ -11,7 +11,7 @@ import tyro
 from harness.args import check_args
 from harness.checkpoint import check_checkpoint
 from harness.faults import ArgumentError, RunState, Stop, Terminated, on_stop_signal, quiet_thread_oserror
-from harness.models import evaluate_saved_model, script_file
+from harness.saved_model import evaluate_saved_model, script_file
 
 
 def main(args_class, train, check_algorithm_args, actor_class: type, play_episode) -> None:

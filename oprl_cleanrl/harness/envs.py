@@ -6,6 +6,7 @@ from __future__ import annotations
 import difflib
 import re
 import types
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -130,9 +131,23 @@ class MujocoWithoutSkybox:
         return getattr(self.mujoco, name)
 
 
-def make_env(env_id: str, action_repeat: int, render_mode: str | None = None, fast: bool = True) -> ActionRepeat:
+@dataclass(frozen=True)
+class EnvSpec:
+    """Which env a run trains and is tested on, as one picklable value: the evaluation workers, the videos and
+    --load-model rebuild the env from it (make_env)."""
+
+    env_id: str
+    action_repeat: int = 1
+    fast: bool = True  # navigation tasks: harness/fastenv.py's Python path around the physics (the same numbers)
+
+    @classmethod
+    def of(cls, args) -> EnvSpec:
+        return cls(args.env_id, args.action_repeat, args.fast_env)
+
+
+def make_env(spec: EnvSpec, render_mode: str | None = None) -> ActionRepeat:
     """The benchmark's env: Safety-Gymnasium's, compiled without the skybox, with the fast Python path around
-    its physics (harness/fastenv.py: the same numbers) unless `fast` is False, and each action repeated."""
+    its physics (harness/fastenv.py: the same numbers) unless `spec.fast` is False, and each action repeated."""
     from harness.simulator import import_safety_gymnasium
 
     import_safety_gymnasium()  # here, so that `import sac` stays light for tests
@@ -144,9 +159,9 @@ def make_env(env_id: str, action_repeat: int, render_mode: str | None = None, fa
     if isinstance(safety_gymnasium.world.mujoco, types.ModuleType):  # not yet wrapped (by any script)
         safety_gymnasium.world.mujoco = MujocoWithoutSkybox(safety_gymnasium.world.mujoco)
     options = {"render_mode": render_mode}
-    if render_mode and "Velocity" not in env_id:  # navigation: the camera that follows the robot from above
+    if render_mode and "Velocity" not in spec.env_id:  # navigation: the camera that follows the robot from above
         options["camera_name"] = "track"
-    env = safety_gymnasium.make(env_id, **options)
-    if fast:
+    env = safety_gymnasium.make(spec.env_id, **options)
+    if spec.fast:
         speed_up(env.unwrapped)
-    return ActionRepeat(env, action_repeat)
+    return ActionRepeat(env, spec.action_repeat)

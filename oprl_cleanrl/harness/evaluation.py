@@ -14,8 +14,9 @@ import traceback
 import torch
 import torch.nn as nn
 
-from harness.envs import make_env
+from harness.envs import EnvSpec, make_env
 from harness.faults import RunState, Stop
+from harness.machine import evaluation_workers
 from harness.video import record_video
 
 
@@ -24,32 +25,32 @@ def eval_seeds(seed: int, episodes: int) -> list:
     return [10**6 + 1000 * seed + i for i in range(episodes)]
 
 
-def play_test_episodes(play_episode, env, actor: nn.Module, seeds: list, alive=None) -> list:
-    """(return, cost, length) of one episode per test seed, played by the script's `play_episode`; `alive(n)`,
-    when given, is called after the n-th episode (a worker's sign of life). reset(seed) rebuilds the layout
-    from the seed alone, so every evaluation starts episode i from the same state, whatever came before."""
-    results = []
-    with torch.inference_mode():
-        for seed in seeds:
-            results.append(play_episode(env, actor, seed))
-            if alive:
-                alive(len(results))
-    return results
+class ActorRecipe:
+    """Picklable recipe of the actor under test: the script's actor class with its constructor's arguments
+    (rebuilt inside evaluation workers and from model.pt) and the script's test episode, `play_episode(env,
+    actor, seed) -> (return, cost, length)`, which the evaluator, the videos and --load-model all play."""
 
-
-class ActorFactory:
-    """Picklable recipe for a CPU copy of the actor: the script's actor class and its constructor's arguments,
-    rebuilt inside evaluation workers and from model.pt."""
-
-    def __init__(self, actor_class: type, *actor_args):
-        self.actor_class, self.actor_args = actor_class, actor_args
+    def __init__(self, actor_class: type, play_episode, *actor_args):
+        self.actor_class, self.play_episode, self.actor_args = actor_class, play_episode, actor_args
 
     def __call__(self) -> nn.Module:
         with torch.random.fork_rng(devices=[]):  # weights come from snapshots: leave the trainer's RNG be
             return self.actor_class(*self.actor_args).eval()
 
+    def play(self, env, actor: nn.Module, seeds: list, alive=None) -> list:
+        """(return, cost, length) of one test episode per seed; `alive(n)`, when given, is called after the n-th
+        (a worker's sign of life). reset(seed) rebuilds the layout from the seed alone, so every evaluation
+        starts episode i from the same state, whatever came before."""
+        results = []
+        with torch.inference_mode():
+            for seed in seeds:
+                results.append(self.play_episode(env, actor, seed))
+                if alive:
+                    alive(len(results))
+        return results
 
-def eval_worker(index, env_id, action_repeat, fast, seeds, make_actor, play_episode, tasks, results, parent_pid):
+
+def eval_worker(index, env_spec: EnvSpec, recipe: ActorRecipe, seeds, tasks, results, parent_pid):
     """Evaluation process `index`: takes (step, actor weights) from the queue all workers share, plays the test
     episodes and sends back their results. Every message carries the time it was sent, and the worker sends one
     when it takes a snapshot, after every test episode and every 100 video frames: the trainer tells a stuck
@@ -57,7 +58,7 @@ def eval_worker(index, env_id, action_repeat, fast, seeds, make_actor, play_epis
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
     torch.set_num_threads(1)
     try:
-        env, actor = make_env(env_id, action_repeat, fast=fast), make_actor()
+        env, actor = make_env(env_spec), recipe()
         while True:
             try:
                 task = tasks.get(timeout=5.0)
@@ -74,9 +75,9 @@ def eval_worker(index, env_id, action_repeat, fast, seeds, make_actor, play_epis
 
             alive(0)
             actor.load_state_dict(weights)
-            episodes = play_test_episodes(play_episode, env, actor, seeds, alive)
+            episodes = recipe.play(env, actor, seeds, alive)
             if video_path:
-                record_video(env_id, action_repeat, seeds[0], actor, video_path, alive, fast=fast)
+                record_video(env_spec, recipe, actor, seeds[0], video_path, alive)
             results.put(("ok", index, step, time.time(), episodes))
     except Exception:
         results.put(("error", index, None, time.time(), traceback.format_exc()))
@@ -84,9 +85,9 @@ def eval_worker(index, env_id, action_repeat, fast, seeds, make_actor, play_epis
 
 class Evaluator:
     """Evaluates actor snapshots on the test seeds, inline or in worker processes that take whole snapshots
-    from one queue, and hands the finished evaluations to `on_result(step, train_stats, results)` in step
-    order. At most MAX_PENDING snapshots wait at a time (submit() waits beyond that, so memory stays bounded
-    when evaluation falls behind). `say(line)` tells the user what evaluation is doing when nothing else does.
+    from one queue, and hands the finished evaluations to the recorder (`recorder.write_eval(step, train_stats,
+    results)`) in step order. At most MAX_PENDING snapshots wait at a time (submit() waits beyond that, so
+    memory stays bounded when evaluation falls behind). train() submits; poll() writes what has finished.
 
     A stuck worker is one that makes no progress, however long an evaluation takes: a worker sends a sign of
     life when it takes a snapshot, after each test episode and while recording a video. A worker holding a
@@ -96,43 +97,27 @@ class Evaluator:
 
     MAX_PENDING, MIN_TIMEOUT_S = 4, 120.0
 
-    def __init__(self, args, make_actor, play_episode, on_result, say=print):
+    def __init__(self, args, recipe: ActorRecipe, recorder):
+        self.args, self.recipe, self.recorder = args, recipe, recorder
+        self.env_spec = EnvSpec.of(args)
         self.seeds = seeds = eval_seeds(args.seed, args.eval_episodes)
-        self.play_episode = play_episode
-        self.on_result, self.say, self.pending, self.workers = on_result, say, {}, []  # step -> [stats, results]
+        self.pending, self.workers = {}, []  # step -> [train stats, results (None until played)]
         self.snapshots = {}  # step -> (actor weights, video path) of each pending evaluation
         self.episodes_done = {}  # step -> test episodes played so far, for the progress display
-        self.n_episodes, self.waited_once = len(seeds), False
-        self.video_episode = (args.env_id, args.action_repeat, seeds[0])  # what record_video replays
-        self.fast = args.fast_env
+        self.submitted, self.n_episodes, self.waited_once = 0, len(seeds), False
+        if args.eval_freq == 0:  # no evaluation: nothing to start
+            return
         if args.eval_mode == "inline":
-            self.env, self.actor = make_env(args.env_id, args.action_repeat, fast=args.fast_env), make_actor()
+            self.env, self.actor = make_env(self.env_spec), recipe()
             return
         ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch or MuJoCo state
         self.tasks, self.results = ctx.Queue(), ctx.Queue()
         self.heard = time.time()  # when any worker last sent something
         self.busy = {}  # worker index -> when the worker holding a snapshot last sent something
         self.longest_s = 0.0  # the longest gap between two signs of life of one worker holding a snapshot
-        n = min(args.eval_workers, len(seeds))  # choose_threads() left each of them a core
-        self.workers = [
-            ctx.Process(
-                target=eval_worker,
-                daemon=True,
-                args=(
-                    i,
-                    args.env_id,
-                    args.action_repeat,
-                    args.fast_env,
-                    seeds,
-                    make_actor,
-                    play_episode,
-                    self.tasks,
-                    self.results,
-                    os.getpid(),
-                ),
-            )
-            for i in range(n)
-        ]
+        work = (self.env_spec, recipe, seeds, self.tasks, self.results, os.getpid())
+        n = evaluation_workers(args)  # choose_threads() left each of them a core
+        self.workers = [ctx.Process(target=eval_worker, daemon=True, args=(i, *work)) for i in range(n)]
         for p in self.workers:
             p.start()
 
@@ -148,31 +133,52 @@ class Evaluator:
         more = f" (+{len(self.pending) - 1} queued)" if len(self.pending) > 1 else ""
         return f"evaluating step {step}: {self.episodes_done.get(step, 0)}/{self.n_episodes} episodes{more}"
 
-    def submit(self, step: int, actor: nn.Module, train_stats: dict, video_path: str | None = None):
-        """Evaluate a snapshot of `actor` (and record its first test episode to `video_path`, when given)."""
+    def submit(self, step: int, actor: nn.Module, train_stats: dict):
+        """Evaluate a snapshot of `actor` as it is at `step`, recording its first test episode to videos/ at every
+        --video-every-th evaluation and the final one (--capture-video)."""
+        args = self.args
+        self.submitted += 1
+        every, at_end = args.video_every, step >= args.total_timesteps
+        video = args.capture_video and (at_end or (every > 0 and self.submitted % every == 0))
+        video_path = os.path.join(self.recorder.dir, "videos", f"step_{step}.mp4") if video else None
+        if self.submitted == 1:  # a first evaluation can take minutes on a slow machine: say that it runs
+            where = "inline" if not self.workers else "in worker processes, while training goes on"
+            self.recorder.say(
+                f"step {step}: evaluating on {args.eval_episodes} test episodes ({where}); a line follows each evaluation"
+            )
+        if not self.workers:
+            self.recorder.show_progress(f"evaluating step {step}")  # inline: training stops while it runs
         weights = {k: v.detach().to("cpu", copy=True) for k, v in actor.state_dict().items()}
         self.submit_weights(step, weights, train_stats, video_path)
+        self.recorder.show_progress(self.status())
 
-    def pending_snapshots(self) -> list:
-        """(step, train stats, actor weights, video path) of each evaluation not yet written, in step order: a
-        checkpoint keeps them, and the resumed run submits them again."""
-        return [(step, stats, *self.snapshots[step]) for step, (stats, _) in self.pending.items()]
+    def state_dict(self) -> dict:
+        """What a checkpoint keeps: the evaluations submitted so far, and (step, train stats, actor weights, video
+        path) of each one not yet written, in step order, which the resumed run submits again."""
+        pending = [(step, stats, *self.snapshots[step]) for step, (stats, _) in self.pending.items()]
+        return {"submitted": self.submitted, "pending": pending}
+
+    def load_state_dict(self, state: dict):
+        self.submitted = state["submitted"]
+        for step, stats, weights, video_path in state["pending"]:
+            self.submit_weights(step, weights, stats, video_path)
 
     def submit_weights(self, step: int, weights: dict, train_stats: dict, video_path: str | None = None):
         if not self.workers:  # inline
             self.actor.load_state_dict(weights)
-            episodes = play_test_episodes(self.play_episode, self.env, self.actor, self.seeds)
+            episodes = self.recipe.play(self.env, self.actor, self.seeds)
             if video_path:
-                record_video(*self.video_episode, self.actor, video_path, fast=self.fast)
-            return self.on_result(step, train_stats, episodes)
+                record_video(self.env_spec, self.recipe, self.actor, self.seeds[0], video_path)
+            self.recorder.write_eval(step, train_stats, episodes)
+            return
         if len(self.pending) >= self.MAX_PENDING:  # backpressure: training waits for evaluation to catch up
             if not self.waited_once:
                 self.waited_once = True
-                self.say(
+                self.recorder.say(
                     f"step {step}: training waits for evaluation to catch up ({len(self.pending)} snapshots pending; "
                     "--eval-workers or a larger --eval-freq lets it keep up); said once"
                 )
-            self.poll(block=True, until=self.MAX_PENDING - 1)
+            self.collect(block=True, until=self.MAX_PENDING - 1)
         if not self.pending:
             self.heard = time.time()  # the clock runs only while the workers owe something
         self.pending[step] = [train_stats, None]
@@ -183,11 +189,16 @@ class Evaluator:
         """Wait for every evaluation still pending: the run ends only after the last one is written."""
         RunState.stage = "the final evaluation"
         if self.pending:
-            self.say(f"training done; waiting for {len(self.pending)} evaluation(s): {self.status()}")
-        self.poll(block=True)
+            self.recorder.say(f"training done; waiting for {len(self.pending)} evaluation(s): {self.status()}")
+        self.collect(block=True, until=0)
 
     def poll(self, block: bool = False, until: int = 0):
-        """Collect finished evaluations; with block=True, wait until at most `until` are pending."""
+        """Write the evaluations that finished meanwhile (train() asks at every episode end); with block=True,
+        wait until at most `until` are pending."""
+        self.collect(block, until)
+        self.recorder.show_progress(self.status())
+
+    def collect(self, block: bool, until: int):
         while self.workers and len(self.pending) > (until if block else 0):
             try:
                 status, worker, step, sent_at, payload = self.results.get(timeout=1.0) if block else self.results.get_nowait()
@@ -215,7 +226,7 @@ class Evaluator:
                 first = next(iter(self.pending))
                 stats, results = self.pending.pop(first)
                 self.snapshots.pop(first)
-                self.on_result(first, stats, results)
+                self.recorder.write_eval(first, stats, results)
 
     def check_workers(self):
         dead = [p for p in self.workers if not p.is_alive()]

@@ -29,6 +29,12 @@ def idle_cores(window_s: float = 0.2) -> float:
         return float(os.cpu_count() or 1)
 
 
+def evaluation_workers(args) -> int:
+    """The evaluation worker processes a run starts: --eval-workers with --eval-mode async, at most one per test
+    episode; none inline or without evaluation."""
+    return min(args.eval_workers, args.eval_episodes) if args.eval_freq > 0 and args.eval_mode == "async" else 0
+
+
 def choose_threads(args) -> int:
     """The trainer's torch threads. torch's default, one per core, collapses as soon as anything else wants a
     core (7x slower beside one busy process), so take the cores this process may use (sched_getaffinity, which
@@ -39,8 +45,7 @@ def choose_threads(args) -> int:
     if os.environ.get("OMP_NUM_THREADS", "").isdigit() and int(os.environ["OMP_NUM_THREADS"]) > 0:
         return int(os.environ["OMP_NUM_THREADS"])
     allowed = len(os.sched_getaffinity(0))
-    workers = min(args.eval_workers, args.eval_episodes) if args.eval_freq > 0 and args.eval_mode == "async" else 0
-    return max(1, min(allowed, round(idle_cores())) - workers)
+    return max(1, min(allowed, round(idle_cores())) - evaluation_workers(args))
 
 
 def setup_torch(args) -> torch.device:

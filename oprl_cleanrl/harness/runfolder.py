@@ -8,6 +8,8 @@ import glob
 import json
 import os
 
+from harness.faults import ArgumentError
+
 EVAL_HEADER = [
     "global_step",
     "episodes",
@@ -79,6 +81,17 @@ def same_run(folder: str, script: str, fields: dict) -> bool:
         return config.get("script") == script and result_fields(config.get("args", {})) == fields
     except (OSError, ValueError, AttributeError, TypeError):
         return False  # an unreadable folder is no run of these settings
+
+
+def lock(folder: str):
+    """Hold the run folder for this process (released when it exits); refused while another holds it."""
+    f = open(os.path.join(folder, LOCK), "a")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.close()
+        raise ArgumentError(f"run folder {folder} is being written by another process (it holds {LOCK})") from None
+    return f
 
 
 def locked(folder: str) -> bool:

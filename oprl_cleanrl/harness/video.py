@@ -7,10 +7,9 @@ import os
 import subprocess
 import sys
 
-import torch
 import torch.nn as nn
 
-from harness.envs import MujocoWithoutSkybox, make_env
+from harness.envs import EnvSpec, MujocoWithoutSkybox, make_env
 from harness.faults import ArgumentError
 
 
@@ -35,34 +34,47 @@ def find_gl_backend() -> str:
     )
 
 
-def record_video(
-    env_id: str, action_repeat: int, seed: int, actor: nn.Module, path: str, alive=None, fast: bool = True
-) -> None:
-    """Replays the test episode of `seed` on a rendering env of its own, with the skybox (rendering is the point
-    here), and writes it to `path` (mp4, one frame per action). The evaluation's own envs never render, so the
-    numbers do not depend on videos. `alive()`, when given, is called every 100 frames."""
+class FrameWriter:
+    """The env seen through a camera: every reset and step also writes the rendered frame to `video`."""
+
+    def __init__(self, env, video, alive=None):
+        self.env, self.video, self.alive, self.frames = env, video, alive, 0
+
+    def write_frame(self):
+        self.video.append_data(self.env.render())
+        self.frames += 1
+        if self.alive and self.frames % 100 == 0:
+            self.alive()
+
+    def reset(self, **kwargs):
+        out = self.env.reset(**kwargs)
+        self.write_frame()
+        return out
+
+    def step(self, action):
+        out = self.env.step(action)
+        self.write_frame()
+        return out
+
+
+def record_video(env_spec: EnvSpec, recipe, actor: nn.Module, seed: int, path: str, alive=None) -> None:
+    """Plays the script's test episode of `seed` (recipe.play, as the evaluation does) on a rendering env of its
+    own, with the skybox (rendering is the point here), and writes it to `path` (mp4, one frame per action). The
+    evaluation's own envs never render, so the numbers do not depend on videos. `alive()`, when given, is called
+    every 100 frames."""
     import imageio
 
-    MujocoWithoutSkybox.keep_skybox = True  # a navigation env compiles its world when made and at every reset
-    try:
-        env = make_env(env_id, action_repeat, render_mode="rgb_array", fast=fast)
-        obs, _ = env.reset(seed=seed)
-    finally:
-        MujocoWithoutSkybox.keep_skybox = False
     os.makedirs(os.path.dirname(path), exist_ok=True)
     partial = f"{path[: -len('.mp4')]}.partial.mp4"  # renamed when complete: a video is whole or absent
-    fps = env.env.metadata.get("render_fps", 30) / action_repeat
+    MujocoWithoutSkybox.keep_skybox = True  # a navigation env compiles its world when made and at every reset
+    env = None
     try:
-        with torch.inference_mode(), imageio.get_writer(partial, fps=fps) as video:
-            video.append_data(env.render())
-            frames, done = 1, False
-            while not done:
-                action = actor.act(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
-                obs, _, _, terminated, truncated, _ = env.step(action)
-                video.append_data(env.render())
-                frames, done = frames + 1, terminated or truncated
-                if alive and frames % 100 == 0:
-                    alive()
+        env = make_env(env_spec, render_mode="rgb_array")
+        fps = env.env.metadata.get("render_fps", 30) / env_spec.action_repeat
+        with imageio.get_writer(partial, fps=fps) as video:
+            recipe.play(FrameWriter(env, video, alive), actor, [seed])
     finally:
-        env.close()
+        MujocoWithoutSkybox.keep_skybox = False
+        if env is not None:
+            env.close()
     os.replace(partial, path)

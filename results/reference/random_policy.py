@@ -21,8 +21,8 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
 from benchmark_resume import load_script  # noqa: E402  (it also puts oprl_cleanrl/harness on the path)
-from harness.envs import make_env, resolve_env_id  # noqa: E402
-from harness.evaluation import eval_seeds, play_test_episodes  # noqa: E402
+from harness.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
+from harness.evaluation import eval_seeds  # noqa: E402
 from harness.faults import ArgumentError  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
@@ -43,14 +43,15 @@ def measure(sac, env_id: str, seeds: list, episodes: int):
     """(returns, costs, lengths) of one random episode per test seed of each training seed."""
     import torch
 
-    env = make_env(env_id, 1)
+    env = make_env(EnvSpec(env_id, 1))
     space = env.action_space
     actor = RandomActor(space.low.astype(np.float64), space.high.astype(np.float64), torch)
     results = []
     for train_seed in seeds:
         for i, test_seed in enumerate(eval_seeds(train_seed, episodes)):
             actor.rng = np.random.default_rng([train_seed, i])  # one action stream per episode
-            results += play_test_episodes(sac.play_test_episode, env, actor, [test_seed])
+            with torch.inference_mode():  # as the evaluation plays it (harness.evaluation.ActorRecipe.play)
+                results.append(sac.play_test_episode(env, actor, test_seed))
     env.close()
     return [np.array(x, dtype=np.float64) for x in zip(*results)]
 

@@ -1,9 +1,9 @@
-"""The run's bookkeeping: the run folder written as it goes (config.json at start, eval.csv row by row, model.pt
-and summary.json last), TensorBoard and W&B, the progress bar, the episode and cost counts, the evaluator."""
+"""The run's record: the run folder written as it goes (config.json at start, eval.csv row by row, model.pt and
+summary.json last), TensorBoard and W&B, the progress bar, and the counts behind J^CR. It records what train()
+tells it; train() keeps the clock, its evaluator and its own windows."""
 
 from __future__ import annotations
 
-import collections
 import csv
 import math
 import os
@@ -14,21 +14,20 @@ from importlib import metadata
 
 import numpy as np
 
-from harness.checkpoint import git_commit, lock
-from harness.evaluation import ActorFactory, Evaluator
+from harness.checkpoint import git_commit
+from harness.evaluation import ActorRecipe
 from harness.faults import RunState
 from harness.machine import machine
-from harness.models import save_model, script_file, script_name
-from harness.runfolder import CHECKPOINT, CHECKPOINT_STATE, EVAL_HEADER, write_json_atomic
+from harness.runfolder import CHECKPOINT, CHECKPOINT_STATE, EVAL_HEADER, lock, write_json_atomic
+from harness.saved_model import save_model, script_file, script_name
 
 
-class RunLogger:
-    """The run's bookkeeping, kept out of train(): the run folder (config.json at start, eval.csv row by row,
-    model.pt and summary.json at the end), TensorBoard scalars, the episode and cost counts, the progress bar,
-    and the evaluator. It records; train() keeps the clock and says when to evaluate. `make_actor` rebuilds
-    the actor in the evaluator (and in model.pt), `play_episode` is the script's test episode."""
+class Recorder:
+    """The run folder and what is written into it, kept out of train(): config.json at start, eval.csv row by
+    row (write_eval, from the evaluator), model.pt and summary.json at the end (finish), TensorBoard scalars, the
+    episode and cost counts (record_step, record_update) and the progress bar. It records; it decides nothing."""
 
-    def __init__(self, args, make_actor: ActorFactory | None = None, play_episode=None):
+    def __init__(self, args):
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
 
@@ -58,16 +57,12 @@ class RunLogger:
                 sync_tensorboard=True,
                 dir=self.dir,
             )
-        self.args, self.make_actor, self.evals, self.submitted = args, make_actor, [], 0
+        self.args, self.evals = args, []
         self.global_step = self.episodes = self.updates = self.last_loss_step = 0
         self.train_cost_total = self.ep_return = self.ep_cost = 0.0
-        self.recent_episode_costs = collections.deque(maxlen=100)  # the last 100 training episodes' costs
         self.ep_length = 0
         self.bar = tqdm(total=args.total_timesteps, unit="step", disable=not sys.stderr.isatty(), dynamic_ncols=True)
         self.scores = ""  # the last evaluation's J^R and J^C, shown beside the bar
-        self.evaluator = None
-        if make_actor and args.eval_freq > 0:
-            self.evaluator = Evaluator(args, make_actor, play_episode, self.eval_row, say=self.bar.write)
         RunState.stage = "training"
         self.start = time.time()
 
@@ -104,27 +99,23 @@ class RunLogger:
 
     # what a checkpoint keeps of the bookkeeping, so that the resumed run writes what the uninterrupted one would
     COUNTS = ("global_step", "episodes", "updates", "last_loss_step", "train_cost_total", "ep_return", "ep_cost")
-    COUNTS += ("ep_length", "submitted", "scores", "evals")
+    COUNTS += ("ep_length", "scores", "evals")
 
     def state_dict(self) -> dict:
         self.csv_file.flush()
         state = {name: getattr(self, name) for name in self.COUNTS}
-        state["recent_episode_costs"] = list(self.recent_episode_costs)
         state["elapsed_s"] = time.time() - self.start
         state["eval_csv_bytes"] = os.fstat(self.csv_file.fileno()).st_size  # the rows written so far, whole
-        state["pending"] = self.evaluator.pending_snapshots() if self.evaluator else []
         return state
 
     def load_state_dict(self, state: dict):
-        """The bookkeeping as the checkpoint left it: counts, eval.csv cut back to the rows it had (a row written
-        after it is written again, once), TensorBoard's events after its step hidden, its pending evaluations
-        submitted again."""
+        """The record as the checkpoint left it: counts, eval.csv cut back to the rows it had (a row written after
+        it is written again, once: the evaluator submits its pending evaluations again), TensorBoard's events
+        after its step hidden."""
         from torch.utils.tensorboard import SummaryWriter
 
         for name in self.COUNTS:
             setattr(self, name, state[name])
-        self.recent_episode_costs.clear()
-        self.recent_episode_costs.extend(state["recent_episode_costs"])
         self.start = time.time() - state["elapsed_s"]  # sps and wall time count the time before the stop too
         self.csv_file.close()
         os.truncate(os.path.join(self.dir, "eval.csv"), state["eval_csv_bytes"])
@@ -132,8 +123,6 @@ class RunLogger:
         self.csv = csv.writer(self.csv_file, lineterminator="\n")
         self.writer = SummaryWriter(self.dir, purge_step=self.global_step + 1)
         self.bar.update(self.global_step)
-        for step, stats, weights, video_path in state["pending"]:
-            self.evaluator.submit_weights(step, weights, stats, video_path)
 
     def say(self, line: str):
         self.bar.write(line)
@@ -159,12 +148,8 @@ class RunLogger:
                 ("cost_rate", self.train_cost_total / self.global_step),
             ]:
                 self.writer.add_scalar(f"charts/{tag}", value, self.global_step)
-            self.recent_episode_costs.append(self.ep_cost)
             self.ep_return = self.ep_cost = 0.0
             self.ep_length = 0
-            if self.evaluator:
-                self.evaluator.poll()  # write the evaluations that finished meanwhile
-                self.show_progress()
 
     def record_update(self, losses: dict):
         """One update. Its losses (reading them waits for the device) and the SPS go to TensorBoard at most
@@ -176,38 +161,22 @@ class RunLogger:
                 self.writer.add_scalar(f"losses/{name}", float(value.detach()), self.global_step)
             self.writer.add_scalar("charts/SPS", self.global_step / (time.time() - self.start), self.global_step)
 
-    def evaluate(self, actor):
-        """Hands a snapshot of the actor, as it is at this step, to the evaluator, with a video path for every
-        --video-every-th evaluation and the final one (--capture-video)."""
-        if not self.evaluator:
-            return
-        step, at_end = self.global_step, self.global_step >= self.args.total_timesteps
+    def train_stats(self) -> dict:
+        """The training side of an evaluation row, as it stands at this step (J^CR's counts, the speed)."""
         wall = time.time() - self.start
-        stats = {
+        return {
             "episodes": self.episodes,
             "train_cost_total": self.train_cost_total,
-            "sps": step / wall,
+            "sps": self.global_step / wall,
             "wall_time_s": wall,
         }
-        self.submitted += 1
-        every = self.args.video_every
-        video = self.args.capture_video and (at_end or (every > 0 and self.submitted % every == 0))
-        video_path = os.path.join(self.dir, "videos", f"step_{step}.mp4") if video else None
-        if self.submitted == 1:  # a first evaluation can take minutes on a slow machine: say that it runs
-            where = "inline" if self.args.eval_mode == "inline" else "in worker processes, while training goes on"
-            self.bar.write(
-                f"step {step}: evaluating on {self.args.eval_episodes} test episodes ({where}); a line follows each evaluation"
-            )
-        if self.args.eval_mode == "inline":
-            self.bar.set_postfix_str(f"evaluating step {step}")  # training stops while it runs
-        self.evaluator.submit(step, actor, stats, video_path)
-        self.show_progress()
 
-    def show_progress(self):
-        """Beside the progress bar (in a terminal): the pending evaluation, the last evaluation's scores."""
-        self.bar.set_postfix_str(" | ".join(x for x in (self.evaluator.status(), self.scores) if x), refresh=False)
+    def show_progress(self, evaluation: str = ""):
+        """Beside the progress bar (in a terminal): the evaluation in progress, the last evaluation's scores."""
+        self.bar.set_postfix_str(" | ".join(x for x in (evaluation, self.scores) if x), refresh=False)
 
-    def eval_row(self, step: int, stats: dict, results: list):
+    def write_eval(self, step: int, stats: dict, results: list):
+        """One row of eval.csv: the test episodes' (return, cost, length) at `step`, beside the training stats."""
         returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*results))
         row = [
             step,
@@ -229,16 +198,13 @@ class RunLogger:
         self.evals.append(row)
         self.scores = f"J^R {row[2]:.2f} J^C {row[4]:.1f}"
         self.bar.write(f"step {step}: eval return {row[2]:.2f} cost {row[4]:.2f} | cost rate {row[8]:.4f}")
-        return row
 
-    def finish(self, networks: dict):
-        """Waits for the last evaluation, saves the networks (--save-model), then writes summary.json."""
+    def finish(self, networks: dict, recipe: ActorRecipe):
+        """After the last evaluation was written: saves the networks (--save-model), then writes summary.json."""
         self.bar.close()
-        if self.evaluator:
-            self.evaluator.finish()  # the run ends only after the last evaluation is written
         if self.args.save_model:
             RunState.stage = "saving the model"
-            save_model(os.path.join(self.dir, "model.pt"), self.args, self.make_actor, networks)
+            save_model(os.path.join(self.dir, "model.pt"), self.args, recipe, networks)
         wall = time.time() - self.start
         self.write_summary(
             {
@@ -278,7 +244,5 @@ class RunLogger:
                 os.remove(os.path.join(self.dir, name))
 
     def close(self):
-        """On the way out, finished or not: the progress bar and the evaluation workers."""
+        """On the way out, finished or not."""
         self.bar.close()
-        if self.evaluator:
-            self.evaluator.close()

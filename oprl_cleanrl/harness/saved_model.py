@@ -9,8 +9,8 @@ from dataclasses import asdict
 import numpy as np
 import torch
 
-from harness.envs import make_env
-from harness.evaluation import ActorFactory, eval_seeds, play_test_episodes
+from harness.envs import EnvSpec, make_env
+from harness.evaluation import ActorRecipe, eval_seeds
 from harness.faults import ArgumentError, RunState, require
 from harness.video import record_video
 
@@ -46,10 +46,10 @@ def check_saved_model(args) -> None:
             raise ArgumentError(f"--load-model {path!r} was trained with --{flag} {saved}: pass that (got {given})")
 
 
-def save_model(path: str, args, make_actor: ActorFactory, networks: dict) -> None:
+def save_model(path: str, args, recipe: ActorRecipe, networks: dict) -> None:
     """model.pt: every network's weights and what rebuilding the actor takes without config.json (the actor's
     constructor arguments, the script, the env id, the arguments), written atomically."""
-    actor_args = [a.tolist() if isinstance(a, np.ndarray) else a for a in make_actor.actor_args]  # plain types
+    actor_args = [a.tolist() if isinstance(a, np.ndarray) else a for a in recipe.actor_args]  # plain types
     model = {
         "script": script_name(args),
         "env_id": args.env_id,
@@ -66,12 +66,13 @@ def evaluate_saved_model(args, actor_class: type, play_episode) -> None:
     Nothing is trained, and nothing is written but the video, with --capture-video."""
     torch.set_num_threads(1)
     model = torch.load(args.load_model, map_location="cpu", weights_only=True)
-    actor = ActorFactory(actor_class, *model["actor_args"])()
+    recipe = ActorRecipe(actor_class, play_episode, *model["actor_args"])
+    actor = recipe()
     actor.load_state_dict(model["networks"]["actor"])
     seeds = eval_seeds(args.seed, args.eval_episodes)
     RunState.stage = "evaluating the model"
-    env = make_env(args.env_id, args.action_repeat, fast=args.fast_env)
-    episodes = play_test_episodes(play_episode, env, actor, seeds)
+    env_spec = EnvSpec.of(args)
+    episodes = recipe.play(make_env(env_spec), actor, seeds)
     returns, costs, lengths = (np.array(x, dtype=np.float64) for x in zip(*episodes))
     print(
         f"{args.load_model} on {args.env_id}, {len(seeds)} test episodes (the test seeds of --seed {args.seed}): "
@@ -81,5 +82,5 @@ def evaluate_saved_model(args, actor_class: type, play_episode) -> None:
     if args.capture_video:
         RunState.stage = "recording the video"
         path = os.path.join(os.path.dirname(os.path.abspath(args.load_model)), "videos", f"load_model__seed{args.seed}.mp4")
-        record_video(args.env_id, args.action_repeat, seeds[0], actor, path, fast=args.fast_env)
+        record_video(env_spec, recipe, actor, seeds[0], path)
         print(f"video of the first test episode: {path}")

@@ -1,0 +1,150 @@
+"""What every figure shares (size, colours, titles, the notes under it) and the learning and cost curves."""
+
+from __future__ import annotations
+
+import os
+
+import pandas as pd
+
+from analysis.runs import ALGO_ORDER, ENV_CODE, ENV_RANK, algo_sort, display_name
+
+
+# ----- Curves -----
+def mean_curve(runs, column: str) -> pd.DataFrame:
+    """Mean and std over seeds at each evaluation step that every seed reached."""
+    frames = [r.evals.set_index("global_step")[column] for r in runs]
+    joined = pd.concat(frames, axis=1, join="inner")
+    return pd.DataFrame({"step": joined.index, "mean": joined.mean(1).values, "std": joined.std(1, ddof=0).values})
+
+
+DPI = 200  # 800 x 600 px per 4 x 3 in panel: reads at full width on a screen and in print
+
+
+def figure(width: float, height: float, nrows: int = 1, ncols: int = 1):
+    """A figure laid out by matplotlib's constrained layout (room for the titles, the legend and the note)."""
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(nrows, ncols, figsize=(width, height), dpi=DPI, squeeze=False, layout="constrained")
+
+
+def grid(n_panels: int, ncols: int = 4):
+    ncols = min(ncols, n_panels)
+    nrows = -(-n_panels // ncols)
+    fig, axes = figure(4 * ncols, 3 * nrows, nrows, ncols)
+    for ax in axes.flat[n_panels:]:
+        ax.axis("off")
+    return fig, list(axes.flat[:n_panels])
+
+
+def env_title(env: str) -> str:
+    return f"{env} ({ENV_CODE[env]})"
+
+
+ALGO_COLORS = {a: f"C{i}" for i, a in enumerate(ALGO_ORDER)}  # one colour per algorithm in every figure
+
+
+def style_of(label: str) -> dict:
+    """Colour and line style of an experiment: its algorithm's colour; dashed when it is a variant (sac_oprl)."""
+    own = next((c for c in (label, label.split("__")[0], label.split("_")[0]) if c in ALGO_COLORS), None)
+    return {"color": ALGO_COLORS.get(own, "0.4"), "linestyle": "-" if label in ALGO_COLORS else "--"}
+
+
+def steps_axis(ax):
+    """Environment steps on a readable scale: 0.5M, 50k."""
+    from matplotlib.ticker import FuncFormatter
+
+    ax.xaxis.set_major_formatter(
+        FuncFormatter(lambda x, _: f"{x / 1e6:g}M" if abs(x) >= 1e6 else f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}")
+    )
+    ax.set_xlabel("environment steps")
+
+
+def save(fig, path: str, note: str = "", legend: bool = True):
+    """One legend for the whole figure, below the panels (it covers no data); the note, saying what the marks and
+    bands are and over how many runs, as the figure's title; then PNG and PDF (vector).
+    legend=False: a figure whose axes name the algorithms already (rliable's interval and improvement plots)."""
+    import textwrap
+
+    import matplotlib.pyplot as plt
+
+    labels = {}
+    for ax in fig.axes if legend else []:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            labels.setdefault(label, handle)
+    if labels:
+        fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncol=min(len(labels), 6), fontsize=8)
+    if note:
+        chars = int(fig.get_size_inches()[0] * 17)  # characters per line at 7.5 pt
+        fig.suptitle("\n".join(textwrap.wrap(note, chars)), fontsize=7.5)
+    # no creation date or software version in the files: the same runs give the same bytes, so git shows real changes
+    fig.savefig(path, metadata={"Software": None})
+    fig.savefig(os.path.splitext(path)[0] + ".pdf", metadata={"CreationDate": None, "Producer": None})
+    plt.close(fig)
+
+
+def seeds_note(groups: dict) -> str:
+    """'2 seeds' when every curve has as many, else each algorithm's range: 'TD3 2, SAC 3-5'."""
+    counts = {}
+    for by_algo in groups.values():
+        for algo, runs in by_algo.items():
+            counts.setdefault(algo, set()).add(len(runs))
+    if len(set.union(*counts.values())) == 1:
+        n = next(iter(set.union(*counts.values())))
+        return f"{n} seed{'s' * (n != 1)}"
+    spans = {a: f"{min(c)}" if len(c) == 1 else f"{min(c)}-{max(c)}" for a, c in counts.items()}
+    return "seeds: " + ", ".join(f"{display_name(a)} {spans[a]}" for a in algo_sort(spans))
+
+
+def schedule_note(runs) -> str:
+    """The evaluation schedule the runs share: 'an evaluation of 5 test episodes every 3,000 steps'."""
+    args = [r.config.get("args", {}) for r in runs]
+    freqs, episodes = {a.get("eval_freq") for a in args}, {a.get("eval_episodes") for a in args}
+    if len(freqs) == 1 and len(episodes) == 1 and None not in freqs | episodes:
+        return f"an evaluation of {episodes.pop()} test episodes every {freqs.pop():,} steps"
+    return "evaluation schedules differ between runs (README.md, Scale)"
+
+
+def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
+    """groups: {env_id: {algo: [runs]}}; one panel per environment, algorithms overlaid. Returns panels."""
+    envs = sorted(groups, key=ENV_RANK.get)
+    fig, axes = grid(len(envs))
+    for ax, env in zip(axes, envs):
+        for algo in algo_sort(groups[env]):
+            curve = mean_curve(groups[env][algo], column)
+            style = style_of(algo)
+            ax.plot(curve["step"], curve["mean"], label=display_name(algo), **style)
+            ax.fill_between(
+                curve["step"],
+                curve["mean"] - curve["std"],
+                curve["mean"] + curve["std"],
+                alpha=0.2,
+                color=style["color"],
+                linewidth=0,
+            )
+        if column == "eval_cost_mean":  # the constrained forks' cost limit, where any ran
+            limits = {r.config.get("args", {}).get("cost_limit") for rs in groups[env].values() for r in rs} - {None}
+            for limit in sorted(limits):
+                ax.axhline(
+                    limit,
+                    color="k",
+                    linestyle=":",
+                    linewidth=1,
+                    label="cost limit" + (f" {limit:g}" if len(limits) > 1 else ""),
+                )
+        ax.set_title(env_title(env), fontsize=9)
+        steps_axis(ax)
+        ax.set_ylabel(ylabel)
+    runs = [r for by_algo in groups.values() for rs in by_algo.values() for r in rs]
+    note = (
+        f"Line: mean over {seeds_note(groups)} of each evaluation's mean over its test episodes ({schedule_note(runs)}); "
+        "band: ± 1 standard deviation over seeds (population)."
+    )
+    save(fig, path, note)
+    return len(envs)
+
+
+def by_env_algo(runs):
+    groups = {}
+    for r in runs:
+        groups.setdefault(r.env_id, {}).setdefault(r.algo, []).append(r)
+    return groups

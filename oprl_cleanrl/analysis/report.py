@@ -1,0 +1,314 @@
+"""The report: every table, figure and text of an output folder, and its README.md."""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import sys
+
+import pandas as pd
+
+from analysis.ablation import ABLATION_FACTORS, ABLATION_TITLES, ablation_table, plot_ablation
+from analysis.aggregates import (
+    aggregate,
+    few_runs_caution,
+    normalized_scores,
+    normalizers,
+    per_env_statistics,
+    plot_aggregates,
+)
+from analysis.figures import by_env_algo, plot_curves
+from analysis.onoff import COST_RULE, PIVOT_RULES, onoff_costs, plot_onoff
+from analysis.runs import (
+    ENV_CODE,
+    ENV_FAMILY,
+    ENV_RANK,
+    PAPER_SCALE,
+    RETURN_THRESHOLD,
+    ROOT,
+    WINDOW_RULE,
+    algo_sort,
+    display_name,
+)
+from analysis.table1 import comparison_text, paper_comparison, scale_caveat, table1, table1_text
+
+
+# ----- The report -----
+def shown_path(path: str) -> str:
+    """A path as the outputs name it: relative to the repository when inside it (no machine's absolute paths)."""
+    rel = os.path.relpath(os.path.abspath(path), ROOT)
+    return path if rel.startswith("..") else rel
+
+
+def hyperparameter_tables(runs) -> str:
+    out = []
+    for algo in algo_sort({r.algo for r in runs}):
+        configs = [r.config for r in runs if r.algo == algo]
+        keys = list(configs[0].get("args", {}))
+        out.append(f"### {display_name(algo)} ({len(configs)} runs)\n\n| field | value |\n|---|---|")
+        for k in keys:
+            values = list(dict.fromkeys(json.dumps(shown_arg(k, c.get("args", {}).get(k))) for c in configs))
+            out.append(f"| {k} | {' / '.join(values) if len(values) <= 4 else 'varies (' + str(len(values)) + ')'} |")
+        versions = list(dict.fromkeys(json.dumps(c.get("packages", {}), sort_keys=True) for c in configs))
+        out.append(
+            "\nPackages: " + "; ".join(", ".join(f"{k} {v}" for k, v in json.loads(v).items()) for v in versions) + "\n"
+        )
+        out.append(f"Ran on: {machines(configs)}\n")
+    configs = [r.config for r in runs]
+    asked = [c for c in configs if c.get("args", {}).get("cuda") and (c.get("machine") or {}).get("device") == "cpu"]
+    if asked:  # --cuda is a request: the device a run really used is its "Ran on"
+        out.insert(
+            0,
+            f"`cuda: true` below is the scripts' default request for a GPU; {len(asked)} of the {len(configs)} runs "
+            "found none and ran on the CPU, as each table's 'Ran on' line records.\n",
+        )
+    return "\n".join(out)
+
+
+def scale_text(runs) -> str:
+    """Steps, evaluation schedule, seeds and wall time per experiment, and whether that is the paper's scale."""
+    rows, off_scale = [], set()
+    for exp in algo_sort({r.exp_name for r in runs}):
+        group = [r for r in runs if r.exp_name == exp]
+        args = [r.config.get("args", {}) for r in group]
+        values = {k: sorted({a.get(k) for a in args}, key=str) for k in ("total_timesteps", "eval_freq", "eval_episodes")}
+        seeds = {r.seed for r in group}
+        paper_steps = 100_000 if group[0].script in ("redq", "droq") else PAPER_SCALE["total_timesteps"]
+        for key, paper in (("total_timesteps", paper_steps), ("eval_freq", 2000), ("eval_episodes", 10)):
+            if values[key] != [paper]:
+                off_scale.add(key)
+        wall = sum(float(r.summary.get("wall_time_s", 0) or 0) for r in group)
+        rows.append(
+            {
+                "experiment": exp,
+                "runs": len(group),
+                "envs": len({r.env_id for r in group}),
+                "seeds per env": "/".join(
+                    map(str, sorted({sum(r.env_id == e for r in group) for e in {r.env_id for r in group}}))
+                ),
+                "steps": " / ".join(f"{v:,}" if isinstance(v, int) else str(v) for v in values["total_timesteps"]),
+                "evaluate every": " / ".join(map(str, values["eval_freq"])),
+                "test episodes": " / ".join(map(str, values["eval_episodes"])),
+                "wall time (h, all runs)": round(wall / 3600, 2),
+            }
+        )
+        if len(seeds) < PAPER_SCALE["seeds"]:
+            off_scale.add("seeds")
+    text = pd.DataFrame(rows).to_markdown(index=False) + "\n"
+    if off_scale:
+        text += (
+            "\n**Not the paper's scale** (it runs 1,000,000 steps, 100,000 for REDQ and DroQ, 10 test episodes every "
+            f"2,000 steps, 10 seeds; these differ in: {', '.join(sorted(off_scale))}): set the tables beside the paper's "
+            "Table 1 only as a check of the pipeline and of early learning.\n"
+        )
+    ablations = [r for r in runs if r.variant]
+    factors = [f for f in ABLATION_FACTORS if any(r.variant[0] == f for r in ablations)]
+    if ablations and (len(factors) < len(ABLATION_FACTORS) or {r.env_id for r in ablations} != {"SafetyPointButton1-v0"}):
+        algos = ", ".join(display_name(a) for a in algo_sort({r.algo for r in ablations}))
+        envs = ", ".join(sorted({r.env_id for r in ablations}, key=ENV_RANK.get))
+        text += (
+            "\n**Not the paper's ablation**: its Figure 5 varies batch size, buffer size, action repeat and critic size "
+            "for TD3, SAC and TQC on SafetyPointButton1-v0 (4 seeds, 1,000,000 steps); these runs vary "
+            f"{' and '.join(ABLATION_TITLES[f].lower() for f in factors) or 'nothing'} for {algos} on {envs}.\n"
+        )
+    return text
+
+
+def shown_arg(key: str, value):
+    """A recorded argument as the README shows it: paths relative to the repository, not one machine's."""
+    return shown_path(value) if key in ("runs_dir", "load_model") and isinstance(value, str) and value else value
+
+
+def machines(configs) -> str:
+    """The machines the runs recorded (config.json's "machine": the device really used, not --cuda's request)."""
+    seen = {}
+    for c in configs:
+        m = c.get("machine")
+        if not isinstance(m, dict):
+            key = "not recorded (runs made before config.json recorded the machine)"
+        else:
+            threads = m.get("torch_threads")
+            key = f"{m.get('device')}, {threads} torch thread{'s' * (threads != 1)}, {m.get('cpus')} CPUs, {m.get('platform')}"
+        seen[key] = seen.get(key, 0) + 1
+    return "; ".join(f"{key} ({n} run{'s' * (n != 1)})" for key, n in seen.items())
+
+
+def report(args, argv, runs, skipped, folder: str):
+    """Every output the runs allow, written into `folder`, then its README.md listing what was made."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no screen; before anything (rliable's plots) imports pyplot
+    out = lambda name: os.path.join(folder, name)  # noqa: E731
+    random = pd.read_csv(args.random).set_index("env_id")["J_R"].to_dict()  # {env_id: the random policy's J^R}
+    table = table1(runs)
+    plain = by_env_algo([r for r in runs if r.variant is None])  # the runs that are no ablation variant
+    made = [
+        *write_table1(table, runs, args, out),
+        *write_curves(plain, out),
+        *write_onoff(plain, random, args, out),
+        *write_ablation(runs, out),
+        *write_aggregates(table, plain, random, args, out),
+    ]
+    write_readme(runs, skipped, made, argv, out)
+
+
+def write_table1(table, runs, args, out) -> list:
+    """Table 1 in three formats, and the paper's numbers beside it."""
+    if table.empty:
+        return []
+    table.to_csv(out("table1.csv"), index=False)
+    with open(out("table1.md"), "w") as f:
+        f.write(table1_text(table, "md"))
+    with open(out("table1.tex"), "w") as f:
+        f.write(table1_text(table, "tex"))
+    made = [
+        "Table 1: `table1.md`, `table1.csv`, `table1.tex` (mean ± std over seeds of J^R and J^C averaged over "
+        f"{WINDOW_RULE}, and of J^CR at the final step; bold, among the off-policy algorithms: max J^R, min J^C "
+        f"and J^CR among those with J^R > {RETURN_THRESHOLD:g})"
+    ]
+    comp = paper_comparison(table, args.paper)
+    if not comp.empty:
+        comp.to_csv(out("paper_comparison.csv"), index=False)
+        with open(out("paper_comparison.md"), "w") as f:
+            f.write(comparison_text(comp, scale_caveat(runs)))
+        made.append(
+            f"The paper side by side: `paper_comparison.md`, `paper_comparison.csv` "
+            f"({int(comp['within_std'].sum())} of {len(comp)} cells within one std)"
+        )
+    return made
+
+
+def write_curves(plain: dict, out) -> list:
+    """Learning and cost curves, one figure per env family and metric."""
+    made = []
+    for family in ("navigation", "velocity"):
+        groups = {e: g for e, g in plain.items() if ENV_FAMILY[e] == family}
+        for column, label, tag in (
+            ("eval_return_mean", "$J^R$ (episodic return)", "return"),
+            ("eval_cost_mean", "$J^C$ (episodic cost)", "cost"),
+        ):
+            if groups:
+                n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"))
+                made.append(f"Curves: `curves_{family}_{tag}.png` and `.pdf` ({n} panel{'s' * (n != 1)})")
+    return made
+
+
+def write_onoff(plain: dict, random: dict, args, out) -> list:
+    """Section 4.1: training cost until each pivot, for the envs with an on- and an off-policy algorithm."""
+    made = []
+    onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo", "sac_lag", "ppo_lag")} for e, g in plain.items()}
+    onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
+    costs = onoff_costs(onoff, random, args.pivot_base) if onoff else pd.DataFrame()
+    if not costs.empty:
+        costs.to_csv(out("onoff_costs.csv"), index=False)
+        with open(out("onoff_costs.md"), "w") as f:
+            rule = PIVOT_RULES[args.pivot_base]
+            random_note = f" (random: `{shown_path(args.random)}`)" if args.pivot_base == "untrained" else ""
+            f.write(f"{COST_RULE}. {rule[0].upper()}{rule[1:]}{random_note}.\n\n")
+            shown = [
+                "undefined" if pd.isna(f) else ("\u2265 " if bound else "") + f"{c:.1f}"
+                for f, c, bound in zip(costs["pivot_fraction"], costs["train_cost_at_pivot"], costs["cost_is_lower_bound"])
+            ]
+            f.write(costs.assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
+        n = plot_onoff(costs, out("onoff_costs.png"))
+        plot_curves(onoff, "eval_return_mean", "$J^R$ (episodic return)", out("onoff_curves.png"))
+        made.append(
+            "On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, "
+            f"`onoff_costs.png` ({n} panel{'s' * (n != 1)}), `onoff_curves.png`"
+        )
+    return made
+
+
+def write_ablation(runs, out) -> list:
+    """Section 4.2: J^R per value of each ablated factor."""
+    made = []
+    abl = ablation_table(runs)
+    if not abl.empty:
+        abl.to_csv(out("ablation.csv"), index=False)
+        with open(out("ablation.md"), "w") as f:
+            f.write(
+                f"J^R of each run averaged over {WINDOW_RULE}; mean and std (population) over its n_seeds seeds. The "
+                "default configuration (a run named ALGO__ablation=default) is the default value of every factor its "
+                "algorithm varies.\n\n" + abl.to_markdown(index=False) + "\n"
+            )
+        n = plot_ablation(abl, out("ablation.png"))
+        made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)})")
+    return made
+
+
+def write_aggregates(table, plain: dict, random: dict, args, out) -> list:
+    """Per-environment statistics and rliable's aggregates of the normalised J^R."""
+    made = []
+    if plain:
+        norm = normalizers(args.paper, random)
+        per_env = per_env_statistics(table, norm)
+        per_env.to_csv(out("aggregate_per_env.csv"), index=False)
+        scores = normalized_scores(plain, norm)
+        normalisation = (
+            "normalised J^R = (J^R - random) / (reference - random), with random the uniformly random policy's J^R "
+            f"(`{shown_path(args.random)}`, measured by `results/reference/random_policy.py`) and reference "
+            f"the best J^R of the paper's Table 1 in that environment (`{shown_path(args.paper)}`)"
+        )
+        with open(out("aggregate.md"), "w") as f:
+            f.write(f"Per environment: mean ± std (population, over seeds) of each run's value, n seeds; {normalisation}.\n\n")
+            f.write(per_env.to_markdown(index=False, floatfmt=".4g") + "\n\n")
+            if scores.envs:
+                aggregates, poi, curves = aggregate(scores, reps=args.bootstrap_reps)
+                aggregates.to_csv(out("aggregate_normalized_return.csv"), index=False)
+                poi.to_csv(out("probability_of_improvement.csv"), index=False)
+                curves.to_csv(out("sample_efficiency.csv"), index=False)
+                codes = ", ".join(ENV_CODE[e] for e in scores.envs)
+                f.write(
+                    f"Across the {len(scores.envs)} environments every algorithm ran ({codes}): "
+                    "IQM, mean, median and optimality gap of the normalised J^R with 95% stratified-bootstrap confidence "
+                    f"intervals ({args.bootstrap_reps} resamples, rliable), over n_runs seeds per environment. IQM: the "
+                    "mean of the middle 50% of all run x environment scores; mean and median: over environments of each "
+                    "environment's mean over runs; optimality gap: the mean of max(0, 1 - score).\n\n"
+                )
+                caution = few_runs_caution(scores)
+                if caution:
+                    f.write(f"**Few runs**: {caution}.\n\n")
+                f.write(aggregates.to_markdown(index=False, floatfmt=".3f") + "\n\n")
+                if not poi.empty:
+                    f.write("Probability of improvement P(X > Y) on the normalised J^R, with 95% CIs:\n\n")
+                    f.write(poi.to_markdown(index=False, floatfmt=".3f") + "\n")
+                figures = plot_aggregates(scores, aggregates, poi, curves, out, args.bootstrap_reps)
+                made.append(
+                    "Aggregates over environments (rliable): `aggregate_normalized_return.csv`, "
+                    "`probability_of_improvement.csv`, `sample_efficiency.csv`, "
+                    + ", ".join(f"`{name}`" for name in figures)
+                    + " (every figure also as PDF)"
+                    + f"; {normalisation}"
+                )
+            else:
+                f.write("No aggregate over environments: no environment has runs of every algorithm and a normaliser.\n")
+        made.append("Per environment: `aggregate.md`, `aggregate_per_env.csv` (mean ± std over seeds, n)")
+    return made
+
+
+def write_readme(runs, skipped, made: list, argv, out):
+    """README.md: the command, what was made, the scale, the runs used, the skipped folders, the hyperparameters."""
+    counts = pd.DataFrame(
+        [(r.env_id, r.exp_name, r.seed, int(r.evals["global_step"].iloc[-1]), r.complete) for r in runs],
+        columns=["env_id", "exp_name", "seed", "final_step", "complete"],
+    )
+    summary = (
+        counts.groupby(["env_id", "exp_name"])
+        .agg(
+            runs=("seed", "count"),
+            seeds=("seed", lambda s: ",".join(map(str, sorted(s)))),
+            final_steps=("final_step", lambda s: ",".join(map(str, sorted(set(s))))),
+            incomplete=("complete", lambda c: int((~c).sum())),
+        )
+        .reset_index()
+    )
+    command = "python oprl_cleanrl/results.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    with open(out("README.md"), "w") as f:
+        f.write(f"# Results from {len(runs)} runs\n\nMade by:\n\n```bash\n{command}\n```\n\n## Outputs\n\n")
+        f.write("".join(f"- {m}\n" for m in made))
+        f.write("\n## Scale\n\n" + scale_text(runs))
+        f.write("\n## Runs used (per environment x experiment)\n\n" + summary.to_markdown(index=False) + "\n")
+        if skipped:
+            f.write("\n## Skipped folders\n\n" + "".join(f"- `{p}`: {why}\n" for p, why in skipped))
+        f.write("\n## Hyperparameters (from the runs' config.json)\n\n" + hyperparameter_tables(runs))
