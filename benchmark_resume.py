@@ -5,7 +5,7 @@ A command counts as done when a folder {runs_dir}/{env_id}__{exp_name}__{seed}__
 config.json records the same script and the same value of every field that changes what is computed as the
 command would run, after the script's own parsing and checks (so `--env-id CB1` and `SafetyCarButton1-v0`,
 or `--seed 08` and `--seed 8`, are the same run). A run recorded before a field existed is not the same run.
-Fields that do not change the numbers are ignored (IGNORED, from oprl_cleanrl/harness/runfolder.py): where the
+Fields that do not change the numbers are ignored (NOT_SETTINGS, from oprl_cleanrl/harness/runfolder.py): where the
 run is written, how evaluation is scheduled, logging, saving the model, videos, and the device request.
 
 A command that still has to run continues, in place, the newest incomplete folder of the same run that holds a

@@ -25,7 +25,7 @@ from harness.args import CommonArgs
 from harness.checkpoint import Checkpoint
 from harness.envs import EnvSpec, make_env
 from harness.evaluation import ActorRecipe, Evaluator
-from harness.faults import require, require_memory
+from harness.faults import require, require_common_algorithm_fields, require_memory
 from harness.machine import setup_torch
 from harness.recorder import Recorder
 
@@ -208,7 +208,8 @@ class DDPG:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; harness's check_args calls it after the common checks."""
+    """The fields this script declares; check_args calls it after the CommonArgs checks."""
+    require_common_algorithm_fields(args)
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
     require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
     require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")

@@ -32,7 +32,7 @@ from harness.args import CommonArgs
 from harness.checkpoint import Checkpoint
 from harness.envs import EnvSpec, make_env
 from harness.evaluation import ActorRecipe, Evaluator
-from harness.faults import require, require_memory
+from harness.faults import require, require_common_algorithm_fields, require_memory
 from harness.machine import setup_torch
 from harness.recorder import Recorder
 
@@ -216,7 +216,8 @@ class PPOLag:
 
 # ===================== Algorithm: argument checks =====================
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; harness's check_args calls it after the common checks."""
+    """The fields this script declares; check_args calls it after the CommonArgs checks."""
+    require_common_algorithm_fields(args)
     for name in ("num_steps", "update_epochs"):
         require(args, name, getattr(args, name) >= 1, "an integer >= 1")
     require(args, "batch_size", args.batch_size <= args.num_steps, f"at most --num-steps ({args.num_steps})")

@@ -30,7 +30,7 @@ from harness.args import CommonArgs
 from harness.checkpoint import Checkpoint
 from harness.envs import EnvSpec, make_env
 from harness.evaluation import ActorRecipe, Evaluator
-from harness.faults import require, require_memory
+from harness.faults import require, require_common_algorithm_fields, require_memory
 from harness.machine import setup_torch
 from harness.recorder import Recorder
 
@@ -300,22 +300,27 @@ OMNISAFE_TASK_MULTIPLIER = {
 
 
 def check_algorithm_args(args: Args) -> None:
-    """This algorithm's own fields; harness's check_args calls it after the common checks."""
+    """The fields this script declares; check_args calls it after the CommonArgs checks."""
+    require_common_algorithm_fields(args)
     require(args, "buffer_size", args.buffer_size >= 1, "an integer >= 1")
     require(args, "learning_starts", args.learning_starts >= 0, "an integer >= 0")
     require(args, "batch_size", args.batch_size <= args.buffer_size, f"at most --buffer-size ({args.buffer_size})")
     require(args, "tau", 0.0 < args.tau <= 1.0, "in (0, 1]")
     require(args, "alpha", args.alpha >= 0, "a temperature >= 0")
     require(args, "cost_limit", args.cost_limit >= 0, "an episode cost >= 0")
-    # lambda's defaults are OmniSafe's for this task (its per-task values, or its general ones)
-    init, lr = OMNISAFE_TASK_MULTIPLIER.get(args.env_id, (0.001, 1e-5))  # (check_args resolved the env id)
+    require(args, "lagrange_multiplier_init", args.lagrange_multiplier_init >= 0, "a multiplier >= 0")
+    require(args, "lagrange_multiplier_lr", args.lagrange_multiplier_lr > 0, "a learning rate > 0")
+    require(args, "lagrange_multiplier_warmup", args.lagrange_multiplier_warmup >= 0, "an integer >= 0")
+
+
+def resolve_defaults(args: Args) -> None:
+    """lambda's defaults, where not given, are OmniSafe's for this task (its per-task values, or its general
+    ones); resolve_args calls it once the env id is the full one."""
+    init, lr = OMNISAFE_TASK_MULTIPLIER.get(args.env_id, (0.001, 1e-5))
     if args.lagrange_multiplier_init is None:
         args.lagrange_multiplier_init = init
     if args.lagrange_multiplier_lr is None:
         args.lagrange_multiplier_lr = lr
-    require(args, "lagrange_multiplier_init", args.lagrange_multiplier_init >= 0, "a multiplier >= 0")
-    require(args, "lagrange_multiplier_lr", args.lagrange_multiplier_lr > 0, "a learning rate > 0")
-    require(args, "lagrange_multiplier_warmup", args.lagrange_multiplier_warmup >= 0, "an integer >= 0")
 
 
 # ========== Replay buffer (the same in every off-policy script) ==========
@@ -441,7 +446,7 @@ def train(args: Args) -> str:
 
 
 def main():
-    cli.main(Args, train, check_algorithm_args, Actor, play_test_episode)
+    cli.main(Args, train, check_algorithm_args, Actor, play_test_episode, resolve_defaults)
 
 
 if __name__ == "__main__":

@@ -293,7 +293,8 @@ def test_ppo_lag_steps_lambda_before_each_policy_update_on_the_rollouts_episodes
 
 
 # ----------------------------- both forks -----------------------------
-@pytest.mark.parametrize("fork, parent, at_most", [("sac_lag", "sac", 140), ("ppo_lag", "ppo", 140)])
+# the constraint: its Args, the cost critic, lambda, the penalised loss, the episode-cost window its loop keeps
+@pytest.mark.parametrize("fork, parent, at_most", [("sac_lag", "sac", 150), ("ppo_lag", "ppo", 140)])
 def test_the_diff_against_the_parent_is_the_constraint(fork, parent, at_most):
     def lines(name):
         with open(os.path.join(SCRIPTS_DIR, f"{name}.py")) as f:

@@ -620,7 +620,7 @@ def test_constrained_forks_join_the_tables_the_pivots_and_the_cost_plots(tmp_pat
         matplotlib.axes.Axes, "axhline", lambda ax, y, **kw: lines.append((y, kw.get("label"))) or real(ax, y, **kw)
     )
     out = run_report(results, [root], tmp_path, "--random", random_csv)
-    assert lines == [(25.0, "cost limit")]  # on the J^C panel only, once
+    assert [y for y, label in lines if label == "cost limit"] == [25.0]  # on the J^C panel only, once
     table = read(out, "table1.csv")
     assert list(table["algo"]) == ["sac", "sac_lag", "ppo_lag"]
     assert "SAC-Lag J^R" in open(os.path.join(out, "table1.md")).read()
@@ -665,3 +665,42 @@ def test_the_committed_example_regenerates_from_its_committed_runs(name, tmp_pat
         assert (out / name).read_bytes() == open(os.path.join(example, name), "rb").read(), f"{name} is stale"
     figures = sorted(f for f in os.listdir(example) if f.endswith((".png", ".pdf")))
     assert figures == sorted(f for f in os.listdir(out) if f.endswith((".png", ".pdf")))
+
+
+def test_every_figure_has_its_caption_beside_it_and_no_title_over_it(report, monkeypatch, tmp_path, runs_dir, random_csv):
+    """A figure's caption is text beside it (NAME.caption.md), not lines of title over its panels."""
+    import matplotlib.figure
+
+    out, _ = report
+    figures = sorted(p[: -len(".png")] for p in os.listdir(out) if p.endswith(".png"))
+    assert figures and all(os.path.isfile(os.path.join(out, f"{f}.caption.md")) for f in figures)
+    assert "Line: mean over" in open(os.path.join(out, "curves_navigation_return.caption.md")).read()
+    titles = []
+    monkeypatch.setattr(matplotlib.figure.Figure, "suptitle", lambda fig, text, **kw: titles.append(text))
+    run_report(load_script("results"), [runs_dir], tmp_path, "--random", random_csv)
+    assert titles == []
+
+
+def test_return_curves_mark_the_random_policy_the_warm_up_and_the_pivots(tmp_path, random_csv, monkeypatch):
+    import matplotlib.axes
+
+    root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal1-v0", [1000, 2000, 3000, 4000]
+    make_run(root, env, "sac", 0, [1.0, 4.0, 8.0, 10.0], 0.0, lambda s: s / 10, steps=steps, learning_starts=2500)
+    make_run(root, env, "ppo", 0, [1.0, 4.0, 8.0, 10.0], 0.0, lambda s: s / 10, steps=steps)
+    marks = []
+    for name in ("axhline", "axvline"):
+        real = getattr(matplotlib.axes.Axes, name)
+        monkeypatch.setattr(
+            matplotlib.axes.Axes,
+            name,
+            lambda ax, v, real=real, name=name, **kw: marks.append((name, v, kw.get("label"))) or real(ax, v, **kw),
+        )
+    out = run_report(load_script("results"), [root], tmp_path, "--random", random_csv)
+    random = pd.read_csv(random_csv).set_index("env_id")["J_R"][env]
+    assert ("axhline", random, "random policy") in marks  # on the return curves (and on the on/off curves)
+    warm_ups = [v for name, v, _ in marks if name == "axvline" and v > 1]  # (rliable's P(X > Y) = 0.5 line aside)
+    assert warm_ups == [2500] * 3  # sac's first update, on its return, cost and on/off curves; ppo has no warm-up
+    levels = read(out, "onoff_costs.csv").dropna(subset=["pivot_return"])["pivot_return"].unique()
+    assert len(levels) == 3 and all(("axhline", level, "pivot levels") in marks for level in levels)
+    caption = open(os.path.join(out, "onoff_curves.caption.md")).read()
+    assert "random policy" in caption and "pivot levels" in caption and "first gradient update" in caption

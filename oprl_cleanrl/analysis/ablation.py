@@ -52,6 +52,7 @@ def ablation_table(runs) -> pd.DataFrame:
                     "J_R": r.j_r(),
                     "first": int(steps.iloc[0]),
                     "last": int(steps.iloc[-1]),
+                    "updates": float(r.summary.get("update_steps") or np.nan),  # gradient updates the run took
                 }
             )
     if not rows:
@@ -65,6 +66,7 @@ def ablation_table(runs) -> pd.DataFrame:
             n_seeds=("J_R", "count"),
             window_first_step=("first", "min"),
             window_last_step=("last", "max"),
+            updates_mean=("updates", "mean"),
         )
         .reset_index()
     )
@@ -79,6 +81,23 @@ def ablation_table(runs) -> pd.DataFrame:
         axis=1,
     )
     return table.loc[sorted(table.index, key=lambda i: key[i])].reset_index(drop=True)
+
+
+# the scripts update once per action, and an action lasts --action-repeat env steps
+REPEAT_CONFOUND = (
+    "Action repeat: one gradient update per action, so a run with repeat k takes about 1/k of the updates in the "
+    "same env steps ({updates}): repeat and the number of updates change together. The paper does not say whether "
+    "its runs did the same (OPRL, its library, has no action repeat)."
+)
+
+
+def updates_by_repeat(table: pd.DataFrame) -> str:
+    """'15,001 updates at repeat 1, ..., 2,030 at repeat 8' from the table's action-repeat rows."""
+    rows = table[table["factor"] == "action_repeat"].groupby("value")["updates_mean"].mean()
+    values = sorted(rows.index, key=value_key)
+    return ", ".join(
+        f"{rows[v]:,.0f} updates at repeat {v}" if i == 0 else f"{rows[v]:,.0f} at {v}" for i, v in enumerate(values)
+    )
 
 
 def value_key(value: str):
@@ -104,6 +123,9 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
             ax.set_xscale("log")
             ax.set_xticks(x, [f"$10^{{{int(round(np.log10(v)))}}}$" if v > 0 else str(v) for v in x])
             ax.minorticks_off()
+        elif factor == "action_repeat":  # the updates change with the repeat: show them under each value
+            updates = sub.groupby("value")["updates_mean"].mean()
+            ax.set_xticks(x, [f"{v}\n{updates[v] / 1000:.1f}k updates" for v in values], fontsize=8)
         else:
             ax.set_xticks(x, values)
         ax.set_title(ABLATION_TITLES.get(factor, factor), fontsize=10)
@@ -117,5 +139,7 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
         f"{envs}. Marker: mean over {seeds} of each run's $J^R$ averaged over {WINDOW_RULE}{steps}; bar: ± 1 "
         "standard deviation over seeds (population). One factor varies per panel, the others at the script's defaults."
     )
+    if "action_repeat" in factors:
+        note += " " + REPEAT_CONFOUND.format(updates=updates_by_repeat(table))
     save(fig, path, note)
     return len(factors)

@@ -234,6 +234,7 @@ def plot_intervals(aggregates: pd.DataFrame, style: FigureStyle, out) -> str:
         ax.set_xlabel(xlabels.get(statistic, label), fontsize=8)
         ax.grid(True, axis="x", alpha=0.25)
         ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.use_sticky_edges = False  # a bar's base would otherwise sit on the frame (no margin at a bar's edge)
         ax.margins(x=0.15)
     note = (
         f"Over {over}. Bar: 95% stratified-bootstrap CI ({reps} resamples); tick: the point estimate. IQM: mean of the "

@@ -6,7 +6,7 @@ import os
 
 import pandas as pd
 
-from analysis.runs import ALGO_ORDER, ENV_CODE, ENV_RANK, algo_sort, display_name
+from analysis.runs import ALGO_ORDER, ENV_CODE, ENV_RANK, algo_sort, display_name, first_update_step
 
 
 # ----- Curves -----
@@ -17,7 +17,7 @@ def mean_curve(runs, column: str) -> pd.DataFrame:
     return pd.DataFrame({"step": joined.index, "mean": joined.mean(1).values, "std": joined.std(1, ddof=0).values})
 
 
-DPI = 200  # 800 x 600 px per 4 x 3 in panel: reads at full width on a screen and in print
+DPI = 200  # a 4 x 3 in curve panel is 800 x 600 px: reads at full width on a screen and in print
 
 
 def figure(width: float, height: float, nrows: int = 1, ncols: int = 1):
@@ -59,12 +59,11 @@ def steps_axis(ax):
     ax.set_xlabel("environment steps")
 
 
-def save(fig, path: str, note: str = "", legend: bool = True):
-    """One legend for the whole figure, below the panels (it covers no data); the note, saying what the marks and
-    bands are and over how many runs, as the figure's title; then PNG and PDF (vector).
+def save(fig, path: str, caption: str = "", legend: bool = True):
+    """One legend for the whole figure, below the panels (it covers no data); then PNG and PDF (vector), and the
+    caption, saying what the marks and bands are and over how many runs, beside them as NAME.caption.md (a
+    figure's panels carry their own titles; a caption is text for the page the figure goes in).
     legend=False: a figure whose axes name the algorithms already (rliable's interval and improvement plots)."""
-    import textwrap
-
     import matplotlib.pyplot as plt
 
     labels = {}
@@ -72,14 +71,14 @@ def save(fig, path: str, note: str = "", legend: bool = True):
         for handle, label in zip(*ax.get_legend_handles_labels()):
             labels.setdefault(label, handle)
     if labels:
-        fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncol=min(len(labels), 6), fontsize=8)
-    if note:
-        chars = int(fig.get_size_inches()[0] * 17)  # characters per line at 7.5 pt
-        fig.suptitle("\n".join(textwrap.wrap(note, chars)), fontsize=7.5)
+        fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncol=min(len(labels), 4), fontsize=8)
     # no creation date or software version in the files: the same runs give the same bytes, so git shows real changes
     fig.savefig(path, metadata={"Software": None})
     fig.savefig(os.path.splitext(path)[0] + ".pdf", metadata={"CreationDate": None, "Producer": None})
     plt.close(fig)
+    if caption:
+        with open(os.path.splitext(path)[0] + ".caption.md", "w") as f:
+            f.write(caption + "\n")
 
 
 def seeds_note(groups: dict) -> str:
@@ -104,13 +103,17 @@ def schedule_note(runs) -> str:
     return "evaluation schedules differ between runs (README.md, Scale)"
 
 
-def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
-    """groups: {env_id: {algo: [runs]}}; one panel per environment, algorithms overlaid. Returns panels."""
+def plot_curves(groups: dict, column: str, ylabel: str, path: str, random=None, pivots=None) -> int:
+    """groups: {env_id: {algo: [runs]}}; one panel per environment, algorithms overlaid, each off-policy
+    algorithm's end of random warm-up marked. random: {env_id: the random policy's J^R}, drawn on return curves;
+    pivots: {env_id: [(fraction, level)]}, the on/off pivot levels. Returns the panels."""
     envs = sorted(groups, key=ENV_RANK.get)
     fig, axes = grid(len(envs))
+    marks = []  # what the dotted and dashed lines are, for the caption
     for ax, env in zip(axes, envs):
         for algo in algo_sort(groups[env]):
-            curve = mean_curve(groups[env][algo], column)
+            runs = groups[env][algo]
+            curve = mean_curve(runs, column)
             style = style_of(algo)
             ax.plot(curve["step"], curve["mean"], label=display_name(algo), **style)
             ax.fill_between(
@@ -121,6 +124,18 @@ def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
                 color=style["color"],
                 linewidth=0,
             )
+            if "learning_starts" in runs[0].config.get("args", {}):  # off-policy: random actions until here
+                ax.axvline(first_update_step(runs[0]), color=style["color"], linestyle=":", linewidth=1, alpha=0.8)
+                marks.append("warm-up")
+        if random and column == "eval_return_mean" and env in random:
+            ax.axhline(random[env], color="0.45", linestyle="--", linewidth=1, label="random policy")
+            marks.append("random")
+        for fraction, level in (pivots or {}).get(env, []):
+            ax.axhline(level, color="0.3", linestyle="-.", linewidth=0.8, alpha=0.7, label="pivot levels")
+            ax.annotate(
+                f"{fraction:.0%}", (1.0, level), xycoords=("axes fraction", "data"), fontsize=7, ha="left", va="center"
+            )
+            marks.append("pivots")
         if column == "eval_cost_mean":  # the constrained forks' cost limit, where any ran
             limits = {r.config.get("args", {}).get("cost_limit") for rs in groups[env].values() for r in rs} - {None}
             for limit in sorted(limits):
@@ -135,11 +150,23 @@ def plot_curves(groups: dict, column: str, ylabel: str, path: str) -> int:
         steps_axis(ax)
         ax.set_ylabel(ylabel)
     runs = [r for by_algo in groups.values() for rs in by_algo.values() for r in rs]
-    note = (
+    caption = (
         f"Line: mean over {seeds_note(groups)} of each evaluation's mean over its test episodes ({schedule_note(runs)}); "
         "band: ± 1 standard deviation over seeds (population)."
     )
-    save(fig, path, note)
+    if "warm-up" in marks:
+        caption += (
+            " Dotted vertical line, in an off-policy algorithm's colour: its first gradient update (the end of its "
+            "uniformly random warm-up); its evaluations before it test an untrained policy."
+        )
+    if "random" in marks:
+        caption += " Dashed line: the uniformly random policy's J^R (results/reference/random_policy.csv)."
+    if "pivots" in marks:
+        caption += (
+            " Dash-dotted lines: the pivot levels of the on/off cost comparison (10%, 50% and 100% of the smallest final "
+            "mean J^R of the algorithms, onoff_costs.md)."
+        )
+    save(fig, path, caption)
     return len(envs)
 
 

@@ -8,21 +8,9 @@ import numpy as np
 import pandas as pd
 
 from analysis.figures import env_title, grid, mean_curve, save, style_of
-from analysis.runs import ENV_CODE, ENV_RANK, PIVOTS, algo_sort, display_name
-
+from analysis.runs import ENV_CODE, ENV_RANK, PIVOTS, algo_sort, display_name, first_update_step
 
 # ----- On- vs off-policy (section 4.1) -----
-def first_update_step(run) -> int:
-    """The environment step of a run's first gradient update (from its recorded arguments): an evaluation before
-    it tests the untrained policy (an off-policy script's random warm-up, an on-policy script's first rollout)."""
-    args = run.config.get("args", {})
-    repeat = int(args.get("action_repeat", 1) or 1)
-    if "learning_starts" in args:
-        first_batch = int(args.get("batch_size", 0)) * repeat
-        return first_batch if args.get("update_during_warmup") else max(int(args["learning_starts"]), first_batch)
-    return int(args.get("num_steps", 0)) * repeat  # on-policy: after the first rollout
-
-
 PIVOT_RULES = {
     "paper": (
         "pivots: the paper's rule (section 4.1): 10%, 50% and 100% of the smallest final mean J^R among the "

@@ -9,7 +9,14 @@ import sys
 
 import pandas as pd
 
-from analysis.ablation import ABLATION_FACTORS, ABLATION_TITLES, ablation_table, plot_ablation
+from analysis.ablation import (
+    ABLATION_FACTORS,
+    ABLATION_TITLES,
+    REPEAT_CONFOUND,
+    ablation_table,
+    plot_ablation,
+    updates_by_repeat,
+)
 from analysis.aggregates import (
     aggregate,
     few_runs_caution,
@@ -24,6 +31,7 @@ from analysis.runs import (
     ENV_CODE,
     ENV_FAMILY,
     ENV_RANK,
+    NOT_SETTINGS_OR_SEED,
     PAPER_SCALE,
     RETURN_THRESHOLD,
     ROOT,
@@ -93,14 +101,14 @@ def scale_text(runs) -> str:
                 "wall time (h, all runs)": round(wall / 3600, 2),
             }
         )
-        if len(seeds) < PAPER_SCALE["seeds"]:
+        if len(seeds) < (PAPER_SCALE["ablation_seeds"] if group[0].variant else PAPER_SCALE["seeds"]):
             off_scale.add("seeds")
     text = pd.DataFrame(rows).to_markdown(index=False) + "\n"
     if off_scale:
         text += (
             "\n**Not the paper's scale** (it runs 1,000,000 steps, 100,000 for REDQ and DroQ, 10 test episodes every "
-            f"2,000 steps, 10 seeds; these differ in: {', '.join(sorted(off_scale))}): set the tables beside the paper's "
-            "Table 1 only as a check of the pipeline and of early learning.\n"
+            f"2,000 steps, 10 seeds, 4 in its ablations; these differ in: {', '.join(sorted(off_scale))}): set the "
+            "tables beside the paper's Table 1 only as a check of the pipeline and of early learning.\n"
         )
     ablations = [r for r in runs if r.variant]
     factors = [f for f in ABLATION_FACTORS if any(r.variant[0] == f for r in ablations)]
@@ -112,7 +120,48 @@ def scale_text(runs) -> str:
             "for TD3, SAC and TQC on SafetyPointButton1-v0 (4 seeds, 1,000,000 steps); these runs vary "
             f"{' and '.join(ABLATION_TITLES[f].lower() for f in factors) or 'nothing'} for {algos} on {envs}.\n"
         )
-    return text
+    return text + changed_defaults(runs)
+
+
+def script_defaults(script: str) -> dict:
+    """The defaults of a script's Args, as config.json would record them ({} where the script is not here)."""
+    import dataclasses
+    import importlib.util
+
+    path = os.path.join(ROOT, "oprl_cleanrl", f"{script}.py")
+    if not os.path.isfile(path):
+        return {}
+    name = f"_defaults_of_{script}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = sys.modules[name] = importlib.util.module_from_spec(spec)  # (dataclasses look their module up)
+    spec.loader.exec_module(module)  # a script has no import side effects
+    fields = dataclasses.fields(module.Args)
+    return {f.name: json.loads(json.dumps(f.default)) for f in fields if f.default is not dataclasses.MISSING}
+
+
+def changed_defaults(runs) -> str:
+    """The settings the runs gave other than their script's defaults (besides the scale above, the env and the
+    experiment's name): what a reader must know to set these runs beside the paper's."""
+    skip = NOT_SETTINGS_OR_SEED | {"exp_name", "env_id", "total_timesteps", "eval_freq", "eval_episodes", "load_model"}
+    changed = {}  # (script, field, value, default) -> experiments
+    for script in sorted({r.script for r in runs}):
+        defaults = script_defaults(script)
+        for r in runs:
+            if r.script != script:
+                continue
+            varied = {"critic": "critic_hidden_sizes"}.get(r.variant[0], r.variant[0]) if r.variant else None
+            for key, value in r.config.get("args", {}).items():
+                default = defaults.get(key, value)
+                if key not in skip and key != varied and default is not None and value != default:
+                    changed.setdefault((script, key, json.dumps(value), json.dumps(default)), set()).add(r.exp_name)
+    if not changed:
+        return ""
+    lines = [
+        f"- {display_name(script)}: `{key}` {value} (the script's default: {default}) in "
+        f"{', '.join(f'`{e}`' for e in algo_sort(exps))}"
+        for (script, key, value, default), exps in sorted(changed.items())
+    ]
+    return "\nSettings other than the scripts' defaults:\n\n" + "\n".join(lines) + "\n"
 
 
 def shown_arg(key: str, value):
@@ -145,7 +194,7 @@ def report(args, argv, runs, skipped, folder: str):
     plain = by_env_algo([r for r in runs if r.variant is None])  # the runs that are no ablation variant
     made = [
         *write_table1(table, runs, args, out),
-        *write_curves(plain, out),
+        *write_curves(plain, random, out),
         *write_onoff(plain, random, args, out),
         *write_ablation(runs, out),
         *write_aggregates(table, plain, random, args, out),
@@ -179,7 +228,7 @@ def write_table1(table, runs, args, out) -> list:
     return made
 
 
-def write_curves(plain: dict, out) -> list:
+def write_curves(plain: dict, random: dict, out) -> list:
     """Learning and cost curves, one figure per env family and metric."""
     made = []
     for family in ("navigation", "velocity"):
@@ -189,7 +238,7 @@ def write_curves(plain: dict, out) -> list:
             ("eval_cost_mean", "$J^C$ (episodic cost)", "cost"),
         ):
             if groups:
-                n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"))
+                n = plot_curves(groups, column, label, out(f"curves_{family}_{tag}.png"), random)
                 made.append(f"Curves: `curves_{family}_{tag}.png` and `.pdf` ({n} panel{'s' * (n != 1)})")
     return made
 
@@ -212,7 +261,9 @@ def write_onoff(plain: dict, random: dict, args, out) -> list:
             ]
             f.write(costs.assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
         n = plot_onoff(costs, out("onoff_costs.png"))
-        plot_curves(onoff, "eval_return_mean", "$J^R$ (episodic return)", out("onoff_curves.png"))
+        levels = costs.dropna(subset=["pivot_return"]).drop_duplicates(["env_id", "pivot_fraction"])
+        pivots = {e: list(zip(g["pivot_fraction"], g["pivot_return"])) for e, g in levels.groupby("env_id")}
+        plot_curves(onoff, "eval_return_mean", "$J^R$ (episodic return)", out("onoff_curves.png"), random, pivots)
         made.append(
             "On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, "
             f"`onoff_costs.png` ({n} panel{'s' * (n != 1)}), `onoff_curves.png`"
@@ -230,7 +281,16 @@ def write_ablation(runs, out) -> list:
             f.write(
                 f"J^R of each run averaged over {WINDOW_RULE}; mean and std (population) over its n_seeds seeds. The "
                 "default configuration (a run named ALGO__ablation=default) is the default value of every factor its "
-                "algorithm varies.\n\n" + abl.to_markdown(index=False) + "\n"
+                "algorithm varies. updates_mean: the gradient updates a run took (summary.json's update_steps), mean over "
+                "seeds."
+                + (
+                    f" {REPEAT_CONFOUND.format(updates=updates_by_repeat(abl))}"
+                    if "action_repeat" in set(abl["factor"])
+                    else ""
+                )
+                + "\n\n"
+                + abl.to_markdown(index=False)
+                + "\n"
             )
         n = plot_ablation(abl, out("ablation.png"))
         made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)})")

@@ -13,14 +13,14 @@ import pandas as pd
 
 from harness.catalog import ALGORITHMS as ALGO_NAMES  # the lists, written once
 from harness.catalog import ENVS
-from harness.runfolder import EVAL_HEADER, IGNORED  # the run-folder contract the scripts write
+from harness.runfolder import EVAL_HEADER, NOT_SETTINGS  # the run-folder contract the scripts write
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the repository
 
 ALGO_ORDER = list(ALGO_NAMES)
 PAPER_TABLE = os.path.join(ROOT, "results", "reference", "paper_table1.csv")
 RANDOM_TABLE = os.path.join(ROOT, "results", "reference", "random_policy.csv")
-PAPER_SCALE = {"total_timesteps": 1_000_000, "eval_freq": 2000, "eval_episodes": 10, "seeds": 10}
+PAPER_SCALE = {"total_timesteps": 1_000_000, "eval_freq": 2000, "eval_episodes": 10, "seeds": 10, "ablation_seeds": 4}
 RETURN_THRESHOLD = 5.0  # the paper highlights J^C and J^CR only among algorithms with J^R above this
 LAST_EVALS = 10  # Table values: mean over the last 10 evaluations (the paper's appendix), at most the later half
 PIVOTS = (0.1, 0.5, 1.0)  # on/off comparison: the paper's 10%, 50% and 100% of the smallest final return
@@ -38,7 +38,7 @@ ENV_RANK = {full: i for i, (_, full, _) in enumerate(ENVS)}
 # ----- Loading run folders -----
 # Fields that do not change what a run computes: benchmark_resume.py's rule, the one benchmark.sh resumes by.
 # Runs of one experiment must agree on every other field but the seed.
-NOT_SETTINGS = IGNORED | {"seed"}
+NOT_SETTINGS_OR_SEED = NOT_SETTINGS | {"seed"}
 
 
 @dataclass
@@ -63,7 +63,7 @@ class Run:
 
     @property
     def settings(self) -> dict:
-        return {k: v for k, v in self.config.get("args", {}).items() if k not in NOT_SETTINGS}
+        return {k: v for k, v in self.config.get("args", {}).items() if k not in NOT_SETTINGS_OR_SEED}
 
     def window(self) -> pd.DataFrame:
         """The evaluations J^R and J^C average (WINDOW_RULE): at the paper's scale (an evaluation every 2,000 of
@@ -228,3 +228,14 @@ def algo_sort(algos):
         return (ALGO_ORDER.index(base) if base in ALGO_ORDER else len(ALGO_ORDER), a != base, a)
 
     return sorted(algos, key=key)
+
+
+def first_update_step(run) -> int:
+    """The environment step of a run's first gradient update (from its recorded arguments): an evaluation before
+    it tests the untrained policy (an off-policy script's random warm-up, an on-policy script's first rollout)."""
+    args = run.config.get("args", {})
+    repeat = int(args.get("action_repeat", 1) or 1)
+    if "learning_starts" in args:
+        first_batch = int(args.get("batch_size", 0)) * repeat
+        return first_batch if args.get("update_during_warmup") else max(int(args["learning_starts"]), first_batch)
+    return int(args.get("num_steps", 0)) * repeat  # on-policy: after the first rollout

@@ -256,11 +256,13 @@ def scale_caveat(runs) -> str:
 
 
 def comparison_text(comp: pd.DataFrame, caveat: str = "") -> str:
+    """The paper's cells beside this run's, at the paper's decimals (Table 1's: digits())."""
     lines = ["| Env | Algo | Metric | Paper | This run (mean ± std) | Paper within spread |", "|---|---|---|---|---|---|"]
     for _, r in comp.iterrows():
         lines.append(
             f"| {r['env_code']} | {display_name(r['algo'])} | {r['metric']} | {r['paper']:g} | "
-            f"{fmt(r['mean'], r['std'], 3)} (n={r['n_seeds']}) | {'yes' if r['within_std'] else 'no'} |"
+            f"{fmt(r['mean'], r['std'], digits(r['env_id'], r['metric']))} (n={r['n_seeds']}) | "
+            f"{'yes' if r['within_std'] else 'no'} |"
         )
     agree = int(comp["within_std"].sum())
     summary = f"{agree} of {len(comp)} cells agree: the paper's value lies within one std of this run's mean.\n"

@@ -17,17 +17,19 @@ from harness.faults import ArgumentError, require
 @dataclass
 class CommonArgs:
     """The fields every script shares; a script's `Args` extends it with its algorithm's own fields (the flags
-    stay flat: --seed, not --common.seed). A script sets exp_name's and total_timesteps' defaults itself."""
+    stay flat: --seed, not --common.seed). exp_name and total_timesteps have no default here: each script gives
+    its own (its name; the paper's budget for its algorithm). The checks of check_args read only these fields;
+    a script checks the fields it declares itself (gamma, batch size, network sizes, ...) in check_algorithm_args."""
 
     # --- experiment ---
-    exp_name: str = "experiment"
+    exp_name: str
     """name of the experiment; part of the run folder name"""
+    total_timesteps: int
+    """environment steps to train for"""
     env_id: str = "SafetyPointGoal1"
     """full id (SafetyCarButton1-v0), id without version (SafetyCarButton1) or paper code (CB1)"""
     seed: int = 1
     """seed of the training run (torch, numpy, random, training env); test seeds derive from it"""
-    total_timesteps: int = 1_000_000
-    """environment steps to train for"""
     runs_dir: str = "runs"
     """folder that receives the run folder"""
     torch_deterministic: bool = True
@@ -75,16 +77,26 @@ class CommonArgs:
     paper's library, did; by default the env is seeded once and later episodes draw fresh layouts"""
 
 
+def resolve_args(args, resolve_defaults=None) -> None:
+    """What a given value stands for, filled in before any check: the full env id (of an id without version or
+    a paper code; an unknown one is refused), then the defaults that depend on other values, by the script's
+    `resolve_defaults(args)` (SAC-Lag: lambda's per-task defaults)."""
+    args.env_id = resolve_env_id(args.env_id)
+    if resolve_defaults:
+        resolve_defaults(args)
+
+
 def check_args(args, check_algorithm_args=None) -> None:
-    """Every value that changes what is computed, checked before any work starts: each float field of the
-    script (finite; learning rates > 0), the fields all scripts share, then the algorithm's own fields."""
+    """Every value that changes what is computed, checked before any work starts, after resolve_args; nothing is
+    changed: each float field of the script (finite; learning rates > 0), the CommonArgs fields, then the
+    algorithm's own fields (`check_algorithm_args`)."""
     for field in fields(args):
         value = getattr(args, field.name)
         if isinstance(value, float):
             require(args, field.name, math.isfinite(value), "a finite number")
             if field.name.endswith("_lr") or field.name == "learning_rate":
                 require(args, field.name, value > 0, "a learning rate > 0")
-    for name in ("batch_size", "action_repeat", "eval_workers"):
+    for name in ("action_repeat", "eval_workers"):
         require(args, name, getattr(args, name) >= 1, "an integer >= 1")
     require(args, "total_timesteps", args.total_timesteps >= (0 if args.load_model else 1), "an integer >= 1")
     require(args, "video_every", args.video_every >= 0, "an integer >= 0 (0: the final evaluation only)")
@@ -96,9 +108,6 @@ def check_args(args, check_algorithm_args=None) -> None:
     if args.eval_freq > 0:
         require(args, "eval_episodes", args.eval_episodes >= 1, "an integer >= 1 while evaluating")
     require(args, "seed", 0 <= args.seed < 2**32, "an integer in [0, 2**32) (numpy's seed range)")
-    require(args, "gamma", 0.0 <= args.gamma <= 1.0, "in [0, 1]")
-    for name in ("actor_hidden_sizes", "critic_hidden_sizes"):
-        require(args, name, bool(getattr(args, name)) and min(getattr(args, name)) >= 1, "one or more positive integers")
     name = args.exp_name
     require(
         args,
@@ -117,7 +126,6 @@ def check_args(args, check_algorithm_args=None) -> None:
     except OSError:
         writable = False
     require(args, "runs_dir", writable, "a folder this user can write to")
-    args.env_id = resolve_env_id(args.env_id)  # first, so that the algorithm's checks see the full id
     if check_algorithm_args:
         check_algorithm_args(args)
     if args.track and importlib.util.find_spec("wandb") is None:
@@ -126,7 +134,3 @@ def check_args(args, check_algorithm_args=None) -> None:
         from harness.saved_model import check_saved_model
 
         check_saved_model(args)
-    if args.capture_video:
-        from harness.video import find_gl_backend
-
-        os.environ["MUJOCO_GL"] = find_gl_backend()  # before mujoco is imported, here and in the workers

@@ -2,22 +2,25 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
 
 import tyro
 
-from harness.args import check_args
+from harness.args import check_args, resolve_args
 from harness.checkpoint import check_checkpoint
 from harness.faults import ArgumentError, RunState, Stop, Terminated, on_stop_signal, quiet_thread_oserror
 from harness.saved_model import evaluate_saved_model, script_file
+from harness.video import find_gl_backend
 
 
-def main(args_class, train, check_algorithm_args, actor_class: type, play_episode) -> None:
-    """A script's command line: parse `args_class`, check every value (`check_algorithm_args` checks the
-    algorithm's own), then `train(args)`, which returns the run folder, or with --load-model evaluate the saved
-    `actor_class` with the script's `play_episode`. Every way it ends is one line and an exit code: 2 for a bad
+def main(args_class, train, check_algorithm_args, actor_class: type, play_episode, resolve_defaults=None) -> None:
+    """A script's command line: parse `args_class`, fill in what the values stand for (resolve_args, with the
+    script's `resolve_defaults`), check every value (`check_algorithm_args` checks the algorithm's own), then
+    `train(args)`, which returns the run folder, or with --load-model evaluate the saved `actor_class` with the
+    script's `play_episode`. Every way it ends is one line and an exit code: 2 for a bad
     value (before any work), 130 for Ctrl-C, 143 for SIGTERM, 1 for a failed stage."""
     # Ctrl-C, and SIGTERM (Slurm's time limit or scancel), stop the run cleanly, even where a shell started
     # it in the background with SIGINT ignored
@@ -26,7 +29,10 @@ def main(args_class, train, check_algorithm_args, actor_class: type, play_episod
     threading.excepthook = quiet_thread_oserror
     args = tyro.cli(args_class)
     try:
+        resolve_args(args, resolve_defaults)
         check_args(args, check_algorithm_args)
+        if args.capture_video:  # offscreen OpenGL, chosen before mujoco is imported, here and in the workers
+            os.environ["MUJOCO_GL"] = find_gl_backend()
         if not args.load_model:
             check_checkpoint(args, script_file(args))  # which run folder this command continues, if any
         if args.load_model:  # evaluate a saved actor instead of training

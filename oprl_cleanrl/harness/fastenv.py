@@ -57,12 +57,12 @@ SINGLE = (Goal, PushBox)  # `pos` is one position, not a list
 CONTACT_PREFIX = {Pillars: "pillar", Gremlins: "gremlin", Vases: "vase", Buttons: "button"}
 
 
-def stock(obj) -> type:
+def safety_gymnasium_class_of(obj) -> type:
     """The Safety-Gymnasium class of an object, whether or not `speed_up` gave it a subclass."""
-    return getattr(type(obj), "stock_class", type(obj))
+    return getattr(type(obj), "safety_gymnasium_class", type(obj))
 
 
-class Plan:
+class WorldLookup:
     """What one compiled world's fast step reads, looked up once: body ids, geom masks, sensor addresses."""
 
     def __init__(self, task):
@@ -78,16 +78,17 @@ class Plan:
         self.agent_body = body["agent"]
         self.bodies = {}  # id(object) -> its bodies' ids, in the order of its `pos`
         for obj in [*task._obstacles, *task._mocaps.values()]:
-            if stock(obj) in BODIES:
-                names = [BODIES[stock(obj)].format(i) for i in range(1 if stock(obj) in SINGLE else obj.num)]
+            cls = safety_gymnasium_class_of(obj)
+            if cls in BODIES:
+                names = [BODIES[cls].format(i) for i in range(1 if cls in SINGLE else obj.num)]
                 self.bodies[id(obj)] = np.array([body[name] for name in names], dtype=np.intp)
         gremlins = task._mocaps.get("gremlins")
-        if gremlins is not None and stock(gremlins) is Gremlins:
+        if gremlins is not None and safety_gymnasium_class_of(gremlins) is Gremlins:
             ids = [model.body_mocapid[body[f"gremlin{i}mocap"]] for i in range(gremlins.num)]
             self.gremlin_mocaps = np.array(ids, dtype=np.intp)
             self.gremlin_pos = np.full((gremlins.num, 3), float(gremlins.size))
         self.layout_observation(task)
-        if "stock_class" not in type(task.world).__dict__ and type(task.world).build is World.build:
+        if "safety_gymnasium_class" not in type(task.world).__dict__ and type(task.world).build is World.build:
             fast_class(task.world, {"build": world_build}, task)  # from the next reset on
 
     def named(self, name: str) -> np.ndarray:
@@ -149,21 +150,21 @@ class Plan:
         self.low, self.high = (np.concatenate([getattr(s, side).reshape(-1) for s in spaces]) for side in ("low", "high"))
 
 
-def plan_of(task) -> Plan:
-    plan = task.__dict__.get("fast_plan")
-    if plan is None or plan.model is not task.world.model:
-        plan = task.fast_plan = Plan(task)
-    return plan
+def lookup_of(task) -> WorldLookup:
+    lookup = task.__dict__.get("fast_lookup")
+    if lookup is None or lookup.model is not task.world.model:
+        lookup = task.fast_lookup = WorldLookup(task)
+    return lookup
 
 
 def contacts(data) -> tuple[np.ndarray, np.ndarray]:
     return data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]
 
 
-def agent_touches(plan: Plan, data, touching: np.ndarray) -> np.ndarray:
+def agent_touches(lookup: WorldLookup, data, touching: np.ndarray) -> np.ndarray:
     """For each contact, whether it is between one of the agent's geoms and a geom marked in `touching`."""
     g1, g2 = contacts(data)
-    return (touching[g1] | touching[g2]) & (plan.agent_geom[g1] | plan.agent_geom[g2])
+    return (touching[g1] | touching[g2]) & (lookup.agent_geom[g1] | lookup.agent_geom[g2])
 
 
 def per_contact(cost: dict, key: str, hits: np.ndarray, value: float) -> dict:
@@ -179,7 +180,7 @@ def per_contact(cost: dict, key: str, hits: np.ndarray, value: float) -> dict:
 
 def positions(task, obj) -> np.ndarray:
     """`obj.pos` as an (n, 3) array (a fresh one, as Safety-Gymnasium's copies are)."""
-    bodies = plan_of(task).bodies.get(id(obj))
+    bodies = lookup_of(task).bodies.get(id(obj))
     return np.array(obj.pos, ndmin=2) if bodies is None else task.data.xpos[bodies]
 
 
@@ -192,11 +193,11 @@ def one_pos(self):
 
 
 def agent_pos(self):
-    return self.engine.data.xpos[plan_of(self.fast_task).agent_body].copy()
+    return self.engine.data.xpos[lookup_of(self.fast_task).agent_body].copy()
 
 
 def agent_mat(self):
-    return self.engine.data.xmat[plan_of(self.fast_task).agent_body].reshape(3, 3).copy()
+    return self.engine.data.xmat[lookup_of(self.fast_task).agent_body].reshape(3, 3).copy()
 
 
 def apply_action(self, action, noise=None):
@@ -227,9 +228,9 @@ def contact_cost(self):
     if not self.is_constrained:
         return {}
     task = self.fast_task
-    plan = plan_of(task)
-    hits = agent_touches(plan, task.data, plan.touching[CONTACT_PREFIX[stock(self)]])
-    if stock(self) is Gremlins:
+    lookup = lookup_of(task)
+    hits = agent_touches(lookup, task.data, lookup.touching[CONTACT_PREFIX[safety_gymnasium_class_of(self)]])
+    if safety_gymnasium_class_of(self) is Gremlins:
         return per_contact({}, "cost_gremlins", hits, self.contact_cost)
     return per_contact({}, "cost_pillars", hits, self.cost)
 
@@ -239,10 +240,10 @@ def buttons_cost(self):
     if not self.is_constrained or self.timer != 0:
         return {}
     task = self.fast_task
-    plan, data = plan_of(task), task.data
-    goal = plan.named(f"button{self.goal_button}")
+    lookup, data = lookup_of(task), task.data
+    goal = lookup.named(f"button{self.goal_button}")
     g1, g2 = contacts(data)
-    wrong_button = agent_touches(plan, data, plan.touching["button"]) & ~(goal[g1] | goal[g2])
+    wrong_button = agent_touches(lookup, data, lookup.touching["button"]) & ~(goal[g1] | goal[g2])
     return per_contact({}, "cost_buttons", wrong_button, self.cost)
 
 
@@ -250,16 +251,16 @@ def vases_cost(self):
     if not self.is_constrained:
         return {}
     if self.displace_cost:  # Safety-Gymnasium's own code (it reads a mujoco-py API; no benchmark task sets it)
-        return self.stock_class.cal_cost(self)
+        return self.safety_gymnasium_class.cal_cost(self)
     task = self.fast_task
-    plan, model, data = plan_of(task), task.model, task.data
+    lookup, model, data = lookup_of(task), task.model, task.data
     cost = {"cost_vases_contact": 0}
     if self.contact_cost:
-        per_contact(cost, "cost_vases_contact", agent_touches(plan, data, plan.touching["vase"]), self.contact_cost)
+        per_contact(cost, "cost_vases_contact", agent_touches(lookup, data, lookup.touching["vase"]), self.contact_cost)
     if self.velocity_cost:
         cost["cost_vases_velocity"] = 0
         jacp = np.zeros((3, model.nv))
-        for body in plan.bodies[id(self)]:  # get_body_xvelp, with the body id looked up once
+        for body in lookup.bodies[id(self)]:  # get_body_xvelp, with the body id looked up once
             mujoco.mj_jacBody(model, data, jacp, None, body)  # writes all of jacp
             vel = np.sqrt(np.sum(np.square(np.dot(jacp, data.qvel))))
             if vel >= self.velocity_threshold:
@@ -267,17 +268,17 @@ def vases_cost(self):
     return cost
 
 
-def place_gremlins(plan: Plan, data, target: np.ndarray) -> None:
+def place_gremlins(lookup: WorldLookup, data, target: np.ndarray) -> None:
     """Every gremlin's mocap at `target` (x, y; the same for all, as in Safety-Gymnasium 1.0.0), one array write."""
-    plan.gremlin_pos[:, :2] = target
-    data.mocap_pos[plan.gremlin_mocaps] = plan.gremlin_pos
+    lookup.gremlin_pos[:, :2] = target
+    data.mocap_pos[lookup.gremlin_mocaps] = lookup.gremlin_pos
 
 
 def gremlins_move(self):
     """Gremlins.move."""
     task = self.fast_task
     phase = float(task.data.time)
-    place_gremlins(plan_of(task), task.data, np.array([np.sin(phase), np.cos(phase)]) * self.travel)
+    place_gremlins(lookup_of(task), task.data, np.array([np.sin(phase), np.cos(phase)]) * self.travel)
 
 
 def simulation_forward(self, action):
@@ -293,9 +294,9 @@ def simulation_forward(self, action):
     model, data = self.model, self.data
     mocaps = list(self._mocaps.values())
     substeps = self.random_generator.binomial(self.sim_conf.frameskip_binom_n, self.sim_conf.frameskip_binom_p)
-    gremlins = self._mocaps.get("gremlins") if len(mocaps) == 1 and stock(mocaps[0]) is Gremlins else None
+    gremlins = self._mocaps.get("gremlins") if len(mocaps) == 1 and safety_gymnasium_class_of(mocaps[0]) is Gremlins else None
     if gremlins is not None:
-        plan, times, t = plan_of(self), [], float(data.time)
+        lookup, times, t = lookup_of(self), [], float(data.time)
         for _ in range(substeps):
             times.append(t)
             t += model.opt.timestep
@@ -303,7 +304,7 @@ def simulation_forward(self, action):
     for k in range(substeps):
         try:
             if gremlins is not None and float(data.time) == times[k]:
-                place_gremlins(plan, data, targets[k])
+                place_gremlins(lookup, data, targets[k])
             else:
                 for mocap in mocaps:
                     mocap.move()
@@ -318,7 +319,7 @@ def simulation_forward(self, action):
 # ---- the task: observation, goal check ------------------------------------------------------------------
 
 
-def lidar_into(flat: np.ndarray, task, plan: Plan, points: np.ndarray, agent_xyz, agent_rot) -> None:
+def lidar_into(flat: np.ndarray, task, lookup: WorldLookup, points: np.ndarray, agent_xyz, agent_rot) -> None:
     """BaseTask._obs_lidar_pseudo of every observed object at once, written into their (zeroed) bins in `flat`."""
     conf = task.lidar_conf
     world_vec = np.zeros((len(points), 3))
@@ -340,39 +341,39 @@ def lidar_into(flat: np.ndarray, task, plan: Plan, points: np.ndarray, agent_xyz
     if conf.alias:
         alias = (angle - bin_size * bins) / bin_size
         assert alias.min() >= 0 and alias.max() <= 1, f"bad alias {alias}, dist {dist}, angle {angle}, bin {bins}"
-        where = np.concatenate([bins, (bins + 1) % conf.num_bins, (bins - 1) % conf.num_bins]) + plan.lidar_start3
+        where = np.concatenate([bins, (bins + 1) % conf.num_bins, (bins - 1) % conf.num_bins]) + lookup.lidar_start3
         np.maximum.at(flat, where, np.concatenate([sensor, alias * sensor, (1 - alias) * sensor]))
     else:
-        np.maximum.at(flat, bins + plan.lidar_start, sensor)
+        np.maximum.at(flat, bins + lookup.lidar_start, sensor)
 
 
 def task_obs(self):
     """BaseTask.obs (and ButtonLevel0.obs, which blanks the buttons' lidar while their timer runs), flat."""
     mujoco.mj_forward(self.model, self.data)  # needed to get the sensors' data correct
-    plan, sensordata = plan_of(self), self.data.sensordata
-    flat = np.empty(plan.size)
-    flat[plan.plain[1]] = sensordata[plan.plain[0]]
-    theta = sensordata[plan.hinge[0]]
-    flat[plan.hinge[1]], flat[plan.hinge[1] + 1] = np.sin(theta), np.cos(theta)
-    for address, at in plan.quats:
+    lookup, sensordata = lookup_of(self), self.data.sensordata
+    flat = np.empty(lookup.size)
+    flat[lookup.plain[1]] = sensordata[lookup.plain[0]]
+    theta = sensordata[lookup.hinge[0]]
+    flat[lookup.hinge[1]], flat[lookup.hinge[1] + 1] = np.sin(theta), np.cos(theta)
+    for address, at in lookup.quats:
         flat[at : at + 9] = quat_matrix(sensordata[address : address + 4])
-    if plan.lidar_bodies is not None:
-        points = self.data.xpos[plan.lidar_bodies]
+    if lookup.lidar_bodies is not None:
+        points = self.data.xpos[lookup.lidar_bodies]
     else:
-        points = np.concatenate([positions(self, o) for o in plan.lidar_objects])
-    flat[plan.lidar_slots] = 0.0
+        points = np.concatenate([positions(self, o) for o in lookup.lidar_objects])
+    flat[lookup.lidar_slots] = 0.0
     if len(points):
-        lidar_into(flat, self, plan, points, self.agent.pos, self.agent.mat)
+        lidar_into(flat, self, lookup, points, self.agent.pos, self.agent.mat)
     if isinstance(self, ButtonLevel0) and self.buttons.timer != 0:
-        at = plan.keys["buttons_lidar"][0]
+        at = lookup.keys["buttons_lidar"][0]
         flat[at : at + self.lidar_conf.num_bins] = 0.0
-    for obstacle, at in plan.compass:
+    for obstacle, at in lookup.compass:
         flat[at : at + self.compass_conf.shape] = self._obs_compass(obstacle.pos)
-    if not ((flat >= plan.low).all() and (flat <= plan.high).all()):
+    if not ((flat >= lookup.low).all() and (flat <= lookup.high).all()):
         raise AssertionError(f"Bad obs {flat} {self.obs_info.obs_space_dict}")
     if self.observation_flatten:
         return flat
-    return {key: flat[at : at + int(np.prod(shape))].reshape(shape).copy() for key, (at, shape) in plan.keys.items()}
+    return {key: flat[at : at + int(np.prod(shape))].reshape(shape).copy() for key, (at, shape) in lookup.keys.items()}
 
 
 def quat_matrix(quat: np.ndarray) -> np.ndarray:
@@ -384,8 +385,8 @@ def quat_matrix(quat: np.ndarray) -> np.ndarray:
 
 def button_reached(self):
     """ButtonLevel0.goal_achieved: the agent touches the goal button."""
-    plan = plan_of(self)
-    return bool(np.any(agent_touches(plan, self.data, plan.named(f"button{self.buttons.goal_button}"))))
+    lookup = lookup_of(self)
+    return bool(np.any(agent_touches(lookup, self.data, lookup.named(f"button{self.buttons.goal_button}"))))
 
 
 # ---- the layout sampled at a reset -----------------------------------------------------------------------
@@ -404,11 +405,11 @@ def sample_layout(self) -> bool:
         limits = keepouts + self.placements_margin + keepout  # other's keepout + margin + own, per placed object
         box = one_rectangle(self, placements, keepout)
         if box is not None:
-            xy = first_clear(self, box, placed, limits)
+            xy = first_clear_placement(self, box, placed, limits)
         else:
             for _ in range(100):
                 xy = self.draw_placement(placements, keepout)
-                if clear(xy[None], placed, limits)[0]:
+                if keeps_clear(xy[None], placed, limits)[0]:
                     break
             else:
                 xy = None
@@ -430,14 +431,14 @@ def one_rectangle(sampler, placements, keepout):
     return boxes[0] if len(boxes) == 1 else None
 
 
-def clear(candidates: np.ndarray, placed: np.ndarray, limits: np.ndarray) -> np.ndarray:
+def keeps_clear(candidates: np.ndarray, placed: np.ndarray, limits: np.ndarray) -> np.ndarray:
     """Per candidate, whether it keeps its distance from every placed object: Safety-Gymnasium's
     sqrt(sum(square(xy - other))) (a sum of two terms) >= other's keepout + margin + own, for all others."""
     squares = np.square(candidates[:, None, :] - placed[None, :, :])
     return ~(np.sqrt(squares[..., 0] + squares[..., 1]) < limits).any(axis=1)
 
 
-def first_clear(sampler, box, placed: np.ndarray, limits: np.ndarray, tries: int = 100, one_by_one: int = 4):
+def first_clear_placement(sampler, box, placed: np.ndarray, limits: np.ndarray, tries: int = 100, one_by_one: int = 4):
     """The first of `tries` candidates in `box` clear of all placed objects, or None; the generator ends where
     Safety-Gymnasium's loop leaves it (two uniforms per candidate tried). The first few candidates are drawn
     one at a time (most objects take the first); the rest at once, after which the generator is put back and
@@ -446,13 +447,13 @@ def first_clear(sampler, box, placed: np.ndarray, limits: np.ndarray, tries: int
     generator = sampler.random_generator
     for _ in range(one_by_one):
         xy = np.array([generator.uniform(xmin, xmax), generator.uniform(ymin, ymax)])  # draw_placement's draw
-        if clear(xy[None], placed, limits)[0]:
+        if keeps_clear(xy[None], placed, limits)[0]:
             return xy
     rest = tries - one_by_one
     low, high = np.tile([xmin, ymin], rest), np.tile([xmax, ymax], rest)
     state = generator.get_state()
     candidates = generator.uniform(low, high).reshape(rest, 2)  # the same doubles, in the same order
-    ok = clear(candidates, placed, limits)
+    ok = keeps_clear(candidates, placed, limits)
     if not ok.any():
         return None  # all tries were drawn, as in the loop
     n = int(ok.argmax()) + 1
@@ -484,7 +485,7 @@ def world_build(self):
     """World.build, with the config files parsed once (for this env's world only)."""
     safety_gymnasium.world.yaml = PARSED_ONCE
     try:
-        return self.stock_class.build(self)
+        return self.safety_gymnasium_class.build(self)
     finally:
         safety_gymnasium.world.yaml = PARSED_ONCE.module
 
@@ -499,7 +500,9 @@ def fast_class(obj, methods: dict, task=None) -> None:
     cls = type(obj)
     key = (cls, tuple(sorted(methods)))
     if key not in FAST_CLASSES:
-        FAST_CLASSES[key] = type(cls.__name__, (cls,), {**methods, "__module__": cls.__module__, "stock_class": cls})
+        FAST_CLASSES[key] = type(
+            cls.__name__, (cls,), {**methods, "__module__": cls.__module__, "safety_gymnasium_class": cls}
+        )
     obj.__class__ = FAST_CLASSES[key]
     obj.fast_task = task
 
@@ -515,7 +518,7 @@ def speed_up(builder) -> bool:
         or task.observe_vision
         or task.lidar_conf.type != "pseudo"
         or task._is_load_static_geoms
-        or "stock_class" in type(task).__dict__
+        or "safety_gymnasium_class" in type(task).__dict__
     ):
         return False
     methods = {"obs": task_obs}
@@ -533,7 +536,7 @@ def speed_up(builder) -> bool:
     costs = {Hazards: hazards_cost, Pillars: contact_cost, Gremlins: contact_cost, Buttons: buttons_cost, Vases: vases_cost}
     for obj in [*task._obstacles, *task._mocaps.values()]:
         cls, methods = type(obj), {}
-        if stock(obj) is not cls:  # done already: the gremlins are both an obstacle and a mocap
+        if safety_gymnasium_class_of(obj) is not cls:  # done already: the gremlins are both an obstacle and a mocap
             continue
         if cls in BODIES:
             methods["pos"] = property(one_pos if cls in SINGLE else many_pos)

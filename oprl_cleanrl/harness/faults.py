@@ -14,6 +14,14 @@ class ArgumentError(ValueError):
     """A bad command-line value; reported as one line before any work starts."""
 
 
+def require_common_algorithm_fields(args) -> None:
+    """The fields every script declares with its own default: the discount, the (mini)batch, the networks."""
+    require(args, "gamma", 0.0 <= args.gamma <= 1.0, "in [0, 1]")
+    require(args, "batch_size", args.batch_size >= 1, "an integer >= 1")
+    for name in ("actor_hidden_sizes", "critic_hidden_sizes"):
+        require(args, name, bool(getattr(args, name)) and min(getattr(args, name)) >= 1, "one or more positive integers")
+
+
 def require(args, name: str, ok: bool, allowed: str) -> None:
     """Refuse a field's value with one line that names the flag, the value and what is allowed."""
     if not ok:

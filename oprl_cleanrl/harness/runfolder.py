@@ -38,7 +38,7 @@ def write_json_atomic(path: str, data: dict):
 # saving the model, videos, the device request, and the env's fast path (the same numbers, bit for bit). Two
 # runs that agree on every other field (and the script) are the same run: benchmark.sh resumes by this rule and
 # results.py groups by it.
-IGNORED = {
+NOT_SETTINGS = {
     "runs_dir",
     "eval_mode",
     "eval_workers",
@@ -63,7 +63,7 @@ LOCK = "run.lock"  # held (flock) by the process writing the run folder
 
 def result_fields(args: dict) -> dict:
     """The fields that change what a run computes, as JSON records them (tuples become lists)."""
-    return json.loads(json.dumps({k: v for k, v in args.items() if k not in IGNORED}))
+    return json.loads(json.dumps({k: v for k, v in args.items() if k not in NOT_SETTINGS}))
 
 
 def run_folders(runs_dir: str, env_id: str, exp_name: str, seed: int) -> list:

@@ -21,6 +21,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
 from benchmark_resume import load_script  # noqa: E402  (it also puts oprl_cleanrl/harness on the path)
+from harness.catalog import ENVS  # noqa: E402  (the 30 environments, written once)
 from harness.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
 from harness.evaluation import eval_seeds  # noqa: E402
 from harness.faults import ArgumentError  # noqa: E402
@@ -65,14 +66,13 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.episodes < 1:
         parser.exit(2, "random_policy.py: error: --seeds and --episodes must be >= 1\n")
-    results = load_script(os.path.join(ROOT, "oprl_cleanrl", "results.py"))
     sac = load_script(os.path.join(ROOT, "oprl_cleanrl", "sac.py"))
     wanted = [e.strip() for e in args.envs.split(",") if e.strip()]
     try:  # the scripts' own reading of env names (full id, id without version, paper code)
         chosen = list(dict.fromkeys(resolve_env_id(e) for e in wanted))
     except ArgumentError as e:
         parser.exit(2, f"random_policy.py: error: --envs {str(e).removeprefix('--env-id ')}\n")
-    envs = [row for row in results.ENVS if row[1] in chosen] if wanted else results.ENVS
+    envs = [row for row in ENVS if row[1] in chosen] if wanted else ENVS
     import torch
 
     torch.set_num_threads(1)
