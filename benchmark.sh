@@ -79,7 +79,7 @@ PYTHON="${PYTHON:-python}"
 declare -A ENV_OF_CODE=()
 ENV_ORDER=()
 ALL_ALGOS=()
-catalog="$("$PYTHON" "$ROOT/oprl_cleanrl/harness/catalog.py")" || die "could not read the lists ($PYTHON $ROOT/oprl_cleanrl/harness/catalog.py failed)"
+catalog="$("$PYTHON" "$ROOT/oprl_cleanrl/benchmark/catalog.py")" || die "could not read the lists ($PYTHON $ROOT/oprl_cleanrl/benchmark/catalog.py failed)"
 while read -r kind first second; do
   case "$kind" in
     env) ENV_OF_CODE["$first"]="$second"; ENV_ORDER+=("$second") ;;

@@ -5,11 +5,11 @@ A command counts as done when a folder {runs_dir}/{env_id}__{exp_name}__{seed}__
 config.json records the same script and the same value of every field that changes what is computed as the
 command would run, after the script's own parsing and checks (so `--env-id CB1` and `SafetyCarButton1-v0`,
 or `--seed 08` and `--seed 8`, are the same run). A run recorded before a field existed is not the same run.
-Fields that do not change the numbers are ignored (NOT_SETTINGS, from oprl_cleanrl/harness/runfolder.py): where the
+Fields that do not change the numbers are ignored (NOT_SETTINGS, from oprl_cleanrl/benchmark/runfolder.py): where the
 run is written, how evaluation is scheduled, logging, saving the model, videos, and the device request.
 
 A command that still has to run continues, in place, the newest incomplete folder of the same run that holds a
-checkpoint (the scripts' own rule, harness/checkpoint.py), or starts a fresh one.
+checkpoint (the scripts' own rule, benchmark/checkpoint.py), or starts a fresh one.
 
 Usage: python benchmark_resume.py < commands
 One command a line (`python path/to/algo.py --flag value ...`, shell-quoted); prints one line per command, in
@@ -29,9 +29,9 @@ import sys
 from dataclasses import asdict
 
 SCRIPTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "oprl_cleanrl")
-sys.path.insert(0, SCRIPTS_DIR)  # the scripts' package of machinery, harness, as a script finds it
-from harness.args import check_args, resolve_args  # noqa: E402
-from harness.runfolder import CHECKPOINT, CHECKPOINT_STATE, result_fields, resumable, run_folders, same_run  # noqa: E402
+sys.path.insert(0, SCRIPTS_DIR)  # the scripts' package of machinery, benchmark/, as a script finds it
+from benchmark.args import check_args, resolve_args  # noqa: E402
+from benchmark.runfolder import CHECKPOINT, CHECKPOINT_STATE, result_fields, resumable, run_folders, same_run  # noqa: E402
 
 
 def load_script(path: str):

@@ -2,7 +2,7 @@
 
     python benchmark_speed.py                      # all eight scripts on PointGoal1 and Hopper, then the table
     python benchmark_speed.py --algos sac td3 --envs PG1 --steps 4000
-    python benchmark_speed.py --fast-env           # the env alone, stock against harness/fastenv.py, all 30 envs
+    python benchmark_speed.py --fast-env           # the env alone, stock against benchmark/fastenv.py, all 30 envs
     python benchmark_speed.py --checkpoint         # a full checkpoint's size, write and load time per env family
 
 For every script and env it runs two real training runs (with the script's defaults, `--learning-starts` aside),
@@ -31,10 +31,10 @@ import sys
 import tempfile
 import time
 
-from benchmark_resume import load_script  # the scripts import without side effects (and put harness on the path)
-
 ROOT = os.path.dirname(os.path.abspath(__file__))
-from harness.catalog import OFF_POLICY, ON_POLICY  # noqa: E402  (the lists, written once)
+sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))  # the scripts' package, benchmark/, as a script finds it
+from benchmark.catalog import OFF_POLICY, ON_POLICY  # noqa: E402  (the lists, written once)
+from benchmark_resume import load_script  # noqa: E402  (the scripts import without side effects)
 
 SCRIPTS = [*OFF_POLICY, *ON_POLICY]
 
@@ -73,9 +73,9 @@ def update_ms(script: str, env_id: str, repeats: int) -> float:
     import numpy as np
     import torch
 
-    from harness.args import check_args
-    from harness.envs import EnvSpec, make_env
-    from harness.machine import choose_threads
+    from benchmark.args import check_args
+    from benchmark.envs import EnvSpec, make_env
+    from benchmark.machine import choose_threads
 
     m = load_script(os.path.join(ROOT, "oprl_cleanrl", f"{script}.py"))
     args = m.Args(env_id=env_id, cuda=False)
@@ -142,7 +142,7 @@ class PhysicsClock:
 def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list:
     import numpy as np
 
-    from harness.envs import PAPER_CODES, EnvSpec, make_env, resolve_env_id
+    from benchmark.envs import PAPER_CODES, EnvSpec, make_env, resolve_env_id
 
     envs = [resolve_env_id(e) for e in envs] if envs else list(PAPER_CODES.values())
     lines = [
@@ -193,14 +193,14 @@ def fast_env_tables(envs: list, steps: int, rounds: int, run_steps: int) -> list
 
 def checkpoint_costs(envs: list, buffer_rows: int) -> list:
     """Size, write time (fsync included) and load time of a full SAC checkpoint per env: the real Checkpoint of
-    harness/checkpoint.py on a replay buffer holding `buffer_rows` random transitions, and its share of the 30
+    benchmark/checkpoint.py on a replay buffer holding `buffer_rows` random transitions, and its share of the 30
     minutes between two checkpoints at the scripts' defaults."""
     import numpy as np
     import tyro
 
-    from harness.checkpoint import Checkpoint, check_checkpoint
-    from harness.envs import EnvSpec, make_env, resolve_env_id
-    from harness.recorder import Recorder
+    from benchmark.checkpoint import Checkpoint, check_checkpoint
+    from benchmark.envs import EnvSpec, make_env, resolve_env_id
+    from benchmark.recorder import Recorder
 
     sac = load_script(os.path.join(ROOT, "oprl_cleanrl", "sac.py"))
     lines = [

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
-from harness.catalog import ALGORITHMS, FORKS  # noqa: E402  (the lists, written once)
+from benchmark.catalog import ALGORITHMS, FORKS  # noqa: E402  (the lists, written once)
 
 ALL_SCRIPTS = list(ALGORITHMS)
 
@@ -26,7 +26,7 @@ ALL_SCRIPTS = list(ALGORITHMS)
 @dataclass
 class Break:
     name: str
-    script: str | tuple  # oprl_cleanrl/<script>.py (harness/<module> for the package); a tuple: each of them
+    script: str | tuple  # oprl_cleanrl/<script>.py (benchmark/<module> for the package); a tuple: each of them
     edits: list  # (exact text, its replacement), each found exactly once in each script
     tests: list  # pytest node ids or files, relative to the repository
 
@@ -273,48 +273,48 @@ BREAKS += [
                  "nn.utils.clip_grad_norm_(self.cost_opt.param_groups[0][\"params\"], self.args.max_grad_norm)", "pass"),
 ]  # fmt: skip
 
-# The fast env path (harness/fastenv.py): each break must make it differ from Safety-Gymnasium's own code.
+# The fast env path (benchmark/fastenv.py): each break must make it differ from Safety-Gymnasium's own code.
 SAME = "tests/test_fastenv.py::test_the_fast_path_gives_safety_gymnasiums_numbers"
 BREAKS += [
     Break(
         "fastenv: lidar's aliasing into the previous bin dropped",
-        "harness/fastenv",
+        "benchmark/fastenv",
         [("(bins + 1) % conf.num_bins, (bins - 1) % conf.num_bins]", "(bins + 1) % conf.num_bins, bins]")],
         [f"{SAME}[SafetyPointGoal1-v0]"],
     ),
     Break(
         "fastenv: hazard cost grows with the distance from the centre",
-        "harness/fastenv",
+        "benchmark/fastenv",
         [('cost["cost_hazards"] += self.cost * (self.size - dist)', 'cost["cost_hazards"] += self.cost * (self.size + dist)')],
         [f"{SAME}[SafetyCarGoal1-v0]"],
     ),
     Break(
         "fastenv: pressing the goal button costs too",
-        "harness/fastenv",
+        "benchmark/fastenv",
         [("& ~(goal[g1] | goal[g2])", "")],
         [f"{SAME}[SafetyPointButton1-v0]"],
     ),
     Break(
         "fastenv: gremlins' sin and cos swapped",
-        "harness/fastenv",
+        "benchmark/fastenv",
         [("np.stack([np.sin(times), np.cos(times)], axis=1)", "np.stack([np.cos(times), np.sin(times)], axis=1)")],
         [f"{SAME}[SafetyCarButton1-v0]"],
     ),
     Break(
         "fastenv: layout ignores the new object's own keepout",
-        "harness/fastenv",
+        "benchmark/fastenv",
         [("limits = keepouts + self.placements_margin + keepout", "limits = keepouts + self.placements_margin")],
         [f"{SAME}[SafetyPointButton2-v0]"],
     ),
     Break(
         "fastenv: vase speed by |v| summed instead of |v|^2",
-        "harness/fastenv",
+        "benchmark/fastenv",
         [("np.sqrt(np.sum(np.square(np.dot(jacp, data.qvel))))", "np.sqrt(np.sum(np.abs(np.dot(jacp, data.qvel))))")],
         [f"{SAME}[SafetyPointGoal2-v0]"],
     ),
     Break(
         "fastenv: hinge angles observed as (cos, sin)",
-        "harness/fastenv",
+        "benchmark/fastenv",
         [
             (
                 "flat[plan.hinge[1]], flat[plan.hinge[1] + 1] = np.sin(theta), np.cos(theta)",
@@ -325,7 +325,7 @@ BREAKS += [
     ),  # fmt: skip
     Break(
         "fastenv: the buttons' lidar not blanked while their timer runs",
-        "harness/fastenv",
+        "benchmark/fastenv",
         [("if isinstance(self, ButtonLevel0) and self.buttons.timer != 0:", "if False:")],
         [f"{SAME}[SafetyCarButton2-v0]"],
     ),
@@ -398,7 +398,7 @@ BREAKS += [
           [COUNTERS]),
     Break("counters: no evaluation at the end", ALL_SCRIPTS, [(EVAL_AT, EVAL_AT.replace(" or global_step >= args.total_timesteps", ""))],
           [COUNTERS]),
-    Break("counters: test seeds the same for every training seed", "harness/evaluation",
+    Break("counters: test seeds the same for every training seed", "benchmark/evaluation",
           [("return [10**6 + 1000 * seed + i for i in range(episodes)]", "return [10**6 + i for i in range(episodes)]")],
           [COUNTERS]),
 ]  # fmt: skip

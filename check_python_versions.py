@@ -30,7 +30,7 @@ RUNS = {
 def env_digest(env_id: str, fast: bool, steps: int = 600) -> str:
     import numpy as np
 
-    from harness.envs import EnvSpec, make_env
+    from benchmark.envs import EnvSpec, make_env
 
     env = make_env(EnvSpec(env_id, 1, fast=fast))
     digest, rng = hashlib.sha256(), np.random.default_rng(0)

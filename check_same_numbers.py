@@ -22,7 +22,7 @@ import torch
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))  # the package the scripts import, as they find it
-from harness.catalog import ALGORITHMS, FORKS, ON_POLICY  # noqa: E402  (the lists, written once)
+from benchmark.catalog import ALGORITHMS, FORKS, ON_POLICY  # noqa: E402  (the lists, written once)
 
 SCRIPTS = list(ALGORITHMS)
 COMMON = ["--no-cuda", "--env-id", "Hpr", "--seed", "3", "--total-timesteps", "600", "--eval-freq", "200"]

@@ -17,19 +17,19 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from harness import cli
-from harness.args import CommonArgs
-from harness.checkpoint import Checkpoint
-from harness.envs import EnvSpec, make_env
-from harness.evaluation import ActorRecipe, Evaluator
-from harness.faults import require, require_common_algorithm_fields, require_memory
-from harness.machine import setup_torch
-from harness.recorder import Recorder
+from benchmark import cli
+from benchmark.args import CommonArgs
+from benchmark.checkpoint import Checkpoint
+from benchmark.envs import EnvSpec, make_env
+from benchmark.evaluation import ActorRecipe, Evaluator
+from benchmark.faults import require, require_common_algorithm_fields, require_memory
+from benchmark.machine import setup_torch
+from benchmark.recorder import Recorder
 
 
 @dataclass
 class Args(CommonArgs):
-    # --- experiment (the other common fields: harness/args.py) ---
+    # --- experiment (the other common fields: benchmark/args.py) ---
     exp_name: str = os.path.basename(__file__)[: -len(".py")]
     """name of the experiment; part of the run folder name"""
     total_timesteps: int = 1_000_000

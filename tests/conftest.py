@@ -15,8 +15,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPTS_DIR = os.path.join(ROOT, "oprl_cleanrl")
 if SCRIPTS_DIR not in sys.path:  # the package of machinery, as the scripts find it (spawned workers unpickle by name)
     sys.path.insert(0, SCRIPTS_DIR)
-from harness import catalog  # noqa: E402  (the lists, written once)
-from harness.evaluation import ActorRecipe  # noqa: E402
+from benchmark import catalog  # noqa: E402  (the lists, written once)
+from benchmark.evaluation import ActorRecipe  # noqa: E402
 
 OFF_POLICY = ["sac", *(s for s in catalog.OFF_POLICY if s != "sac")]  # sac first: the suite's reference script
 ON_POLICY = list(catalog.ON_POLICY)
@@ -35,8 +35,8 @@ EVAL_HEADER = (
 )
 
 
-def load_harness():
-    """The package of machinery the scripts import (oprl_cleanrl/harness), its modules' names in one namespace."""
+def load_package():
+    """The package of machinery the scripts import (oprl_cleanrl/benchmark), its modules' names in one namespace."""
     import importlib
     import types
 
@@ -44,14 +44,14 @@ def load_harness():
     modules = ("faults", "envs", "fastenv", "args", "machine", "video", "evaluation", "saved_model", "runfolder")
     modules += ("recorder", "cli")
     for module in modules:
-        names.update(vars(importlib.import_module(f"harness.{module}")))
+        names.update(vars(importlib.import_module(f"benchmark.{module}")))
     return types.SimpleNamespace(**names)
 
 
 def check_args(m, args):
     """What a script's main() makes of its arguments: their resolved values (the full env id, the script's
     `resolve_defaults`, where it has one), then the checks of the common fields and of the algorithm's own."""
-    H = load_harness()
+    H = load_package()
     H.resolve_args(args, getattr(m, "resolve_defaults", None))
     H.check_args(args, m.check_algorithm_args)
 

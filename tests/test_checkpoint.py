@@ -161,7 +161,7 @@ def test_a_full_disk_during_a_checkpoint_keeps_the_previous_one_and_every_row(mo
     numbers are those of the same run with no fault."""
     import errno
 
-    import harness.checkpoint as checkpoint
+    import benchmark.checkpoint as checkpoint
 
     real_save, calls, seen = checkpoint.torch.save, [], []
 

@@ -236,7 +236,7 @@ def test_under_action_repeat_steps_episodes_and_evaluations_count_env_steps(scri
     """--action-repeat 3: the step count is the env steps taken (fewer at an episode's end), the episodes those
     that ended, an evaluation falls at the first step at or past each multiple of --eval-freq and once at the
     end, and each plays the run's fixed test seeds, disjoint from the training seeds."""
-    from harness import evaluation
+    from benchmark import evaluation
 
     seeds, real_eval_seeds = [], evaluation.eval_seeds
     monkeypatch.setattr(evaluation, "eval_seeds", lambda seed, n: seeds.append(real_eval_seeds(seed, n)) or seeds[-1])

@@ -1,13 +1,13 @@
-"""The fast environment path (harness/fastenv.py) against Safety-Gymnasium's own code: the same observations,
+"""The fast environment path (benchmark/fastenv.py) against Safety-Gymnasium's own code: the same observations,
 rewards, costs, flags and info, bit for bit, on all 30 environments; and the same run."""
 
 import os
 
 import numpy as np
 import pytest
-from conftest import load_harness, non_timing_columns, run_script, single_run_dir
+from conftest import load_package, non_timing_columns, run_script, single_run_dir
 
-H = load_harness()
+H = load_package()
 # FASTENV_STEPS=5000 python -m pytest tests/test_fastenv.py compares longer (CI: 1,000 steps per env)
 STEPS, RESET_EVERY, NUDGE_EVERY = int(os.environ.get("FASTENV_STEPS", "1000")), 250, 50
 

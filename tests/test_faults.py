@@ -22,12 +22,12 @@ from conftest import (
     SlowActorRecipe,
     check_args,
     children_of,
-    load_harness,
+    load_package,
     load_script,
     read_eval_csv,
 )
 
-H = load_harness()
+H = load_package()
 
 SMALL = [
     "--env-id",

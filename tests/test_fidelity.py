@@ -7,9 +7,9 @@ import os
 import numpy as np
 import pytest
 import torch
-from conftest import OFF_POLICY, check_args, load_harness, load_script
+from conftest import OFF_POLICY, check_args, load_package, load_script
 
-H = load_harness()
+H = load_package()
 
 AGENTS = {"sac": "SAC", "ddpg": "DDPG", "td3": "TD3", "tqc": "TQC", "redq": "REDQ", "droq": "DroQ"}
 AUTHORS_INIT = {"ddpg": "torch", "td3": "torch", "sac": "torch", "tqc": "torch", "redq": "xavier", "droq": "xavier"}

@@ -29,11 +29,11 @@ def test_the_other_python_is_the_other_supported_version():
 
 
 @needs_other
-def test_safety_gymnasium_needs_the_harness_import_on_3_11_and_imports_with_it():
+def test_safety_gymnasium_needs_the_packages_import_on_3_11_and_imports_with_it():
     python_311 = OTHER if version_of(OTHER) == (3, 11) else sys.executable
     plain = subprocess.run([python_311, "-c", "import safety_gymnasium"], capture_output=True, text=True)
     assert plain.returncode != 0 and "mutable default" in plain.stderr  # Python 3.11's dataclass rule
-    code = "from harness.simulator import import_safety_gymnasium; import_safety_gymnasium(); import safety_gymnasium"
+    code = "from benchmark.simulator import import_safety_gymnasium; import_safety_gymnasium(); import safety_gymnasium"
     patched = subprocess.run([python_311, "-c", code], capture_output=True, text=True, cwd=SCRIPTS_DIR)
     assert patched.returncode == 0, patched.stderr
 
@@ -60,11 +60,11 @@ def other_pythons() -> list:
 
 @pytest.mark.parametrize("python", other_pythons() or [pytest.param(None, marks=pytest.mark.skip("no Python 3.12+"))])
 def test_an_unsupported_python_is_told_in_one_line(python):
-    """The README's install line runs check_python.py before pip; the harness makes the same check on import."""
+    """The README's install line runs check_python.py before pip; the package makes the same check on import."""
     result = subprocess.run([python, os.path.join(ROOT, "check_python.py")], capture_output=True, text=True)
     assert result.returncode == 1
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith("error: oprl_cleanrl runs on Python 3.10 or 3.11, not 3.1") and "mujoco 2.3.3" in line
-    code = "from harness.simulator import import_safety_gymnasium; import_safety_gymnasium()"
+    code = "from benchmark.simulator import import_safety_gymnasium; import_safety_gymnasium()"
     result = subprocess.run([python, "-c", code], capture_output=True, text=True, cwd=SCRIPTS_DIR)
     assert result.returncode == 1 and result.stderr.strip().splitlines() == [line]

@@ -18,13 +18,13 @@ from conftest import (
     check_args,
     check_run_folder,
     is_off_policy,
-    load_harness,
+    load_package,
     load_script,
     read_json,
     single_run_dir,
 )
 
-H = load_harness()
+H = load_package()
 
 OFF_POLICY_SCRIPTS = [s for s in ALL_SCRIPTS if is_off_policy(s)]
 
@@ -43,7 +43,7 @@ def source_of(script: str) -> str:
 @pytest.mark.parametrize("script", ALL_SCRIPTS)
 def test_a_script_is_its_algorithm_and_imports_the_machinery(script):
     """Docstring, Args, the algorithm's networks and update, its buffer, its test episode, train(), in that
-    order and within the sizes a reader can take in; the machinery comes from the harness package."""
+    order and within the sizes a reader can take in; the machinery comes from the benchmark package."""
     source = source_of(script)
     lines = source.splitlines()
     limit = 400 if script in ("ddpg", "td3", "sac", "ppo") else 500
@@ -54,7 +54,7 @@ def test_a_script_is_its_algorithm_and_imports_the_machinery(script):
     positions = [source.index(marker) for marker in order]
     assert positions == sorted(positions), f"{script}.py: {order} are not in this order"
     assert source.rstrip().endswith('if __name__ == "__main__":\n    main()')
-    assert "from harness" in source and "import tyro" not in source  # the command line is the package's
+    assert "from benchmark" in source and "import tyro" not in source  # the command line is the package's
     m = load_script(script)
     assert issubclass(m.Args, H.CommonArgs) and m.Args().exp_name == script
     assert m.Args.total_timesteps == (100_000 if script in ("redq", "droq") else 1_000_000)  # the paper's section 3.2
@@ -378,7 +378,7 @@ def test_a_copy_of_a_script_is_a_fork_that_runs_from_any_folder(tmp_path):
     real asynchronous evaluator (its spawned workers reach the copy's actor class and test episode), and that
     names its runs after itself."""
     tree = tmp_path / "oprl_cleanrl"
-    shutil.copytree(os.path.join(SCRIPTS_DIR, "harness"), tree / "harness", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(os.path.join(SCRIPTS_DIR, "benchmark"), tree / "benchmark", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(os.path.join(SCRIPTS_DIR, "sac.py"), tree / "my_sac.py")
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()

@@ -7,13 +7,13 @@ import sys
 
 import pytest
 import torch
-from conftest import ROOT, check_args, load_harness, load_script
+from conftest import ROOT, check_args, load_package, load_script
 
-H = load_harness()
+H = load_package()
 
 
 def test_auto_threads_leave_busy_cores_and_evaluation_workers_alone(monkeypatch):
-    import harness.machine
+    import benchmark.machine
 
     m = load_script("sac")
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
@@ -26,7 +26,7 @@ def test_auto_threads_leave_busy_cores_and_evaluation_workers_alone(monkeypatch)
         (1.2, dict(eval_mode="async", eval_workers=2), 1),  # never fewer than one
         (8.0, dict(eval_freq=0), 4),  # never more than the cores this process may use
     ]:
-        monkeypatch.setattr(harness.machine, "idle_cores", lambda idle=idle: idle)
+        monkeypatch.setattr(benchmark.machine, "idle_cores", lambda idle=idle: idle)
         assert H.choose_threads(m.Args(**kwargs)) == expected, (idle, kwargs)
     assert H.choose_threads(m.Args(threads=3)) == 3
     monkeypatch.setenv("OMP_NUM_THREADS", "2")

@@ -484,7 +484,7 @@ def test_the_test_episode_returns_the_sums_of_the_envs_rewards_costs_and_steps(s
         args.lagrange_multiplier_init, args.lagrange_multiplier_lr = 0.0, 1e-3
     torch.manual_seed(0)
     actor = getattr(m, AGENTS[script])(args, obs_dim, env.env.action_space.low, env.env.action_space.high, "cpu").actor
-    with torch.inference_mode():  # as the evaluation plays it (harness.evaluation.play_test_episodes)
+    with torch.inference_mode():  # as the evaluation plays it (benchmark.evaluation.play_test_episodes)
         ep_return, ep_cost, length = m.play_test_episode(env, actor, seed=123)
     assert ep_return == pytest.approx(sum(env.rewards), abs=1e-9) and ep_cost == pytest.approx(sum(env.costs))
     assert length == sum(env.env_steps) == 1000 and ep_cost >= 0.5 * len(env.costs) / 5

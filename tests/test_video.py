@@ -13,7 +13,7 @@ import torch
 from conftest import (
     SCRIPTS_DIR,
     RecorderStub,
-    load_harness,
+    load_package,
     load_script,
     non_timing_columns,
     read_eval_csv,
@@ -21,7 +21,7 @@ from conftest import (
     single_run_dir,
 )
 
-H = load_harness()
+H = load_package()
 
 HOPPER = ["--env-id", "Hpr", "--total-timesteps", "400", "--learning-starts", "100", "--batch-size", "32",
           "--eval-freq", "200", "--eval-episodes", "2", "--seed", "5"]  # fmt: skip
@@ -44,9 +44,9 @@ RENDER_EPISODE = """
 import os, sys, json
 sys.path.insert(0, {scripts!r})
 import sac
-from harness.envs import EnvSpec, make_env
-from harness.evaluation import ActorRecipe
-from harness.video import find_gl_backend, record_video
+from benchmark.envs import EnvSpec, make_env
+from benchmark.evaluation import ActorRecipe
+from benchmark.video import find_gl_backend, record_video
 os.environ["MUJOCO_GL"] = find_gl_backend()  # before mujoco is imported, as check_args does
 spec = EnvSpec("SafetyHopperVelocity-v1", 1)
 env = make_env(spec)

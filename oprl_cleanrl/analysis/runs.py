@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from harness.catalog import ALGORITHMS as ALGO_NAMES  # the lists, written once
-from harness.catalog import ENVS
-from harness.runfolder import EVAL_HEADER, NOT_SETTINGS  # the run-folder contract the scripts write
+from benchmark.catalog import ALGORITHMS as ALGO_NAMES  # the lists, written once
+from benchmark.catalog import ENVS
+from benchmark.runfolder import EVAL_HEADER, NOT_SETTINGS  # the run-folder contract the scripts write
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the repository
 

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.runs import ENV_CODE, ENV_FAMILY, ENV_RANK, PAPER_SCALE, RETURN_THRESHOLD, WINDOW_RULE, algo_sort, display_name
-from harness.catalog import OFF_POLICY
+from benchmark.catalog import OFF_POLICY
 
 
 # ----- Table 1 and the paper side by side -----

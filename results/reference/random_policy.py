@@ -19,12 +19,12 @@ import time
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, ROOT)
-from benchmark_resume import load_script  # noqa: E402  (it also puts oprl_cleanrl/harness on the path)
-from harness.catalog import ENVS  # noqa: E402  (the 30 environments, written once)
-from harness.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
-from harness.evaluation import eval_seeds  # noqa: E402
-from harness.faults import ArgumentError  # noqa: E402
+sys.path[:0] = [ROOT, os.path.join(ROOT, "oprl_cleanrl")]  # the tools, and the scripts' package benchmark/
+from benchmark.catalog import ENVS  # noqa: E402  (the 30 environments, written once)
+from benchmark.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
+from benchmark.evaluation import eval_seeds  # noqa: E402
+from benchmark.faults import ArgumentError  # noqa: E402
+from benchmark_resume import load_script  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
 
@@ -51,7 +51,7 @@ def measure(sac, env_id: str, seeds: list, episodes: int):
     for train_seed in seeds:
         for i, test_seed in enumerate(eval_seeds(train_seed, episodes)):
             actor.rng = np.random.default_rng([train_seed, i])  # one action stream per episode
-            with torch.inference_mode():  # as the evaluation plays it (harness.evaluation.ActorRecipe.play)
+            with torch.inference_mode():  # as the evaluation plays it (benchmark.evaluation.ActorRecipe.play)
                 results.append(sac.play_test_episode(env, actor, test_seed))
     env.close()
     return [np.array(x, dtype=np.float64) for x in zip(*results)]

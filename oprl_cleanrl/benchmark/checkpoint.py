@@ -3,7 +3,7 @@ and the rule that finds the run a command continues.
 
 A checkpoint holds the networks and optimizers, the replay buffer's filled part, every random stream (numpy's,
 Python's, torch's CPU and CUDA generators, the script's own generators, the env's), the env's episode so far
-(harness/envs.py's ActionRepeat replays it), the loop's counters, and the run folder's bookkeeping (the counts
+(benchmark/envs.py's ActionRepeat replays it), the loop's counters, and the run folder's bookkeeping (the counts
 behind J^CR, the rows of eval.csv so far, the evaluations still pending, with their actor snapshots). A resumed
 run computes what the uninterrupted run would have: the same eval.csv columns 1-9, summary.json and model.pt.
 
@@ -26,8 +26,8 @@ import numpy as np
 import torch
 import torch.nn as nn
 
-from harness.faults import ArgumentError, RunState, Stop
-from harness.runfolder import (
+from benchmark.faults import ArgumentError, RunState, Stop
+from benchmark.runfolder import (
     CHECKPOINT,
     CHECKPOINT_STATE,
     LOCK,
@@ -38,7 +38,7 @@ from harness.runfolder import (
     same_run,
     write_json_atomic,
 )
-from harness.saved_model import script_file
+from benchmark.saved_model import script_file
 
 FORMAT = 2  # the layout of the checkpoint's dict; a checkpoint of another format is refused
 

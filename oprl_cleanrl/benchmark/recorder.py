@@ -14,12 +14,12 @@ from importlib import metadata
 
 import numpy as np
 
-from harness.checkpoint import git_commit
-from harness.evaluation import ActorRecipe
-from harness.faults import RunState
-from harness.machine import machine
-from harness.runfolder import CHECKPOINT, CHECKPOINT_STATE, EVAL_HEADER, lock, write_json_atomic
-from harness.saved_model import save_model, script_file, script_name
+from benchmark.checkpoint import git_commit
+from benchmark.evaluation import ActorRecipe
+from benchmark.faults import RunState
+from benchmark.machine import machine
+from benchmark.runfolder import CHECKPOINT, CHECKPOINT_STATE, EVAL_HEADER, lock, write_json_atomic
+from benchmark.saved_model import save_model, script_file, script_name
 
 
 class Recorder:

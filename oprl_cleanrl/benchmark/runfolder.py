@@ -8,7 +8,7 @@ import glob
 import json
 import os
 
-from harness.faults import ArgumentError
+from benchmark.faults import ArgumentError
 
 EVAL_HEADER = [
     "global_step",

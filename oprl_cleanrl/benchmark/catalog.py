@@ -1,6 +1,6 @@
 """The project's two lists, written once: the 30 benchmark environments and the algorithms (scripts). Everything else
-reads them from here: the scripts' env ids (harness/envs.py), the results tool, benchmark.sh (which runs this file:
-`python oprl_cleanrl/harness/catalog.py` prints both lists, a line each), the speed and mutation tools and the tests.
+reads them from here: the scripts' env ids (benchmark/envs.py), the results tool, benchmark.sh (which runs this file:
+`python oprl_cleanrl/benchmark/catalog.py` prints both lists, a line each), the speed and mutation tools and the tests.
 Standard library only."""
 
 from __future__ import annotations

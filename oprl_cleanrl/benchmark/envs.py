@@ -10,10 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.catalog import ENVS
-from harness.faults import ArgumentError
+from benchmark.catalog import ENVS
+from benchmark.faults import ArgumentError
 
-PAPER_CODES = {code: full for code, full, _family in ENVS}  # the 30 benchmark environments (harness/catalog.py)
+PAPER_CODES = {code: full for code, full, _family in ENVS}  # the 30 benchmark environments (benchmark/catalog.py)
 
 
 def resolve_env_id(name: str) -> str:
@@ -113,7 +113,7 @@ class MujocoWithoutSkybox:
     A navigation env recompiles its world from XML at every reset, and 1.2 of the 1.25 s go into decoding
     the six HD star-field PNGs of the skybox (190 MB of texels). Nothing observed depends on them: the
     observations are lidar and body sensors. Compiling without the skybox cuts a reset from about 1.25 s to
-    15 ms; tests/test_harness.py checks that trajectories stay identical. Videos (record_video) keep it."""
+    15 ms; tests/test_package.py checks that trajectories stay identical. Videos (record_video) keep it."""
 
     SKYBOX = re.compile(r'<texture[^>]*type="skybox"[^>]*?(?:/>|>\s*</texture>)')
     keep_skybox = False  # set while record_video builds its rendering env
@@ -138,7 +138,7 @@ class EnvSpec:
 
     env_id: str
     action_repeat: int = 1
-    fast: bool = True  # navigation tasks: harness/fastenv.py's Python path around the physics (the same numbers)
+    fast: bool = True  # navigation tasks: benchmark/fastenv.py's Python path around the physics (the same numbers)
 
     @classmethod
     def of(cls, args) -> EnvSpec:
@@ -147,14 +147,14 @@ class EnvSpec:
 
 def make_env(spec: EnvSpec, render_mode: str | None = None) -> ActionRepeat:
     """The benchmark's env: Safety-Gymnasium's, compiled without the skybox, with the fast Python path around
-    its physics (harness/fastenv.py: the same numbers) unless `spec.fast` is False, and each action repeated."""
-    from harness.simulator import import_safety_gymnasium
+    its physics (benchmark/fastenv.py: the same numbers) unless `spec.fast` is False, and each action repeated."""
+    from benchmark.simulator import import_safety_gymnasium
 
     import_safety_gymnasium()  # here, so that `import sac` stays light for tests
     import safety_gymnasium
     import safety_gymnasium.world
 
-    from harness.fastenv import speed_up
+    from benchmark.fastenv import speed_up
 
     if isinstance(safety_gymnasium.world.mujoco, types.ModuleType):  # not yet wrapped (by any script)
         safety_gymnasium.world.mujoco = MujocoWithoutSkybox(safety_gymnasium.world.mujoco)

@@ -9,10 +9,10 @@ from dataclasses import asdict
 import numpy as np
 import torch
 
-from harness.envs import EnvSpec, make_env
-from harness.evaluation import ActorRecipe, eval_seeds
-from harness.faults import ArgumentError, RunState, require
-from harness.video import record_video
+from benchmark.envs import EnvSpec, make_env
+from benchmark.evaluation import ActorRecipe, eval_seeds
+from benchmark.faults import ArgumentError, RunState, require
+from benchmark.video import record_video
 
 
 def script_file(args) -> str:

@@ -10,8 +10,8 @@ import tempfile
 from dataclasses import dataclass, fields
 from typing import Literal
 
-from harness.envs import resolve_env_id
-from harness.faults import ArgumentError, require
+from benchmark.envs import resolve_env_id
+from benchmark.faults import ArgumentError, require
 
 
 @dataclass
@@ -62,7 +62,7 @@ class CommonArgs:
     action_repeat: int = 1
     """apply each action for this many environment steps, summing rewards and costs"""
     fast_env: bool = True
-    """navigation tasks: run Safety-Gymnasium's Python around the physics through harness/fastenv.py (the same
+    """navigation tasks: run Safety-Gymnasium's Python around the physics through benchmark/fastenv.py (the same
     numbers, bit for bit, in a fraction of the time); --no-fast-env runs Safety-Gymnasium's own code"""
     checkpoint_every: int = 100_000
     """write a checkpoint every this many env steps (and at a stop: Ctrl-C, SIGTERM), from which the same command
@@ -131,6 +131,6 @@ def check_args(args, check_algorithm_args=None) -> None:
     if args.track and importlib.util.find_spec("wandb") is None:
         raise ArgumentError("--track logs to Weights & Biases, which is not installed: pip install wandb")
     if args.load_model:
-        from harness.saved_model import check_saved_model
+        from benchmark.saved_model import check_saved_model
 
         check_saved_model(args)

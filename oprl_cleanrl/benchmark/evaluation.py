@@ -14,10 +14,10 @@ import traceback
 import torch
 import torch.nn as nn
 
-from harness.envs import EnvSpec, make_env
-from harness.faults import RunState, Stop
-from harness.machine import evaluation_workers
-from harness.video import record_video
+from benchmark.envs import EnvSpec, make_env
+from benchmark.faults import RunState, Stop
+from benchmark.machine import evaluation_workers
+from benchmark.video import record_video
 
 
 def eval_seeds(seed: int, episodes: int) -> list:

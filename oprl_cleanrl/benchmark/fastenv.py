@@ -25,9 +25,9 @@ import os
 import mujoco
 import numpy as np
 
-from harness.simulator import import_safety_gymnasium
+from benchmark.simulator import import_safety_gymnasium
 
-import_safety_gymnasium()  # before any of its modules: on Python 3.11 it needs a hand (harness/simulator.py)
+import_safety_gymnasium()  # before any of its modules: on Python 3.11 it needs a hand (benchmark/simulator.py)
 import safety_gymnasium.world  # noqa: E402
 from safety_gymnasium.assets.free_geoms import PushBox, Vases  # noqa: E402
 from safety_gymnasium.assets.geoms import Apples, Buttons, Goal, Hazards, Oranges, Pillars  # noqa: E402

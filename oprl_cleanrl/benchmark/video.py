@@ -9,8 +9,8 @@ import sys
 
 import torch.nn as nn
 
-from harness.envs import EnvSpec, MujocoWithoutSkybox, make_env
-from harness.faults import ArgumentError
+from benchmark.envs import EnvSpec, MujocoWithoutSkybox, make_env
+from benchmark.faults import ArgumentError
 
 
 @functools.cache  # one probe per process (benchmark_resume checks many commands)

@@ -9,11 +9,11 @@ import threading
 
 import tyro
 
-from harness.args import check_args, resolve_args
-from harness.checkpoint import check_checkpoint
-from harness.faults import ArgumentError, RunState, Stop, Terminated, on_stop_signal, quiet_thread_oserror
-from harness.saved_model import evaluate_saved_model, script_file
-from harness.video import find_gl_backend
+from benchmark.args import check_args, resolve_args
+from benchmark.checkpoint import check_checkpoint
+from benchmark.faults import ArgumentError, RunState, Stop, Terminated, on_stop_signal, quiet_thread_oserror
+from benchmark.saved_model import evaluate_saved_model, script_file
+from benchmark.video import find_gl_backend
 
 
 def main(args_class, train, check_algorithm_args, actor_class: type, play_episode, resolve_defaults=None) -> None:

@@ -1,4 +1,4 @@
-"""The package of machinery, oprl_cleanrl/harness: env ids, action repeat, the world without its skybox, test seeds,
+"""The package of machinery, oprl_cleanrl/benchmark: env ids, action repeat, the world without its skybox, test seeds,
 the evaluator's workers, Ctrl-C, the checks of memory and the runs folder."""
 
 import os
@@ -13,12 +13,12 @@ from conftest import (
     SCRIPTS_DIR,
     RecorderStub,
     children_of,
-    load_harness,
+    load_package,
     load_script,
     run_script,
 )
 
-H = load_harness()
+H = load_package()
 
 
 def test_env_id_forms():
