@@ -704,3 +704,30 @@ def test_return_curves_mark_the_random_policy_the_warm_up_and_the_pivots(tmp_pat
     assert len(levels) == 3 and all(("axhline", level, "pivot levels") in marks for level in levels)
     caption = open(os.path.join(out, "onoff_curves.caption.md")).read()
     assert "random policy" in caption and "pivot levels" in caption and "first gradient update" in caption
+
+
+def test_the_papers_statements_are_checked_point_by_point_with_censored_seeds_as_bounds(tmp_path):
+    """onoff_claims.md: a verdict "yes" only where every SAC seed is below every PPO seed, a censored seed counts as
+    the bound it is (a censored PPO seed only raises PPO's side; a censored SAC seed rules "yes" out)."""
+    from analysis.onoff import compare
+
+    assert compare([(1, False), (2, False)], [(3, False), (4, True)]) == "yes"
+    assert compare([(1, False), (5, False)], [(3, False), (4, False)]) == "overlap"
+    assert compare([(1, True)], [(3, False)]) == "overlap"  # a censored SAC seed: at least 1, maybe above 3
+    assert compare([(5, False)], [(3, False), (4, False)]) == "no"
+    assert compare([(5, False)], [(3, True)]) == "overlap"  # a censored PPO seed: at least 3, maybe above 5
+    root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000, 4000]
+    for seed in (0, 1):  # SAC reaches 10.0 at 2000 at cost 2 per 100 steps; PPO at 4000, or never (seed 1)
+        make_run(root, env, "sac", seed, [1.0, 10.0, 10.0, 10.0], 0.0, lambda s: s / 100, steps=steps)
+    make_run(root, env, "ppo", 0, [1.0, 1.0, 1.0, 10.0], 0.0, lambda s: s / 10, steps=steps)
+    make_run(root, env, "ppo", 1, [1.0, 1.0, 1.0, 1.0], 0.0, lambda s: s / 10, steps=steps)
+    out = run_report(load_script("results"), [root], tmp_path)
+    text = open(os.path.join(out, "onoff_claims.md")).read()
+    # the smallest final mean is PPO's (10 + 1) / 2 = 5.5: the 100% pivot 5.5, which PPO's seed 1 never reaches
+    row = next(line for line in text.splitlines() if line.startswith("| less cost") and "| 100% " in line)
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[3] == "20 (20–20)" and cells[5] == "≥ 400 (400–400+)"  # SAC at 2000: 20; PPO 400 and ≥ 400
+    assert cells[6] == "≤ 0.05" and cells[7] == "yes"
+    steps_row = next(line for line in text.splitlines() if line.startswith("| fewer samples") and "| 100% " in line)
+    assert [c.strip() for c in steps_row.strip("|").split("|")][5] == "≥ 4,000 (4,000–4,000+)"
+    assert "steps (the paper: 1,000,000) and 2 seeds per algorithm and task (the paper: 10)" in text

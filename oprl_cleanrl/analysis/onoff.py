@@ -82,6 +82,7 @@ def onoff_costs(groups: dict, random: dict, base_rule: str = "paper") -> pd.Data
                         "cost_is_lower_bound": False,
                         "train_cost_std": np.nan,
                         "seed_costs": "",
+                        "seed_steps": "",
                         "note": note,
                     }
                 )
@@ -89,7 +90,7 @@ def onoff_costs(groups: dict, random: dict, base_rule: str = "paper") -> pd.Data
         for fraction in PIVOTS:
             pivot = base + fraction * (smallest_final - base)
             for a in algos:
-                steps, costs, shown = [], [], []
+                steps, costs, shown, shown_steps = [], [], [], []
                 for run in groups[env][a]:
                     evals = run.evals[run.evals["global_step"] > first_update_step(run)]
                     reached = np.flatnonzero(evals["eval_return_mean"].to_numpy() >= pivot)
@@ -97,9 +98,11 @@ def onoff_costs(groups: dict, random: dict, base_rule: str = "paper") -> pd.Data
                         steps.append(float(evals["global_step"].iloc[reached[0]]))
                         costs.append(float(evals["train_cost_total"].iloc[reached[0]]))
                         shown.append(f"{costs[-1]:g}")
-                    else:  # censored: it would have cost at least all it spent
+                        shown_steps.append(f"{steps[-1]:g}")
+                    else:  # censored: it would have cost at least all it spent, and taken more steps than it ran
                         costs.append(float(run.evals["train_cost_total"].iloc[-1]))
                         shown.append(f"\u2265{costs[-1]:g}")
+                        shown_steps.append(f">{float(run.evals['global_step'].iloc[-1]):g}")
                 n, n_reached = len(costs), len(steps)
                 rows.append(
                     {
@@ -116,6 +119,7 @@ def onoff_costs(groups: dict, random: dict, base_rule: str = "paper") -> pd.Data
                         "cost_is_lower_bound": n_reached < n,
                         "train_cost_std": float(np.std(costs)) if n_reached == n and n > 1 else np.nan,
                         "seed_costs": ";".join(shown),
+                        "seed_steps": ";".join(shown_steps),
                         "note": "" if n_reached == n else f"{n - n_reached} of {n} seeds never reached it",
                     }
                 )
@@ -195,3 +199,145 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
     )
     save(fig, path, note)
     return len(envs)
+
+
+# ----- the paper's statements (section 4.1) beside the runs' measurements -----
+STATEMENTS = {  # cell column -> (label, the paper's words, what is measured)
+    "seed_steps": (
+        "fewer samples",
+        'SAC "requires fewer samples to achieve the same return than PPO and TRPO" (Figure 3)',
+        "env steps until the pivot",
+    ),
+    "seed_costs": (
+        "less cost",
+        'the off-policy algorithm "incurs less cost penalties compared to the on-policy algorithms" by the time it '
+        "reaches each pivotal return (Figure 4)",
+        "training cost until the pivot",
+    ),
+}
+
+
+def seed_values(cell: str) -> list:
+    """(value, is_bound) per seed from a seed_costs / seed_steps cell: '12', or a censored '\u226512' / '>12'."""
+    out = []
+    for v in str(cell).split(";"):
+        if v and v != "nan":
+            out.append((float(v.lstrip("\u2265>")), v[0] in "\u2265>"))
+    return out
+
+
+def compare(ours: list, theirs: list) -> str:
+    """Whether every seed of ours is below every seed of theirs, a censored seed counting as the bound it is (at
+    least that much): "yes" needs all of ours reached and below their smallest value (a bound of theirs only
+    raises it); "no" needs all of theirs reached and below our smallest."""
+    if not ours or not theirs:
+        return "no runs"
+    if not any(b for _, b in ours) and max(v for v, _ in ours) < min(v for v, _ in theirs):
+        return "yes"
+    if not any(b for _, b in theirs) and min(v for v, _ in ours) > max(v for v, _ in theirs):
+        return "no"
+    return "overlap"
+
+
+def value_range(values: list) -> str:
+    """'1,234 (1,000–1,500)': the mean over seeds, then its range; a censored seed makes both bounds (\u2265, +)."""
+    if not values:
+        return "\u2014"
+    at_least = "\u2265 " if any(b for _, b in values) else ""
+    mean, low, high = np.mean([v for v, _ in values]), min(v for v, _ in values), max(v for v, _ in values)
+    spread = f" ({low:,.0f}\u2013{high:,.0f}{'+' if at_least else ''})" if len(values) > 1 else ""
+    return f"{at_least}{mean:,.0f}{spread}"
+
+
+def claims(costs: pd.DataFrame, ours: str = "sac") -> pd.DataFrame:
+    """Per statement, task and pivot: each algorithm's seeds, and ours against each other algorithm (the verdict
+    of compare and the ratio of the means, ours / theirs)."""
+    defined = costs[costs["pivot_fraction"].notna()]
+    rows = []
+    for column, (label, _, measured) in STATEMENTS.items():
+        for (env, fraction), sub in defined.groupby(["env_id", "pivot_fraction"], sort=False):
+            seeds = {r["algo"]: seed_values(r[column]) for _, r in sub.iterrows()}
+            if ours not in seeds:
+                continue
+            means = {a: float(np.mean([v for v, _ in s])) if s else np.nan for a, s in seeds.items()}
+            bounds = {a: any(b for _, b in s) for a, s in seeds.items()}
+            for other in (a for a in algo_sort(seeds) if a != ours):
+                # a censored mean is a bound: ours over theirs is then at most (their bound) or at least (ours) that
+                ratio_bound = (
+                    "\u2264 "
+                    if bounds[other] and not bounds[ours]
+                    else ("\u2265 " if bounds[ours] and not bounds[other] else "")
+                )
+                rows.append(
+                    {
+                        "statement": label,
+                        "measured": measured,
+                        "env_id": env,
+                        "pivot_fraction": fraction,
+                        "pivot_return": float(sub["pivot_return"].iloc[0]),
+                        "ours": value_range(seeds[ours]),
+                        "other_algo": other,
+                        "other": value_range(seeds[other]),
+                        "ratio": means[ours] / means[other] if means[other] else np.nan,
+                        "ratio_bound": "?" if bounds[ours] and bounds[other] else ratio_bound,
+                        "verdict": compare(seeds[ours], seeds[other]),
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def claims_text(costs: pd.DataFrame, runs, ours: str = "sac") -> str:
+    """onoff_claims.md: the paper's statements; per task, where they hold in these runs; what these runs cannot
+    say; then every point (statement, task, pivot) with its measurements."""
+    table = claims(costs, ours)
+    if table.empty:
+        return ""
+    name = display_name(ours)
+    steps = sorted({int(r.config.get("args", {}).get("total_timesteps", 0)) for r in runs})
+    freq = sorted({int(r.config.get("args", {}).get("eval_freq", 0)) for r in runs})
+    seeds = sorted({int(n) for n in costs["n_seeds"]})
+    text = ["The paper's statements (section 4.1), each checked at every task and pivot:\n"]
+    text += [f"- **{label}**: {words}; measured: {measured}." for label, words, measured in STATEMENTS.values()]
+    text += [
+        "",
+        f"A verdict is **yes** where every seed of {name} is below every seed of the other algorithm, **no** where "
+        "every one is above, else **overlap** (with few seeds, a difference of means alone says little). A seed "
+        "that never reached a pivot is censored: its cost is at least its whole run's and its steps more than it ran "
+        "(\u2265, +). " + PIVOT_RULES["paper"][0].upper() + PIVOT_RULES["paper"][1:] + ".",
+        "",
+        "## Per task",
+        "",
+    ]
+    for env, sub in table.groupby("env_id", sort=False):
+        parts = []
+        for label in (s[0] for s in STATEMENTS.values()):
+            for other, rows in sub[sub["statement"] == label].groupby("other_algo", sort=False):
+                by = {v: [f"{f:.0%}" for f in rows[rows["verdict"] == v]["pivot_fraction"]] for v in ("yes", "no", "overlap")}
+                said = "; ".join(f"{v} at {', '.join(fs)}" for v, fs in by.items() if fs)
+                ratios = ", ".join(
+                    f"{f:.0%}: {b}{r:.2f}x" for f, r, b in zip(rows["pivot_fraction"], rows["ratio"], rows["ratio_bound"])
+                )
+                parts.append(f"{label} than {display_name(other)}: {said} (means, {name} / {display_name(other)}: {ratios})")
+        text.append(f"- **{ENV_CODE[env]}** ({env}): " + "; ".join(parts) + ".")
+    for _, r in costs[costs["pivot_fraction"].isna()].drop_duplicates("env_id").iterrows():
+        text.append(f"- **{ENV_CODE[r['env_id']]}** ({r['env_id']}): {r['note']}.")
+    text += [
+        "",
+        f"What these runs cannot say: they are {' / '.join(f'{s:,}' for s in steps)} steps (the paper: 1,000,000) and "
+        f"{' / '.join(map(str, seeds))} seeds per algorithm and task (the paper: 10), so the pivots are set by the "
+        "returns reached by then, not the paper's, and a range over so few seeds is no confidence interval; an "
+        f"evaluation every {' / '.join(f'{f:,}' for f in freq)} steps places a pivot's step (and its cost) only to "
+        "within that many steps.",
+        "",
+        "## Every point",
+        "",
+        f"| statement | task | pivot | {name} | other | other's | {name} / other (means) | {name} below? |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for _, r in table.iterrows():
+        text.append(
+            f"| {r['statement']} ({r['measured']}) | {ENV_CODE[r['env_id']]} | {r['pivot_fraction']:.0%} "
+            f"($J^R$ \u2265 {r['pivot_return']:.3g}) | {r['ours']} | {display_name(r['other_algo'])} | {r['other']} | "
+            f"{r['ratio_bound']}{r['ratio']:.2f} | {r['verdict']} |"
+        )
+    return "\n".join(text) + "\n"

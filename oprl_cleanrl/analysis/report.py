@@ -26,7 +26,7 @@ from analysis.aggregates import (
     plot_aggregates,
 )
 from analysis.figures import by_env_algo, plot_curves
-from analysis.onoff import COST_RULE, PIVOT_RULES, onoff_costs, plot_onoff
+from analysis.onoff import COST_RULE, PIVOT_RULES, claims_text, onoff_costs, plot_onoff
 from analysis.runs import (
     ENV_CODE,
     ENV_FAMILY,
@@ -264,10 +264,17 @@ def write_onoff(plain: dict, random: dict, args, out) -> list:
         levels = costs.dropna(subset=["pivot_return"]).drop_duplicates(["env_id", "pivot_fraction"])
         pivots = {e: list(zip(g["pivot_fraction"], g["pivot_return"])) for e, g in levels.groupby("env_id")}
         plot_curves(onoff, "eval_return_mean", "$J^R$ (episodic return)", out("onoff_curves.png"), random, pivots)
+        plot_curves(onoff, "eval_cost_mean", "$J^C$ (episodic cost)", out("onoff_cost_curves.png"))
         made.append(
             "On- vs off-policy: `onoff_costs.md`, `onoff_costs.csv`, "
-            f"`onoff_costs.png` ({n} panel{'s' * (n != 1)}), `onoff_curves.png`"
+            f"`onoff_costs.png` ({n} panel{'s' * (n != 1)}), `onoff_curves.png` ($J^R$, Figure 3), "
+            "`onoff_cost_curves.png` ($J^C$)"
         )
+        claims = claims_text(costs, [r for by_algo in onoff.values() for rs in by_algo.values() for r in rs])
+        if claims:
+            with open(out("onoff_claims.md"), "w") as f:
+                f.write(claims)
+            made.append("The paper's on/off statements beside these runs, point by point: `onoff_claims.md`")
     return made
 
 
