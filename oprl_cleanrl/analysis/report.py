@@ -38,6 +38,7 @@ from analysis.runs import (
     WINDOW_RULE,
     algo_sort,
     display_name,
+    paper_steps,
 )
 from analysis.table1 import comparison_text, paper_comparison, scale_caveat, table1, table1_text
 
@@ -82,8 +83,8 @@ def scale_text(runs) -> str:
         args = [r.config.get("args", {}) for r in group]
         values = {k: sorted({a.get(k) for a in args}, key=str) for k in ("total_timesteps", "eval_freq", "eval_episodes")}
         seeds = {r.seed for r in group}
-        paper_steps = 100_000 if group[0].script in ("redq", "droq") else PAPER_SCALE["total_timesteps"]
-        for key, paper in (("total_timesteps", paper_steps), ("eval_freq", 2000), ("eval_episodes", 10)):
+        budget = paper_steps(group[0].script)
+        for key, paper in (("total_timesteps", budget), ("eval_freq", 2000), ("eval_episodes", 10)):
             if values[key] != [paper]:
                 off_scale.add(key)
         wall = sum(float(r.summary.get("wall_time_s", 0) or 0) for r in group)

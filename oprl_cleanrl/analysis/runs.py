@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from benchmark.catalog import ALGORITHMS as ALGO_NAMES  # the lists, written once
-from benchmark.catalog import ENVS
+from benchmark.catalog import ENVS, PAPER_STEPS
 from benchmark.runfolder import EVAL_HEADER, NOT_SETTINGS  # the run-folder contract the scripts write
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the repository
@@ -28,6 +28,11 @@ WINDOW_RULE = (
     f"its last {LAST_EVALS} evaluations, and at most the later half of them (a short run's last {LAST_EVALS} would "
     "reach back into its random warm-up)"
 )
+
+
+def paper_steps(script: str) -> int:
+    """The paper's budget of env steps for a script: 1M, 100k for REDQ and DroQ."""
+    return PAPER_STEPS.get(script, PAPER_SCALE["total_timesteps"])
 
 
 ENV_CODE = {full: code for code, full, _ in ENVS}

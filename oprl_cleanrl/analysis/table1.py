@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from analysis.runs import ENV_CODE, ENV_FAMILY, ENV_RANK, PAPER_SCALE, RETURN_THRESHOLD, WINDOW_RULE, algo_sort, display_name
+from analysis.runs import ENV_CODE, ENV_FAMILY, ENV_RANK, RETURN_THRESHOLD, WINDOW_RULE, algo_sort, display_name, paper_steps
 from benchmark.catalog import OFF_POLICY
 
 
@@ -244,7 +244,7 @@ def scale_caveat(runs) -> str:
     short = set()
     for r in runs:
         steps = r.config.get("args", {}).get("total_timesteps", int(r.evals["global_step"].max()))
-        if isinstance(steps, int) and steps < (100_000 if r.script in ("redq", "droq") else PAPER_SCALE["total_timesteps"]):
+        if isinstance(steps, int) and steps < paper_steps(r.script):
             short.add(steps)
     if not short:
         return ""

@@ -40,6 +40,7 @@ ALGORITHMS = {
 OFF_POLICY = ("ddpg", "td3", "sac", "tqc", "redq", "droq")  # the paper's Table 1 ranks these
 ON_POLICY = ("ppo", "trpo")  # the paper's on-policy baselines
 FORKS = {"sac_lag": "sac", "ppo_lag": "ppo"}  # the constrained forks and the script each forks
+PAPER_STEPS = {"redq": 100_000, "droq": 100_000}  # the paper's budget where it is not 1M steps (its section 3.2)
 
 
 if __name__ == "__main__":  # for benchmark.sh
