@@ -243,3 +243,13 @@ def test_a_checkpoint_of_other_settings_or_other_code_is_refused(stopped_run, tm
         "code (e.g. git worktree add), or --no-resume for a fresh run folder"
     ]
     assert folder_bytes(run_dir) == before and glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]
+    saved["format"] = 1  # a checkpoint of the layout before the Recorder and the Evaluator were parts of their own
+    torch.save(saved, path)
+    before["checkpoint.pt"] = open(path, "rb").read()
+    layout = run_script("sac", *args)
+    assert layout.returncode == 2
+    assert layout.stderr.strip().splitlines() == [
+        f"error: checkpoint {path} has layout 1, this code reads layout 2: continue it with the code that wrote it "
+        "(commit abc1234, e.g. git worktree add), or --no-resume for a fresh run folder"
+    ]
+    assert folder_bytes(run_dir) == before

@@ -147,8 +147,13 @@ def check_checkpoint(args, script_path: str) -> None:
             f"checkpoint {path} is unreadable ({type(error).__name__}: truncated or damaged); nothing was changed: "
             "delete it to continue from scratch, or --no-resume for a fresh run folder"
         ) from None
-    if saved["format"] != FORMAT or saved["script"] != script:
-        raise ArgumentError(f"checkpoint {path} was written by {saved['script']} (format {saved['format']}), not {script}")
+    if saved["script"] != script:
+        raise ArgumentError(f"checkpoint {path} was written by {saved['script']}, not {script}")
+    if saved["format"] != FORMAT:
+        raise ArgumentError(
+            f"checkpoint {path} has layout {saved['format']}, this code reads layout {FORMAT}: continue it with the code "
+            f"that wrote it (commit {saved.get('git_commit')}, e.g. git worktree add), or --no-resume for a fresh run folder"
+        )
     if saved["script_sha256"] != source_digest(script_path):
         raise ArgumentError(
             f"checkpoint {path} was written by another version of {script} (commit {saved['git_commit']}): continue it "
