@@ -73,12 +73,13 @@ def update_ms(script: str, env_id: str, repeats: int) -> float:
     import numpy as np
     import torch
 
-    from benchmark.args import check_args
+    from benchmark.args import check_args, resolve_args
     from benchmark.envs import EnvSpec, make_env
     from benchmark.machine import choose_threads
 
     m = load_script(os.path.join(ROOT, "oprl_cleanrl", f"{script}.py"))
     args = m.Args(env_id=env_id, cuda=False)
+    resolve_args(args, getattr(m, "resolve_defaults", None))  # as the script's main() does
     check_args(args, m.check_algorithm_args)
     torch.set_num_threads(choose_threads(args))
     env = make_env(EnvSpec(args.env_id, 1))
