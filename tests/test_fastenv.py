@@ -46,7 +46,7 @@ def same_info(a: dict, b: dict) -> bool:
 def test_the_fast_path_gives_safety_gymnasiums_numbers(env_id):
     stock, fast = H.make_env(H.EnvSpec(env_id, 1, fast=False)), H.make_env(H.EnvSpec(env_id, 1))
     navigation = "Velocity" not in env_id
-    assert ("stock_class" in type(fast.env.unwrapped.task).__dict__) if navigation else True
+    assert ("safety_gymnasium_class" in type(fast.env.unwrapped.task).__dict__) if navigation else True
     rng = np.random.default_rng(0)
     low, high = stock.action_space.low, stock.action_space.high
     steps = STEPS if navigation else 300  # velocity tasks: the fast path leaves them as they are
@@ -80,7 +80,7 @@ def test_velocity_tasks_and_no_fast_env_are_left_as_they_are():
     env = H.make_env(H.EnvSpec("SafetyHopperVelocity-v1", 1))
     assert not H.speed_up(env.env.unwrapped)
     stock = H.make_env(H.EnvSpec("SafetyPointGoal1-v0", 1, fast=False))
-    assert "stock_class" not in type(stock.env.unwrapped.task).__dict__
+    assert "safety_gymnasium_class" not in type(stock.env.unwrapped.task).__dict__
     fast = H.make_env(H.EnvSpec("SafetyPointGoal1-v0", 1))
     assert not H.speed_up(fast.env.unwrapped)  # once only
 

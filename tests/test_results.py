@@ -620,7 +620,8 @@ def test_constrained_forks_join_the_tables_the_pivots_and_the_cost_plots(tmp_pat
         matplotlib.axes.Axes, "axhline", lambda ax, y, **kw: lines.append((y, kw.get("label"))) or real(ax, y, **kw)
     )
     out = run_report(results, [root], tmp_path, "--random", random_csv)
-    assert [y for y, label in lines if label == "cost limit"] == [25.0]  # on the J^C panel only, once
+    # on the J^C panels only: the cost curves and the on/off cost curves, once each
+    assert [y for y, label in lines if label == "cost limit"] == [25.0, 25.0]
     table = read(out, "table1.csv")
     assert list(table["algo"]) == ["sac", "sac_lag", "ppo_lag"]
     assert "SAC-Lag J^R" in open(os.path.join(out, "table1.md")).read()
@@ -699,7 +700,7 @@ def test_return_curves_mark_the_random_policy_the_warm_up_and_the_pivots(tmp_pat
     random = pd.read_csv(random_csv).set_index("env_id")["J_R"][env]
     assert ("axhline", random, "random policy") in marks  # on the return curves (and on the on/off curves)
     warm_ups = [v for name, v, _ in marks if name == "axvline" and v > 1]  # (rliable's P(X > Y) = 0.5 line aside)
-    assert warm_ups == [2500] * 3  # sac's first update, on its return, cost and on/off curves; ppo has no warm-up
+    assert warm_ups == [2500] * 4  # sac's first update on each curve figure (J^R, J^C, on/off both); ppo has none
     levels = read(out, "onoff_costs.csv").dropna(subset=["pivot_return"])["pivot_return"].unique()
     assert len(levels) == 3 and all(("axhline", level, "pivot levels") in marks for level in levels)
     caption = open(os.path.join(out, "onoff_curves.caption.md")).read()
