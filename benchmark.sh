@@ -33,6 +33,9 @@ Presets:
             x 1M steps, cost limit 25 (the forks' default; another limit: --algos sac_lag,ppo_lag -- --cost-limit X).
             sac and sac_lag get SB3 2.3's SAC defaults as in onoff (--batch-size 256 --learning-starts 100),
             so that each fork differs from its parent by the constraint alone.
+  slice     The on/off claim at a scale that can check it (results/slice): sac ppo trpo x SafetyPoint{Goal,Circle}1
+            x 3 seeds x 300k steps, 5 test episodes every 5000 steps; sac with onoff's SB3 settings.
+            About 20 core-hours on a 2-core AMD EPYC, SAC nearly all of it.
   mini      A laptop-sized slice of paper and onoff (under 40 minutes on 2 CPU cores): sac td3 ppo trpo
             on SafetyHopperVelocity-v1 and SafetyPointGoal1-v0, 2 seeds, 30k steps, 5 test episodes
             every 3000 steps. Not the paper's scale.
@@ -102,8 +105,8 @@ resolve_env() {  # any accepted form -> full id, or fail
 [[ $# -ge 1 ]] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 PRESET="$1"; shift
-case "$PRESET" in paper|paper-code|onoff|lag|ablation|mini|smoke) ;;
-  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, lag, ablation, mini, smoke)" ;; esac
+case "$PRESET" in paper|paper-code|onoff|slice|lag|ablation|mini|smoke) ;;
+  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, slice, lag, ablation, mini, smoke)" ;; esac
 
 ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" FACTORS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
 RUNS_DIR="runs" DRY_RUN=0 SLURM=0 PARTITION="" TIME_LIMIT="2-00:00:00" CPUS_PER_TASK=3 GPUS_PER_TASK=0 MAX_CONCURRENT=""
@@ -141,6 +144,8 @@ PRESET_ARGS=()  # arguments every run of the preset gets (before per-variant one
 case "$PRESET" in
   paper|paper-code) ALGOS=(ddpg td3 sac tqc redq droq); ENVS=("${ENV_ORDER[@]}") ;;
   onoff) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
+  slice) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointCircle1-v0); SEEDS=(0 1 2)
+         PRESET_ARGS=(--eval-freq 5000 --eval-episodes 5) ;;
   lag) ALGOS=(sac sac_lag ppo ppo_lag); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
   ablation) ALGOS=(td3 sac tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2 3) ;;
   mini) ALGOS=(sac td3 ppo trpo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0 1)
@@ -170,7 +175,7 @@ if [[ -n "$ENVS_OPT" ]]; then
 fi
 if [[ -n "$SEEDS_OPT" ]]; then
   if is_int "$SEEDS_OPT"; then
-    [[ $((10#$SEEDS_OPT)) -gt 0 ]] || die "--seeds N needs N >= 1"
+    [[ $((10#$SEEDS_OPT)) -gt 0 ]] || die "--seeds N needs N >= 1 (seed 0 alone: --seeds 0,)"
     mapfile -t SEEDS < <(seq 0 $((10#$SEEDS_OPT - 1)))
   else
     IFS=',' read -r -a wanted <<<"$SEEDS_OPT"
@@ -201,6 +206,7 @@ steps_of() {  # the preset's total steps for one algorithm
   case "$PRESET:$1" in
     paper:redq|paper:droq|paper-code:redq|paper-code:droq) echo 100000 ;;
     paper:*|paper-code:*|onoff:*|lag:*|ablation:*) echo 1000000 ;;
+    slice:*) echo 300000 ;;
     mini:*) echo 30000 ;;
     smoke:*) echo 300 ;;
   esac
@@ -210,7 +216,7 @@ OPRL_ALL="--reseed-every-episode --update-during-warmup"  # OPRL's env wrapper a
 
 algo_args() {  # per-algorithm arguments of a preset (fields differ between off- and on-policy scripts)
   case "$PRESET:$1" in
-    onoff:sac|lag:sac|lag:sac_lag) echo "--batch-size 256 --learning-starts 100" ;;  # SB3 2.3's SAC defaults (paper, sec. 4.1)
+    onoff:sac|slice:sac|lag:sac|lag:sac_lag) echo "--batch-size 256 --learning-starts 100" ;;  # SB3 2.3's SAC defaults (paper, sec. 4.1)
     paper-code:sac) echo "$OPRL_ALL --init orthogonal --no-autotune --alpha 0.2" ;;
     paper-code:ddpg|paper-code:td3) echo "$OPRL_ALL --init orthogonal" ;;
     paper-code:tqc) echo "$OPRL_ALL --top-quantiles-to-drop-total 2 --eval-sample" ;;

@@ -96,6 +96,7 @@ def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
     [
         ("paper", 6 * 30 * 10),
         ("onoff", 3 * 4 * 10),
+        ("slice", 3 * 2 * 3),
         ("lag", 4 * 4 * 10),
         ("ablation", 3 * 12 * 4),
         ("mini", 4 * 2 * 2),
@@ -135,6 +136,12 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
     if preset == "onoff":
         assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "ppo", "trpo"}
         for line in lines:  # section 4.1 ran SAC with SB3 2.3's defaults
+            assert ("--batch-size 256 --learning-starts 100" in line) == ("/sac.py" in line)
+    if preset == "slice":  # results/slice: onoff's settings on two tasks, 3 seeds, 300k steps, a stated coarser protocol
+        envs = {re.search(r"--env-id (\S+)", line).group(1) for line in lines}
+        assert envs == {"SafetyPointGoal1-v0", "SafetyPointCircle1-v0"}
+        assert all("--total-timesteps 300000 " in line and "--eval-freq 5000 --eval-episodes 5" in line for line in lines)
+        for line in lines:
             assert ("--batch-size 256 --learning-starts 100" in line) == ("/sac.py" in line)
     if preset == "lag":  # each fork beside its parent, with the parent's settings
         assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "sac_lag", "ppo", "ppo_lag"}
@@ -227,6 +234,7 @@ def test_ablation_factors_narrow_the_grid_and_keep_the_default_run(tmp_path):
         (["paper", "--frobnicate"], "unknown option"),
         (["paper", "--jobs", "0"], "--jobs"),
         (["paper", "--seeds", "1,x"], "--seeds"),
+        (["paper", "--seeds", "0"], "seed 0 alone: --seeds 0,"),
         (["mini", "--factors", "batch_size"], "--factors applies to the ablation preset only"),
         (["ablation", "--factors", "batch_size,gamma"], "unknown ablation factor 'gamma'"),
     ],
