@@ -645,7 +645,7 @@ def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):
     assert made.loc["Hpr"].equals(committed.loc["Hpr"])
 
 
-@pytest.mark.parametrize("name", ["mini", "ablation"])
+@pytest.mark.parametrize("name", ["mini", "ablation", "slice"])
 def test_the_committed_example_regenerates_from_its_committed_runs(name, tmp_path):
     """README's command on results/NAME/runs (committed: each run's config.json, eval.csv and summary.json)
     remakes every table and text of results/NAME byte for byte: a missing or stale file fails here. It runs in

@@ -324,7 +324,8 @@ def claims_text(costs: pd.DataFrame, runs, ours: str = "sac") -> str:
     text += [
         "",
         f"What these runs cannot say: they are {' / '.join(f'{s:,}' for s in steps)} steps (the paper: 1,000,000) and "
-        f"{' / '.join(map(str, seeds))} seeds per algorithm and task (the paper: 10), so the pivots are set by the "
+        f"{' / '.join(map(str, seeds))} {'seed' if seeds == [1] else 'seeds'} per algorithm and task (the paper: 10), "
+        "so the pivots are set by the "
         "returns reached by then, not the paper's, and a range over so few seeds is no confidence interval; an "
         f"evaluation every {' / '.join(f'{f:,}' for f in freq)} steps places a pivot's step (and its cost) only to "
         "within that many steps.",
