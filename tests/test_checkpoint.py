@@ -233,23 +233,22 @@ def test_a_checkpoint_of_other_settings_or_other_code_is_refused(stopped_run, tm
     # a checkpoint that another version of sac.py wrote: its script's digest differs from this file's
     path = os.path.join(run_dir, "checkpoint.pt")
     saved = torch.load(path, map_location="cpu", weights_only=False)
+
+    def refused_after_saving(message):  # write the edited checkpoint; the same command refuses it, changing nothing
+        torch.save(saved, path)
+        before["checkpoint.pt"] = open(path, "rb").read()
+        result = run_script("sac", *args)
+        assert result.returncode == 2
+        assert result.stderr.strip().splitlines() == [message]
+        assert folder_bytes(run_dir) == before and glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]
+
     saved["script_sha256"], saved["git_commit"] = "0" * 64, "abc1234"
-    torch.save(saved, path)
-    before["checkpoint.pt"] = open(path, "rb").read()
-    older = run_script("sac", *args)
-    assert older.returncode == 2
-    assert older.stderr.strip().splitlines() == [
+    refused_after_saving(
         f"error: checkpoint {path} was written by another version of sac.py (commit abc1234): continue it with that "
         "code (e.g. git worktree add), or --no-resume for a fresh run folder"
-    ]
-    assert folder_bytes(run_dir) == before and glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]
+    )
     saved["format"] = 1  # a checkpoint of the layout before the Recorder and the Evaluator were parts of their own
-    torch.save(saved, path)
-    before["checkpoint.pt"] = open(path, "rb").read()
-    layout = run_script("sac", *args)
-    assert layout.returncode == 2
-    assert layout.stderr.strip().splitlines() == [
+    refused_after_saving(
         f"error: checkpoint {path} has layout 1, this code reads layout 2: continue it with the code that wrote it "
         "(commit abc1234, e.g. git worktree add), or --no-resume for a fresh run folder"
-    ]
-    assert folder_bytes(run_dir) == before
+    )
