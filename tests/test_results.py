@@ -14,7 +14,7 @@ import pytest
 from analysis.figures import style_of
 from analysis.runs import load_runs
 from analysis.table1 import std_text, table1, table1_caption, table1_text
-from conftest import EVAL_HEADER, load_script
+from conftest import EVAL_HEADER, ROOT, load_script
 from PIL import Image
 
 STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the later half of them (7000..12000)
@@ -493,6 +493,21 @@ def test_runs_that_differ_in_settings_are_not_pooled_and_a_seed_counts_once(tmp_
     assert "settings differ" in readme and "SAC (OPRL)" in open(os.path.join(out, "table1.md")).read()
     comparison = read(out, "paper_comparison.csv")
     assert set(comparison[comparison["env_id"] == pg1]["algo"]) == {"sac", "sac_oprl"}
+
+
+def test_the_report_does_not_depend_on_where_the_runs_were_written(tmp_path):
+    """A run records its --runs-dir as given, often an absolute path on the machine that ran it (a clone elsewhere,
+    a cluster's scratch disk): the same runs make the same report wherever they were written and wherever the
+    repository is."""
+    results = load_script("results")
+    readmes = []
+    for case, written_to in (("a", os.path.join(ROOT, "results", "x", "runs")), ("b", "/scratch/someone/runs")):
+        root = str(tmp_path / case / "runs")
+        make_run(root, "SafetyPointGoal1-v0", "sac", 0, 10.0, 1.0, lambda s: 0.0, runs_dir=written_to)
+        out = run_report(results, [root], tmp_path / case)
+        readmes.append(open(os.path.join(out, "README.md")).read().replace(str(tmp_path / case), "CASE"))
+    assert "/scratch/someone" not in readmes[1]
+    assert readmes[0] == readmes[1]
 
 
 def test_bad_folders_are_skipped_with_their_path_and_reason(tmp_path, capsys):

@@ -54,7 +54,8 @@ def hyperparameter_tables(runs) -> str:
     out = []
     for algo in algo_sort({r.algo for r in runs}):
         configs = [r.config for r in runs if r.algo == algo]
-        keys = list(configs[0].get("args", {}))
+        # runs_dir is left out: it names a folder on the machine that ran them, and the report stands beside its runs
+        keys = [k for k in configs[0].get("args", {}) if k != "runs_dir"]
         out.append(f"### {display_name(algo)} ({len(configs)} runs)\n\n| field | value |\n|---|---|")
         for k in keys:
             values = list(dict.fromkeys(json.dumps(shown_arg(k, c.get("args", {}).get(k))) for c in configs))
@@ -167,7 +168,7 @@ def changed_defaults(runs) -> str:
 
 def shown_arg(key: str, value):
     """A recorded argument as the README shows it: paths relative to the repository, not one machine's."""
-    return shown_path(value) if key in ("runs_dir", "load_model") and isinstance(value, str) and value else value
+    return shown_path(value) if key == "load_model" and isinstance(value, str) and value else value
 
 
 def machines(configs) -> str:
