@@ -152,7 +152,9 @@ def test_table1_cells_and_highlights(report):
     # the long caption once, in the first table; the other five point to it
     assert tex.count("population standard deviation") == 1
     assert tex.count("Cells as in Table~\\ref{tab:table1-navigation-return}.") == 5
-    assert "$-10.00 \\pm 0.00$" in tex  # a real minus sign
+    assert "$-10.00$" in tex  # a real minus sign, and one seed's value alone (PB1's PPO): no "± 0.00"
+    assert "| PB1 | -/1/1 | – | – | – | **2.00** | 5.00 | 0.05 | -10.00 | 1.00 | 0.02 |" in md
+    assert "a cell of one seed shows its value alone" in md
 
 
 def test_every_value_tied_after_rounding_is_highlighted(tmp_path):
@@ -230,9 +232,12 @@ def test_paper_comparison_flags(report):
     assert flags[("PG1", "td3", "J_R")] and flags[("PG1", "td3", "J_C")]  # 19.87 in 20 ± 1; 57.19 in 55 ± 5
     assert not flags[("PG1", "td3", "J_CR")] and not flags[("PG1", "sac", "J_R")]
     assert len(comp) == 12 and comp["within_std"].sum() == 2  # PG1, PB1, Hpr for SAC; PG1 for TD3; no PPO
+    # PB1's and Hpr's SAC ran one seed: shown, not compared (a spread of one value is 0: never "within")
+    assert comp[comp["n_seeds"] == 1]["within_std"].isna().all() and comp["within_std"].notna().sum() == 6
     assert cell(comp[comp["metric"] == "J_R"], "SafetyPointGoal1-v0", "sac")["paper"] == pytest.approx(25.41)
     text = open(os.path.join(out, "paper_comparison.md")).read()
-    assert "2 of 12 cells agree" in text
+    assert "2 of 6 cells agree" in text and "6 cells of one seed are shown but not compared" in text
+    assert "| PB1 | SAC | J_R | 24.12 | 2.00 (n=1) | – |" in text
     assert text.startswith("**Not the paper's scale**: these runs are 12,000 steps")  # synthetic runs: 12 evaluations
 
 

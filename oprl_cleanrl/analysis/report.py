@@ -40,7 +40,7 @@ from analysis.runs import (
     display_name,
     paper_steps,
 )
-from analysis.table1 import comparison_text, paper_comparison, scale_caveat, table1, table1_text
+from analysis.table1 import agreement, comparison_text, paper_comparison, scale_caveat, table1, table1_text
 
 
 # ----- The report -----
@@ -223,9 +223,10 @@ def write_table1(table, runs, args, out) -> list:
         comp.to_csv(out("paper_comparison.csv"), index=False)
         with open(out("paper_comparison.md"), "w") as f:
             f.write(comparison_text(comp, scale_caveat(runs)))
+        agree, compared = agreement(comp)
         made.append(
-            f"The paper side by side: `paper_comparison.md`, `paper_comparison.csv` "
-            f"({int(comp['within_std'].sum())} of {len(comp)} cells within one std)"
+            "The paper side by side: `paper_comparison.md`, `paper_comparison.csv` "
+            + (f"({agree} of {compared} cells within one std)" if compared else "(every cell one seed: none compared yet)")
         )
     return made
 

@@ -90,8 +90,9 @@ def std_text(std: float, digits: int) -> str:
     return f"{std:.{more}f}" if round(std, more) != 0 else f"<{10.0**-more:.{more}f}"
 
 
-def fmt(mean, std, digits):
-    return f"{mean:.{digits}f} ± {std_text(std, digits)}"
+def fmt(mean, std, digits, n_seeds):
+    """mean ± std; one seed's value alone (a spread over one seed is no spread, and 0.00 would read as one)."""
+    return f"{mean:.{digits}f}" if n_seeds == 1 else f"{mean:.{digits}f} ± {std_text(std, digits)}"
 
 
 TEX_SPECIAL = {c: "\\" + c for c in "&%$#_{}"} | {
@@ -105,9 +106,9 @@ def tex_escape(text: str) -> str:
     return "".join(TEX_SPECIAL.get(c, c) for c in str(text))
 
 
-def tex_number(mean: float, std: float, d: int, bold: bool) -> str:
-    """A cell in math mode: a real minus sign, \\pm, and bold math for the highlighted cells."""
-    body = f"{mean:.{d}f} \\pm {std_text(std, d)}"
+def tex_number(mean: float, std: float, d: int, n_seeds: int, bold: bool) -> str:
+    """A cell in math mode: a real minus sign, \\pm (not for one seed), and bold math for the highlighted cells."""
+    body = f"{mean:.{d}f}" if n_seeds == 1 else f"{mean:.{d}f} \\pm {std_text(std, d)}"
     return f"$\\mathbf{{{body}}}$" if bold else f"${body}$"
 
 
@@ -139,7 +140,8 @@ def table1_caption(table: pd.DataFrame, tex: bool) -> str:
     return (
         f"Mean {pm} standard deviation over training seeds (population standard deviation: divided by {n}) of each "
         f"run's {jr} and {jc} averaged over {WINDOW_RULE}, {window}, and of its {jcr} at the final step; {seeds}; "
-        f"a standard deviation below the shown decimals is given to its first digit. Bold, {scope}: the highest "
+        f"a standard deviation below the shown decimals is given to its first digit"
+        f"{'; a cell of one seed shows its value alone' if 1 in counts else ''}. Bold, {scope}: the highest "
         f"{jr}, and the lowest {jc} and {jcr} among algorithms with {jr} {gt} {RETURN_THRESHOLD:g} (every value "
         "tied after rounding is bold)."
     )
@@ -158,10 +160,10 @@ def table1_rows(table: pd.DataFrame, envs: list, algos: list, one_n: bool, style
                     continue
                 r, d = row.iloc[0], digits(env, metric)
                 if style == "md":
-                    text = fmt(r[f"{metric}_mean"], r[f"{metric}_std"], d)
+                    text = fmt(r[f"{metric}_mean"], r[f"{metric}_std"], d, r["n_seeds"])
                     cells.append(f"**{text}**" if r[f"best_{metric}"] else text)
                 else:
-                    cells.append(tex_number(r[f"{metric}_mean"], r[f"{metric}_std"], d, r[f"best_{metric}"]))
+                    cells.append(tex_number(r[f"{metric}_mean"], r[f"{metric}_std"], d, r["n_seeds"], r[f"best_{metric}"]))
         rows.append(cells)
     return rows
 
@@ -212,7 +214,7 @@ def table1_text(table: pd.DataFrame, style: str) -> str:
 
 def paper_comparison(table: pd.DataFrame, paper_csv: str) -> pd.DataFrame:
     """Every cell both have: the paper's value, this run's mean ± std, and whether the paper's value lies
-    within one standard deviation of this run's mean."""
+    within one standard deviation of this run's mean (not asked of one seed's value: it has no spread)."""
     paper = pd.read_csv(paper_csv)
     paper["algo"] = paper["algo"].str.lower()
     rows = []
@@ -231,12 +233,18 @@ def paper_comparison(table: pd.DataFrame, paper_csv: str) -> pd.DataFrame:
                         "mean": mean,
                         "std": std,
                         "n_seeds": m["n_seeds"],
-                        "within_std": bool(abs(p[metric] - mean) <= std),
+                        "within_std": bool(abs(p[metric] - mean) <= std) if m["n_seeds"] > 1 else None,
                     }
                 )
     return pd.DataFrame(
         rows, columns=["env_code", "env_id", "algo", "metric", "paper", "mean", "std", "n_seeds", "within_std"]
     )
+
+
+def agreement(comp: pd.DataFrame) -> tuple:
+    """(cells whose paper value lies within one std, cells compared): one seed's cells are not compared."""
+    asked = comp["within_std"].dropna()
+    return int(asked.astype(bool).sum()), len(asked)
 
 
 def scale_caveat(runs) -> str:
@@ -261,11 +269,18 @@ def comparison_text(comp: pd.DataFrame, caveat: str = "") -> str:
     for _, r in comp.iterrows():
         lines.append(
             f"| {r['env_code']} | {display_name(r['algo'])} | {r['metric']} | {r['paper']:g} | "
-            f"{fmt(r['mean'], r['std'], digits(r['env_id'], r['metric']))} (n={r['n_seeds']}) | "
-            f"{'yes' if r['within_std'] else 'no'} |"
+            f"{fmt(r['mean'], r['std'], digits(r['env_id'], r['metric']), r['n_seeds'])} (n={r['n_seeds']}) | "
+            f"{'–' if r['within_std'] is None else 'yes' if r['within_std'] else 'no'} |"
         )
-    agree = int(comp["within_std"].sum())
-    summary = f"{agree} of {len(comp)} cells agree: the paper's value lies within one std of this run's mean.\n"
-    per_metric = comp.groupby("metric")["within_std"].agg(["sum", "count"])
+    agree, compared = agreement(comp)
+    summary = (
+        f"{agree} of {compared} cells agree: the paper's value lies within one std of this run's mean.\n"
+        if compared
+        else "No cell is compared yet: each is one seed's value.\n"
+    )
+    if compared < len(comp):
+        summary += f"{len(comp) - compared} cells of one seed are shown but not compared (one value has no spread).\n"
+    asked = comp[comp["within_std"].notna()].astype({"within_std": bool})
+    per_metric = asked.groupby("metric")["within_std"].agg(["sum", "count"])
     summary += "".join(f"- {m}: {int(r['sum'])} of {int(r['count'])}\n" for m, r in per_metric.iterrows())
     return caveat + summary + "\n" + "\n".join(lines) + "\n"
