@@ -210,7 +210,7 @@ def test_the_latex_table_compiles_with_booktabs(report, tmp_path):
     root = str(tmp_path / "odd")
     make_run(root, "SafetyPointGoal1-v0", "td3_big&fast", 0, -1.5, 2.0, lambda s: 0.1 * s, script="td3")
     odd = table1_text(table1(load_runs([root])[0]), "tex")
-    assert "td3\\_big\\&fast" in odd and "$\\mathbf{-1.50 \\pm 0.00}$" in odd
+    assert "td3\\_big\\&fast" in odd and "$\\mathbf{-1.50}$" in odd  # one seed: its value alone
     (tmp_path / "odd.tex").write_text(odd)
     doc = tmp_path / "doc.tex"
     doc.write_text(
