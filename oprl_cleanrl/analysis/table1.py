@@ -270,7 +270,7 @@ def comparison_text(comp: pd.DataFrame, caveat: str = "") -> str:
         lines.append(
             f"| {r['env_code']} | {display_name(r['algo'])} | {r['metric']} | {r['paper']:g} | "
             f"{fmt(r['mean'], r['std'], digits(r['env_id'], r['metric']), r['n_seeds'])} (n={r['n_seeds']}) | "
-            f"{'–' if r['within_std'] is None else 'yes' if r['within_std'] else 'no'} |"
+            f"{'–' if pd.isna(r['within_std']) else 'yes' if r['within_std'] else 'no'} |"
         )
     agree, compared = agreement(comp)
     summary = (
