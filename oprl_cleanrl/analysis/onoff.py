@@ -174,7 +174,7 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
                         zorder=3,
                     )
                 if bound:
-                    label = f"\u2265 ({r['n_reached']}/{r['n_seeds']})"
+                    label = f"\u2265\n{r['n_reached']}/{r['n_seeds']}"  # two short lines: no wider than its bar
                     ax.text(xi, r["train_cost_at_pivot"] + 0.03 * top, label, ha="center", va="bottom", fontsize=7)
         pivots = sub.drop_duplicates("pivot_fraction").sort_values("pivot_fraction")
         ax.set_xticks(
