@@ -90,9 +90,9 @@ def std_text(std: float, digits: int) -> str:
     return f"{std:.{more}f}" if round(std, more) != 0 else f"<{10.0**-more:.{more}f}"
 
 
-def fmt(mean, std, digits, n_seeds):
+def fmt(mean, std, digits, n_seeds, pm="±"):
     """mean ± std; one seed's value alone (a spread over one seed is no spread, and 0.00 would read as one)."""
-    return f"{mean:.{digits}f}" if n_seeds == 1 else f"{mean:.{digits}f} ± {std_text(std, digits)}"
+    return f"{mean:.{digits}f}" if n_seeds == 1 else f"{mean:.{digits}f} {pm} {std_text(std, digits)}"
 
 
 TEX_SPECIAL = {c: "\\" + c for c in "&%$#_{}"} | {
@@ -108,7 +108,7 @@ def tex_escape(text: str) -> str:
 
 def tex_number(mean: float, std: float, d: int, n_seeds: int, bold: bool) -> str:
     """A cell in math mode: a real minus sign, \\pm (not for one seed), and bold math for the highlighted cells."""
-    body = f"{mean:.{d}f}" if n_seeds == 1 else f"{mean:.{d}f} \\pm {std_text(std, d)}"
+    body = fmt(mean, std, d, n_seeds, pm="\\pm")
     return f"$\\mathbf{{{body}}}$" if bold else f"${body}$"
 
 
