@@ -435,7 +435,7 @@ def test_slurm_task_warned_before_its_time_limit_requeues_itself_and_completes_t
     stops at a checkpoint, the task requeues itself, and its next allocation completes the run in place, with the
     eval.csv of the same run uninterrupted."""
     runs, plain = tmp_path / "runs", tmp_path / "plain"
-    grid = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "6000"]
+    grid = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "3000"]
     extra = ["--", "--eval-freq", "1000", "--checkpoint-every", "500", "--threads", "1"]
     slurm = ["--slurm", "--time", "3", "--signal-before", "60", "--cpus-per-task", "1"]
     submitted = bench(*grid, "--runs-dir", str(runs), *slurm, *extra)
@@ -453,13 +453,19 @@ def test_slurm_task_warned_before_its_time_limit_requeues_itself_and_completes_t
     while "Restarts=1" not in subprocess.run(["scontrol", "show", "job", task], capture_output=True, text=True).stdout:
         assert time.time() < deadline, "the task did not requeue itself"
         time.sleep(0.5)
-    wait_for_job(array, timeout=600)  # Slurm holds a requeued task for about 2 minutes before it starts again
+    # the same run uninterrupted, meanwhile: Slurm holds a requeued task for AuthInfo's cred_expire seconds (10 in
+    # .ci/start_slurm.sh; 120 by default) before it starts again
+    env = dict(os.environ, PYTHON=sys.executable)
+    local = subprocess.Popen(
+        [BENCH, *grid, "--runs-dir", str(plain), *extra], env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    wait_for_job(array, timeout=600)
     (folder,) = glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*"))
     assert os.path.isfile(os.path.join(folder, "summary.json"))
     out = "".join(open(p).read() for p in glob.glob(str(runs / "logs" / "slurm_*.out")))
     assert "requeueing task" in out and "continues" in out, out
-    local = bench(*grid, "--runs-dir", str(plain), *extra)
-    assert local.returncode == 0, local.stderr
+    local_out, local_err = local.communicate(timeout=600)
+    assert local.returncode == 0, local_err
     (reference,) = glob.glob(str(plain / "SafetyHopperVelocity-v1__sac__0__*"))
 
     def columns(run_dir):
