@@ -35,6 +35,15 @@ def short_run(script: str, runs_dir) -> list:
     return args
 
 
+def shares_its_reference(script: str) -> pytest.MarkDecorator:
+    """The tests of one script share its uninterrupted run: under `-n auto` they go to one worker (pytest.ini:
+    --dist loadgroup), which makes it once."""
+    return pytest.mark.xdist_group(f"checkpoint_{script}")
+
+
+BY_SCRIPT = [pytest.param(script, marks=shares_its_reference(script)) for script in ALL_SCRIPTS]
+
+
 def popen(script: str, args: list) -> subprocess.Popen:
     cmd = [sys.executable, os.path.join(SCRIPTS_DIR, f"{script}.py"), "--no-cuda", *args]
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -96,7 +105,7 @@ def uninterrupted(tmp_path_factory):
     return get
 
 
-@pytest.mark.parametrize("script", ALL_SCRIPTS)
+@pytest.mark.parametrize("script", BY_SCRIPT)
 def test_killed_between_checkpoints_resumes_to_the_same_run(script, tmp_path, uninterrupted):
     """SIGKILL after the checkpoint at step 500 (mid-episode; evaluation asynchronous, rows after 500 already
     written): the same command continues the folder from 500 and ends with the uninterrupted run's numbers."""
@@ -112,7 +121,7 @@ def test_killed_between_checkpoints_resumes_to_the_same_run(script, tmp_path, un
     assert_same(uninterrupted(script), run_dir)
 
 
-@pytest.mark.parametrize("script", ALL_SCRIPTS)
+@pytest.mark.parametrize("script", BY_SCRIPT)
 def test_stopped_at_an_episode_end_without_the_fast_env_path_resumes_to_the_same_run(script, tmp_path, uninterrupted):
     """Checkpoint at step 1,000 (a navigation episode's end), killed, continued with --eval-mode inline and
     --no-fast-env (neither changes a number)."""
@@ -124,7 +133,13 @@ def test_stopped_at_an_episode_end_without_the_fast_env_path_resumes_to_the_same
     assert_same(uninterrupted(script), run_dir)
 
 
-@pytest.mark.parametrize("script, sig, code", [("sac", signal.SIGINT, 130), ("ppo", signal.SIGTERM, 143)])
+@pytest.mark.parametrize(
+    "script, sig, code",
+    [
+        pytest.param("sac", signal.SIGINT, 130, marks=shares_its_reference("sac")),
+        pytest.param("ppo", signal.SIGTERM, 143, marks=shares_its_reference("ppo")),
+    ],
+)
 def test_a_signal_writes_a_checkpoint_and_the_run_resumes(script, sig, code, tmp_path, uninterrupted):
     """Ctrl-C / SIGTERM between periodic checkpoints: the step in progress ends, a checkpoint is written, the exit
     code is 130 / 143, and the same command completes the run."""
@@ -155,6 +170,7 @@ def run_in_process(script: str, monkeypatch, capsys, *argv) -> tuple:
     return code, (captured.out + captured.err).strip().splitlines()
 
 
+@shares_its_reference("sac")
 def test_a_full_disk_during_a_checkpoint_keeps_the_previous_one_and_every_row(monkeypatch, capsys, tmp_path, uninterrupted):
     """The second checkpoint's write fails half-way (ENOSPC): the run says so in one line and goes on, the first
     checkpoint stays whole (loaded back before the third is written), no temporary file is left, and the run's

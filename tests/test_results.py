@@ -99,6 +99,10 @@ def random_csv(tmp_path_factory):
     return str(path)
 
 
+# the tests that read the report go to one worker under `-n auto` (pytest.ini: --dist loadgroup), which makes it once
+SHARES_THE_REPORT = pytest.mark.xdist_group("synthetic_report")
+
+
 @pytest.fixture(scope="module")
 def report(runs_dir, random_csv, tmp_path_factory):
     """The report on the synthetic runs, made once for the module's tests to read: (out folder, what it printed)."""
@@ -124,6 +128,7 @@ def cell(table, env, algo):
     return table[(table["env_id"] == env) & (table["algo"] == algo)].iloc[0]
 
 
+@SHARES_THE_REPORT
 def test_table1_cells_and_highlights(report):
     out, _ = report
     table = read(out, "table1.csv")
@@ -203,6 +208,7 @@ def table1_cell_count(text: str, marker: str) -> int:
     return sum(cell.strip().startswith(marker) for line in text.splitlines() for cell in line.split("|"))
 
 
+@SHARES_THE_REPORT
 @pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex is not installed (.ci/run installs it)")
 def test_the_latex_table_compiles_with_booktabs(report, tmp_path):
     out, _ = report
@@ -225,6 +231,7 @@ def test_the_latex_table_compiles_with_booktabs(report, tmp_path):
     assert "Overfull" not in log and "Missing" not in log and (tmp_path / "doc.pdf").stat().st_size > 1000
 
 
+@SHARES_THE_REPORT
 def test_paper_comparison_flags(report):
     out, _ = report
     comp = read(out, "paper_comparison.csv")
@@ -241,6 +248,7 @@ def test_paper_comparison_flags(report):
     assert text.startswith("**Not the paper's scale**: these runs are 12,000 steps")  # synthetic runs: 12 evaluations
 
 
+@SHARES_THE_REPORT
 def test_pivot_costs_per_seed_including_not_reached(report, tmp_path):
     out, _ = report
     costs = read(out, "onoff_costs.csv")
@@ -369,6 +377,7 @@ def test_pivots_stay_ordered_for_any_sign(sac_returns, ppo_returns, expected_piv
     assert ppo["train_cost_at_pivot"].tolist() == pytest.approx([200.0, 200.0, 300.0])
 
 
+@SHARES_THE_REPORT
 def test_ablation_grouping(report):
     out, _ = report
     abl = read(out, "ablation.csv")
@@ -384,6 +393,7 @@ def test_ablation_grouping(report):
     assert cell(table, "SafetyPointButton1-v0", "sac")["J_R_mean"] == pytest.approx(2.0)
 
 
+@SHARES_THE_REPORT
 def test_incomplete_and_corrupt_folders_are_reported_and_skipped(report, runs_dir, tmp_path):
     out, captured = report
     assert "SafetyPointGoal1-v0__sac__2" in captured.err and "incomplete" in captured.err
@@ -405,6 +415,7 @@ def test_no_run_folders_is_a_clear_error(tmp_path, capsys):
     assert e.value.code == 2 and "no usable run folders" in capsys.readouterr().err
 
 
+@SHARES_THE_REPORT
 @pytest.mark.parametrize(
     "name, size",
     [
@@ -422,6 +433,7 @@ def test_figures_are_readable_pngs_of_the_expected_panel_grid(report, name, size
         assert img.format == "PNG" and img.size == size  # 800 x 600 px per panel
 
 
+@SHARES_THE_REPORT
 def test_per_environment_statistics_are_mean_std_and_n(report):
     out, _ = report
     per_env = read(out, "aggregate_per_env.csv").set_index(["env_code", "algo", "metric"])
@@ -433,6 +445,7 @@ def test_per_environment_statistics_are_mean_std_and_n(report):
     assert ("PB1", "sac", "J_R_normalized") not in per_env.index and ("PB1", "sac", "J_R") in per_env.index
 
 
+@SHARES_THE_REPORT
 def test_hopper_normaliser_uses_the_papers_best_return(report):
     out, _ = report
     paper = pd.read_csv(os.path.join(os.path.dirname(os.path.dirname(__file__)), "results", "reference", "paper_table1.csv"))
@@ -441,6 +454,7 @@ def test_hopper_normaliser_uses_the_papers_best_return(report):
     assert per_env.loc[("Hpr", "sac", "J_R_normalized"), "mean"] == pytest.approx((100 - 10) / (best - 10))
 
 
+@SHARES_THE_REPORT
 def test_aggregates_over_environments_with_rliable(report):
     out, captured = report
     assert "SafetyPointButton1-v0: no normalised score" in captured.err
@@ -688,6 +702,7 @@ def test_the_committed_example_regenerates_from_its_committed_runs(name, tmp_pat
     assert figures == sorted(f for f in os.listdir(out) if f.endswith((".png", ".pdf")))
 
 
+@SHARES_THE_REPORT
 def test_every_figure_has_its_caption_beside_it_and_no_title_over_it(report, monkeypatch, tmp_path, runs_dir, random_csv):
     """A figure's caption is text beside it (NAME.caption.md), not lines of title over its panels."""
     import matplotlib.figure

@@ -28,6 +28,10 @@ SMOKE = [
 ]
 
 
+# the tests of these runs go to one worker under `-n auto` (pytest.ini: --dist loadgroup), which makes them once
+SHARES_THE_RUNS = pytest.mark.xdist_group("sac_runs")
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """The same short run three times: async twice (determinism) and inline once (equivalence)."""
@@ -40,6 +44,7 @@ def runs(tmp_path_factory):
     return out
 
 
+@SHARES_THE_RUNS
 def test_short_run_updates_evaluates_and_writes_the_run_folder(runs):
     rows, summary = check_run_folder(runs["async"], expected_steps=[300, 600], total_timesteps=600)
     assert summary["update_steps"] == 401  # one per step from step 200 to 600
@@ -50,14 +55,17 @@ def test_short_run_updates_evaluates_and_writes_the_run_folder(runs):
     assert set(model["networks"]) == {"actor", "critic", "critic_target"}
 
 
+@SHARES_THE_RUNS
 def test_same_seed_gives_identical_eval_columns(runs):
     assert non_timing_columns(runs["async"]) == non_timing_columns(runs["async_again"])
 
 
+@SHARES_THE_RUNS
 def test_async_and_inline_evaluation_agree(runs):
     assert non_timing_columns(runs["async"]) == non_timing_columns(runs["inline"])
 
 
+@SHARES_THE_RUNS
 def test_the_policy_learned_something_different_from_its_initialisation(runs):
     m = load_script("sac")
     model = torch.load(f"{runs['async']}/model.pt")

@@ -113,6 +113,10 @@ def test_no_gl_backend_refuses_capture_video_in_one_line(tmp_path, monkeypatch):
     assert not os.listdir(tmp_path)
 
 
+# the tests of the saved model go to one worker under `-n auto` (pytest.ini: --dist loadgroup), which makes it once
+SHARES_THE_MODEL = pytest.mark.xdist_group("saved_model")
+
+
 @pytest.fixture(scope="module")
 def saved(tmp_path_factory):
     """A short SAC run on Hopper that saves its model."""
@@ -122,6 +126,7 @@ def saved(tmp_path_factory):
     return single_run_dir(runs_dir)
 
 
+@SHARES_THE_MODEL
 def test_a_saved_model_holds_what_rebuilding_the_actor_takes(saved):
     m = load_script("sac")
     model = torch.load(os.path.join(saved, "model.pt"), weights_only=True)  # plain types only
@@ -132,6 +137,7 @@ def test_a_saved_model_holds_what_rebuilding_the_actor_takes(saved):
     assert not glob.glob(os.path.join(saved, "*.tmp"))
 
 
+@SHARES_THE_MODEL
 def test_a_loaded_model_gives_the_evaluation_it_was_saved_after(saved):
     """The final evaluation of the run, repeated from model.pt alone: the same test seeds, the same numbers."""
     _, rows = read_eval_csv(saved)
@@ -148,6 +154,7 @@ def test_a_loaded_model_gives_the_evaluation_it_was_saved_after(saved):
     assert sorted(os.listdir(saved)) == files  # evaluating writes nothing
 
 
+@SHARES_THE_MODEL
 @pytest.mark.parametrize(
     "command, message",
     [
