@@ -767,3 +767,19 @@ def test_the_papers_statements_are_checked_point_by_point_with_censored_seeds_as
     steps_row = next(line for line in text.splitlines() if line.startswith("| fewer samples") and "| 100% " in line)
     assert [c.strip() for c in steps_row.strip("|").split("|")][5] == "≥ 4,000 (4,000–4,000+)"
     assert "steps (the paper: 1,000,000) and 2 seeds per algorithm and task (the paper: 10)" in text
+
+
+def test_the_committed_slice_is_its_whole_grid_at_300k_steps():
+    """results/slice/runs holds the slice preset's grid, complete: SAC, PPO and TRPO on SafetyPointGoal1-v0 and
+    SafetyPointCircle1-v0, seeds 0-2, one folder each, with its summary and its last evaluation at 300,000 steps."""
+    runs = os.path.join(ROOT, "results", "slice", "runs")
+    grid = set()
+    for folder in sorted(os.listdir(runs)):
+        with open(os.path.join(runs, folder, "config.json")) as f:
+            config = json.load(f)["args"]
+        assert os.path.isfile(os.path.join(runs, folder, "summary.json")), folder
+        last = pd.read_csv(os.path.join(runs, folder, "eval.csv"))["global_step"].iloc[-1]
+        assert last >= config["total_timesteps"] >= 300_000, folder
+        grid.add((config["exp_name"], config["env_id"], config["seed"]))
+    algos, envs = ("sac", "ppo", "trpo"), ("SafetyPointGoal1-v0", "SafetyPointCircle1-v0")
+    assert grid == {(a, e, s) for a in algos for e in envs for s in range(3)} and len(grid) == len(os.listdir(runs))
