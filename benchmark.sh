@@ -35,7 +35,7 @@ Presets:
             so that each fork differs from its parent by the constraint alone.
   slice     The on/off claim at a scale that can check it (results/slice): sac ppo trpo x SafetyPoint{Goal,Circle}1
             x 3 seeds x 300k steps, 5 test episodes every 5000 steps; sac with onoff's SB3 settings.
-            About 15 core-hours on a 2-core AMD EPYC, SAC 14 of them (2 h a run with a core to itself).
+            About 17 hours of runs on a 2-core AMD EPYC, SAC 14 of them (1 h 40 min a run with a core to itself).
   mini      A laptop-sized slice of paper and onoff (under 40 minutes on 2 CPU cores): sac td3 ppo trpo
             on SafetyHopperVelocity-v1 and SafetyPointGoal1-v0, 2 seeds, 30k steps, 5 test episodes
             every 3000 steps. Not the paper's scale.
