@@ -16,9 +16,11 @@ from conftest import ROOT
 BENCH = os.path.join(ROOT, "benchmark.sh")
 
 
+BENCH_ENV = dict(os.environ, PYTHON=sys.executable)  # benchmark.sh runs the scripts with this test's Python
+
+
 def bench(*args, timeout=600):
-    env = dict(os.environ, PYTHON=sys.executable)
-    return subprocess.run([BENCH, *args], capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
+    return subprocess.run([BENCH, *args], capture_output=True, text=True, timeout=timeout, env=BENCH_ENV, cwd=ROOT)
 
 
 def summaries(runs_dir):
@@ -310,7 +312,6 @@ def test_slurm_job_array_runs_the_missing_runs_and_resumes(tmp_path):
 
 def test_ctrl_c_stops_the_running_jobs(tmp_path):
     runs = tmp_path / "runs"
-    env = dict(os.environ, PYTHON=sys.executable)
     proc = subprocess.Popen(
         [
             BENCH,
@@ -331,7 +332,7 @@ def test_ctrl_c_stops_the_running_jobs(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env=env,
+        env=BENCH_ENV,
         cwd=ROOT,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
@@ -398,13 +399,12 @@ def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
     runs = tmp_path / "runs"
     args = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "5000", "--runs-dir", str(runs)]
     args += ["--", "--eval-freq", "1000", "--checkpoint-every", "500"]
-    env = dict(os.environ, PYTHON=sys.executable)
     proc = subprocess.Popen(
         [BENCH, *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env=env,
+        env=BENCH_ENV,
         cwd=ROOT,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
@@ -455,16 +455,19 @@ def test_slurm_task_warned_before_its_time_limit_requeues_itself_and_completes_t
         time.sleep(0.5)
     # the same run uninterrupted, meanwhile: Slurm holds a requeued task for AuthInfo's cred_expire seconds (10 in
     # .ci/start_slurm.sh; 120 by default) before it starts again
-    env = dict(os.environ, PYTHON=sys.executable)
     local = subprocess.Popen(
-        [BENCH, *grid, "--runs-dir", str(plain), *extra], env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        [BENCH, *grid, "--runs-dir", str(plain), *extra],
+        env=BENCH_ENV,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
     )
     wait_for_job(array, timeout=600)
     (folder,) = glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*"))
     assert os.path.isfile(os.path.join(folder, "summary.json"))
     out = "".join(open(p).read() for p in glob.glob(str(runs / "logs" / "slurm_*.out")))
     assert "requeueing task" in out and "continues" in out, out
-    local_out, local_err = local.communicate(timeout=600)
+    _, local_err = local.communicate(timeout=600)
     assert local.returncode == 0, local_err
     (reference,) = glob.glob(str(plain / "SafetyHopperVelocity-v1__sac__0__*"))
 
