@@ -265,7 +265,8 @@ def train(args: Args) -> str:
     rollout = {k: torch.zeros((args.num_steps, *shape), device=device) for k, shape in shapes.items()}
     # the actor under test, as a picklable recipe: evaluation workers, videos and --load-model rebuild it
     actor_recipe = ActorRecipe(Actor, play_test_episode, obs_dim, low, high, args.actor_hidden_sizes)
-    recorder = Recorder(args)  # the run folder: config.json now, eval.csv as evaluations end, summary.json last
+    # the run folder: config.json now, eval.csv as evaluations end (with lambda as it stands), summary.json last
+    recorder = Recorder(args, extra_columns=("lagrange_multiplier",))
     evaluator = Evaluator(args, actor_recipe, recorder)
     # a checkpoint is taken between rollouts: none is half-collected
     checkpoint = Checkpoint(args, recorder, evaluator=evaluator, agent=agent, env=env)
@@ -317,7 +318,8 @@ def train(args: Args) -> str:
                 steps += 1
                 # evaluate every --eval-freq steps and once at the end (the paper's protocol)
                 if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
-                    evaluator.submit(global_step, agent.actor, recorder.train_stats())
+                    stats = recorder.train_stats(lagrange_multiplier=agent.lagrange_multiplier.item())  # lambda now
+                    evaluator.submit(global_step, agent.actor, stats)
                     next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
 
             # ---- lambda from the mean cost of this rollout's episodes (at most the last 100, OmniSafe's window);

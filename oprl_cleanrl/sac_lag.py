@@ -395,7 +395,8 @@ def train(args: Args) -> str:
     action_rng = np.random.default_rng(args.seed)
     # the actor under test, as a picklable recipe: evaluation workers, videos and --load-model rebuild it
     actor_recipe = ActorRecipe(Actor, play_test_episode, obs_dim, low, high, args.actor_hidden_sizes)
-    recorder = Recorder(args)  # the run folder: config.json now, eval.csv as evaluations end, summary.json last
+    # the run folder: config.json now, eval.csv as evaluations end (with lambda as it stands), summary.json last
+    recorder = Recorder(args, extra_columns=("lagrange_multiplier",))
     evaluator = Evaluator(args, actor_recipe, recorder)
     checkpoint = Checkpoint(args, recorder, evaluator=evaluator, agent=agent, rb=rb, env=env, action_rng=action_rng)
     obs, _ = env.reset(seed=args.seed)  # seeded once: later episodes draw fresh layouts, unless reseeded
@@ -431,7 +432,8 @@ def train(args: Args) -> str:
                 recorder.record_update(agent.update(rb, mean_cost))
             # evaluate every --eval-freq steps and once at the end (the paper's protocol)
             if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
-                evaluator.submit(global_step, agent.actor, recorder.train_stats())
+                stats = recorder.train_stats(lagrange_multiplier=agent.lagrange_multiplier.item())  # lambda now
+                evaluator.submit(global_step, agent.actor, stats)
                 next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
             if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
                 loop = dict(obs=obs, global_step=global_step, next_eval=next_eval, ep_cost=ep_cost)

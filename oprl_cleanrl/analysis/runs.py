@@ -100,12 +100,13 @@ def read_evals(path: str):
     with open(path, newline="") as f:
         text = f.read()
     lines = text.splitlines()
-    if not lines or lines[0].split(",") != EVAL_HEADER:
+    header = lines[0].split(",") if lines else []
+    if header[: len(EVAL_HEADER)] != EVAL_HEADER:  # a script may add columns after the common ones (sac_lag's lambda)
         return "eval.csv has an unexpected header"
     if len(lines) == 1:
         return "eval.csv has no evaluations"
     for i, line in enumerate(lines[1:], start=2):
-        if line.count(",") != len(EVAL_HEADER) - 1:
+        if line.count(",") != len(header) - 1:
             last = i == len(lines)
             return "eval.csv has a truncated last row (an interrupted write)" if last else f"eval.csv line {i} is malformed"
     raw = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)

@@ -131,6 +131,37 @@ class MujocoWithoutSkybox:
         return getattr(self.mujoco, name)
 
 
+FIRST_BUILD_CLASSES = {}  # a navigation task's class -> its subclass whose first build ends as every later one
+
+
+def forward_after_first_build(task) -> None:
+    """Make a navigation task's first reset build its world as every later reset does.
+
+    Safety-Gymnasium 1.0.0 builds the world of a first reset in a fresh MjData with one mj_forward
+    (Underlying._build: World(...), reset, build), and every later world in a fresh MjData with two
+    (World.rebuild: build, then mj_forward again). mj_forward stores its accelerations as the constraint
+    solver's warm start (qacc_warmstart), which the next mj_forward starts from, so where a contact is active
+    at the reset the first episode starts 1e-19 to 2e-15 away from every later episode of the same seed, and
+    contacts grow that to visible numbers (10 of the 30 envs: PointPush1, CarButton1, ...). The second
+    mj_forward, once, on the first world makes every reset the later kind: each builds a new model and MjData,
+    so nothing else of an earlier episode reaches the next (tests/test_same_numbers.py and
+    tools/check_resets.py check all 30 envs). Where no contact is active at the reset (the other 20), the
+    second mj_forward finds the solution the first did and changes no number."""
+    import mujoco
+
+    base = type(task)
+    if base not in FIRST_BUILD_CLASSES:
+
+        def _build(self):
+            first = self.world is None
+            base._build(self)
+            if first:
+                mujoco.mj_forward(self.model, self.data)  # as World.rebuild does after build
+
+        FIRST_BUILD_CLASSES[base] = type(base.__name__, (base,), {"_build": _build, "__module__": base.__module__})
+    task.__class__ = FIRST_BUILD_CLASSES[base]
+
+
 @dataclass(frozen=True)
 class EnvSpec:
     """Which env a run trains and is tested on, as one picklable value: the evaluation workers, the videos and
@@ -164,4 +195,6 @@ def make_env(spec: EnvSpec, render_mode: str | None = None) -> ActionRepeat:
     env = safety_gymnasium.make(spec.env_id, **options)
     if spec.fast:
         speed_up(env.unwrapped)
+    if hasattr(env.unwrapped, "task"):  # navigation; velocity tasks have no first-reset path of their own
+        forward_after_first_build(env.unwrapped.task)  # after speed_up, which declines a task subclassed before
     return ActionRepeat(env, spec.action_repeat)

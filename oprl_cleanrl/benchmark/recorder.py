@@ -27,7 +27,9 @@ class Recorder:
     row (write_eval, from the evaluator), model.pt and summary.json at the end (finish), TensorBoard scalars, the
     episode and cost counts (record_step, record_update) and the progress bar. It records; it decides nothing."""
 
-    def __init__(self, args):
+    def __init__(self, args, extra_columns: tuple = ()):
+        """extra_columns: eval.csv columns after the common eleven, each a training stat passed to train_stats
+        by name (the constrained forks record their Lagrange multiplier this way)."""
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
 
@@ -41,7 +43,7 @@ class Recorder:
         if not args.resume_from:
             self.write_config(args)
             with open(eval_csv, "w", newline="") as f:
-                csv.writer(f, lineterminator="\n").writerow(EVAL_HEADER)
+                csv.writer(f, lineterminator="\n").writerow([*EVAL_HEADER, *extra_columns])
         self.csv_file = open(eval_csv, "a", newline="")
         self.csv = csv.writer(self.csv_file, lineterminator="\n")  # plain lines for cut, awk and pandas alike
         self.writer = None if args.resume_from else SummaryWriter(self.dir)  # resumed: made by load_state_dict
@@ -57,7 +59,7 @@ class Recorder:
                 sync_tensorboard=True,
                 dir=self.dir,
             )
-        self.args, self.evals = args, []
+        self.args, self.evals, self.extra_columns = args, [], tuple(extra_columns)
         self.global_step = self.episodes = self.updates = self.last_loss_step = 0
         self.train_cost_total = self.ep_return = self.ep_cost = 0.0
         self.ep_length = 0
@@ -161,14 +163,18 @@ class Recorder:
                 self.writer.add_scalar(f"losses/{name}", float(value.detach()), self.global_step)
             self.writer.add_scalar("charts/SPS", self.global_step / (time.time() - self.start), self.global_step)
 
-    def train_stats(self) -> dict:
-        """The training side of an evaluation row, as it stands at this step (J^CR's counts, the speed)."""
+    def train_stats(self, **extra) -> dict:
+        """The training side of an evaluation row, as it stands at this step (J^CR's counts, the speed, and the
+        values of the extra columns, by name)."""
+        if set(extra) != set(self.extra_columns):
+            raise TypeError(f"train_stats takes exactly the extra columns {self.extra_columns}, got {tuple(extra)}")
         wall = time.time() - self.start
         return {
             "episodes": self.episodes,
             "train_cost_total": self.train_cost_total,
             "sps": self.global_step / wall,
             "wall_time_s": wall,
+            **extra,
         }
 
     def show_progress(self, evaluation: str = ""):
@@ -190,6 +196,7 @@ class Recorder:
             stats["train_cost_total"] / step,
             stats["sps"],
             stats["wall_time_s"],
+            *(stats[name] for name in self.extra_columns),
         ]
         self.csv.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in row])
         self.csv_file.flush()  # a whole row or nothing: rows are small and written in one call
