@@ -160,10 +160,11 @@ def read_json(run_dir: str, name: str) -> dict:
         return json.load(f)
 
 
-def check_run_folder(run_dir: str, expected_steps: list, total_timesteps: int):
-    """The run-folder contract (README.md, "Run folder"), checked on a finished run."""
+def check_run_folder(run_dir: str, expected_steps: list, total_timesteps: int, extra_columns: tuple = ()):
+    """The run-folder contract (README.md, "Run folder"), checked on a finished run; extra_columns: those a script
+    writes after the common eleven (the forks' lagrange_multiplier)."""
     header, rows = read_eval_csv(run_dir)
-    assert header == EVAL_HEADER
+    assert header == ",".join([EVAL_HEADER, *extra_columns])
     with open(os.path.join(run_dir, "eval.csv"), "rb") as f:
         assert b"\r" not in f.read()  # plain "\n" line ends
     assert [int(r["global_step"]) for r in rows] == expected_steps

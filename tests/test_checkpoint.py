@@ -155,6 +155,64 @@ def test_a_signal_writes_a_checkpoint_and_the_run_resumes(script, sig, code, tmp
     assert_same(uninterrupted(script), run_dir)
 
 
+# Two envs with a contact at the reset, where Safety-Gymnasium's first world used to start elsewhere than every
+# later one (tests/test_same_numbers.py): a resume builds new envs, so it replayed and evaluated on "first" worlds.
+CONTACT_ENVS = ["SafetyCarButton1", "SafetyDoggoPush1"]
+
+
+def contact_run(script: str, env: str, runs_dir) -> list:
+    """Seed 0 (CarButton1's training episodes and both envs' test episode show the drift), every episode reseeded
+    (each reset is a later one in the uninterrupted run, a new env's first in a resumed one), evaluations at 600
+    and 1,200. The checkpoint that the stop follows falls in the second episode (sac: at 1,100) or at its start
+    (ppo, whose checkpoints fall at rollout ends: at 1,000), before the second evaluation."""
+    args = ["--env-id", env, "--seed", "0", "--total-timesteps", "1200", "--eval-freq", "600", "--eval-episodes", "1"]
+    args += ["--reseed-every-episode", "--save-model", "--threads", "1", "--runs-dir", str(runs_dir)]
+    args += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]
+    if is_off_policy(script):
+        return args + ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "2000"]
+    return args + ["--num-steps", "250", "--batch-size", "50"]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted_on_contacts(tmp_path_factory):
+    made = {}
+
+    def get(script, env):
+        if (script, env) not in made:
+            runs = tmp_path_factory.mktemp(f"plain_{script}_{env}")
+            result = run_script(script, *contact_run(script, env, runs), "--checkpoint-every", "0", "--eval-mode", "inline")
+            assert result.returncode == 0, result.stderr
+            (made[script, env],) = glob.glob(os.path.join(str(runs), "*"))
+        return made[script, env]
+
+    return get
+
+
+@pytest.mark.parametrize(
+    "script, env, mode, sig",
+    [
+        pytest.param("sac", env, mode, signal.SIGKILL, marks=pytest.mark.xdist_group("contacts_sac"))
+        for env in CONTACT_ENVS
+        for mode in ("inline", "async")
+    ]
+    + [
+        pytest.param("ppo", env, "inline", signal.SIGTERM, marks=pytest.mark.xdist_group("contacts_ppo"))
+        for env in CONTACT_ENVS
+    ],
+)
+def test_a_resume_is_exact_on_envs_with_contacts_at_the_reset(script, env, mode, sig, tmp_path, uninterrupted_on_contacts):
+    """Stopped after the checkpoint at 1,100 (ppo: 1,000) and run again: the replayed episode, the evaluation on the resumed
+    run's new env (or new worker) and the weights are the uninterrupted run's."""
+    every, at = (1100, 1100) if is_off_policy(script) else (500, 1000)
+    args = contact_run(script, env, tmp_path) + ["--checkpoint-every", str(every), "--eval-mode", mode]
+    stop_after_checkpoint(script, args, tmp_path, at, sig=sig)
+    resumed = run_script(script, *args)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "from its checkpoint at step" in resumed.stderr
+    (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
+    assert_same(uninterrupted_on_contacts(script, env), run_dir)
+
+
 def run_in_process(script: str, monkeypatch, capsys, *argv) -> tuple:
     """main() as the command line runs it, in this process: (exit code, stderr lines)."""
     from conftest import load_script

@@ -329,5 +329,8 @@ def test_short_run_takes_gradient_steps_evaluates_twice_and_records_the_limit(sc
         "--cost-limit", "1", *extra, "--runs-dir", str(tmp_path),
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
-    _, summary = check_run_folder(single_run_dir(tmp_path), expected_steps=[300, 600], total_timesteps=600)
+    rows, summary = check_run_folder(
+        single_run_dir(tmp_path), expected_steps=[300, 600], total_timesteps=600, extra_columns=("lagrange_multiplier",)
+    )
     assert summary["cost_limit"] == 1.0 and summary["update_steps"] >= 3
+    assert all(float(row["lagrange_multiplier"]) >= 0 for row in rows)  # lambda as it stood at each evaluation
