@@ -35,6 +35,26 @@ EVAL_HEADER = (
 )
 
 
+@pytest.fixture(autouse=True)
+def seeded_generators():
+    """Every test starts from the same state of the global generators (torch, numpy, random), whichever tests ran
+    before it in its process: a test's outcome is a function of its own seeds, in any order (pytest-randomly
+    shuffles, -p no:randomly keeps the file order). The state is put back afterwards."""
+    import random
+
+    import numpy as np
+    import torch
+
+    states = random.getstate(), np.random.get_state(), torch.random.get_rng_state()
+    random.seed(0)
+    np.random.seed(0)
+    torch.manual_seed(0)
+    yield
+    random.setstate(states[0])
+    np.random.set_state(states[1])
+    torch.random.set_rng_state(states[2])
+
+
 def load_package():
     """The package of machinery the scripts import (oprl_cleanrl/benchmark), its modules' names in one namespace."""
     import importlib

@@ -131,17 +131,19 @@ def test_exploration_noise_is_gaussian_scaled_to_the_action_range_and_clipped(sc
     """explore(obs) = clip(mu(obs) + sigma * (high - low) / 2 * N(0, I), low, high), on bounds that are not [-1, 1]."""
     m = load_script(script)
     low, high = np.array([-2.0, 0.0, -0.5]), np.array([2.0, 10.0, 0.5])
-    args = m.Args(exploration_noise=0.3, cuda=False)
+    args = m.Args(exploration_noise=0.5, cuda=False)
+    torch.manual_seed(7)  # the actor's weights and the observations
     agent = agent_class(m)(args, 5, low, high, torch.device("cpu"))
-    obs = torch.randn(64, 5)
+    obs = torch.randn(256, 5)
     torch.manual_seed(11)
     action = agent.explore(obs)
     torch.manual_seed(11)
     scale = torch.as_tensor((high - low) / 2, dtype=torch.float32)
-    expected = agent.actor(obs).detach() + torch.randn(64, 3) * 0.3 * scale
+    expected = agent.actor(obs).detach() + torch.randn(256, 3) * 0.5 * scale
     expected = torch.maximum(torch.minimum(expected, torch.as_tensor(high).float()), torch.as_tensor(low).float())
     assert torch.equal(action, expected)
-    assert (action == torch.as_tensor(high).float()).any() or (action == torch.as_tensor(low).float()).any()
+    # sigma = 0.5 half-ranges: about 4% of the 768 components fall outside, so clipping is exercised at both bounds
+    assert (action == torch.as_tensor(high).float()).any() and (action == torch.as_tensor(low).float()).any()
 
 
 @pytest.mark.parametrize("script", SQUASHED)

@@ -427,3 +427,18 @@ def test_the_readme_lists_each_familys_flags_truly():
             assert set(rows[label]) <= fields, (label, script, set(rows[label]) - fields)
         if label.startswith("every script,"):  # declared by each script, not by CommonArgs: each sets its default
             assert not set(rows[label]) & common
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="a machine without a GPU")
+def test_a_cpu_only_machine_runs_without_a_warning_unless_a_gpu_was_asked_for(tmp_path):
+    """--cuda is the default, as in CleanRL: without a GPU the run says the CPU on its first line and warns of
+    nothing; the warning is for a command line that names --cuda itself."""
+    base = [sys.executable, os.path.join(SCRIPTS_DIR, "sac.py"), "--env-id", "Hpr", "--total-timesteps", "200",
+            "--learning-starts", "100", "--batch-size", "32", "--eval-freq", "0", "--threads", "1", "--runs-dir", str(tmp_path)]  # fmt: skip
+    for extra, warned in [([], False), (["--cuda"], True)]:
+        result = subprocess.run(base + extra, capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr[-3000:]
+        first = result.stdout.splitlines()[0]
+        assert first.startswith("sac on SafetyHopperVelocity-v1, seed 1, 200 steps on the CPU (1 torch thread"), first
+        assert ("warning: --cuda was given but no GPU is available" in result.stderr) == warned, result.stderr
+        assert "warning" not in result.stderr.replace("warning: --cuda was given", "")

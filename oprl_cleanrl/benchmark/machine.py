@@ -59,8 +59,10 @@ def setup_torch(args) -> torch.device:
     np.random.seed(args.seed)
     torch.manual_seed(args.seed)
     torch.backends.cudnn.deterministic = args.torch_deterministic
-    if args.cuda and not torch.cuda.is_available():
-        print("warning: --cuda is set but no GPU is available; running on the CPU", file=sys.stderr)
+    # --cuda is the default (as CleanRL's): where no GPU is visible the run falls back to the CPU, which its first
+    # line says; a warning only where the command line itself asked for a GPU
+    if args.cuda and not torch.cuda.is_available() and "--cuda" in sys.argv[1:]:
+        print("warning: --cuda was given but no GPU is available; running on the CPU", file=sys.stderr)
     return torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
 
 

@@ -67,6 +67,13 @@ class Recorder:
         self.scores = ""  # the last evaluation's J^R and J^C, shown beside the bar
         RunState.stage = "training"
         self.start = time.time()
+        where = machine(args)
+        threads = where["torch_threads"]
+        device = "the CPU" if where["device"] == "cpu" else where["device"]
+        self.say(  # the first line: what runs, where, on what
+            f"{os.path.splitext(script_name(args))[0]} on {args.env_id}, seed {args.seed}, {args.total_timesteps:,} "
+            f"steps on {device} ({threads} torch thread{'s' * (threads > 1)}); run folder {self.dir}"
+        )
 
     @staticmethod
     def make_run_folder(args) -> str:
