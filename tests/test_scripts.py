@@ -434,7 +434,8 @@ def test_a_cpu_only_machine_runs_without_a_warning_unless_a_gpu_was_asked_for(tm
     """--cuda is the default, as in CleanRL: without a GPU the run says the CPU on its first line and warns of
     nothing; the warning is for a command line that names --cuda itself."""
     base = [sys.executable, os.path.join(SCRIPTS_DIR, "sac.py"), "--env-id", "Hpr", "--total-timesteps", "200",
-            "--learning-starts", "100", "--batch-size", "32", "--eval-freq", "0", "--threads", "1", "--runs-dir", str(tmp_path)]  # fmt: skip
+            "--learning-starts", "100", "--batch-size", "32", "--eval-freq", "0", "--threads", "1",
+            "--runs-dir", str(tmp_path)]  # fmt: skip
     for extra, warned in [([], False), (["--cuda"], True)]:
         result = subprocess.run(base + extra, capture_output=True, text=True, timeout=300)
         assert result.returncode == 0, result.stderr[-3000:]
