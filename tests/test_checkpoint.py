@@ -24,6 +24,7 @@ ENV_OF.update({s: "SafetyHopperVelocity" for s in ("ddpg", "tqc", "droq", "trpo"
 def short_run(script: str, runs_dir) -> list:
     args = ["--env-id", ENV_OF[script], "--seed", "3", "--total-timesteps", "1200", "--eval-freq", "400"]
     args += ["--eval-episodes", "1", "--save-model", "--threads", "1", "--runs-dir", str(runs_dir)]
+    args += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]  # what a resume restores, at a tenth the cost
     if is_off_policy(script):  # a buffer smaller than the run: the ring wraps after the checkpoint
         args += ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "1100"]
         if script in ("redq", "droq"):

@@ -39,8 +39,9 @@ class ActorRecipe:
 
     def play(self, env, actor: nn.Module, seeds: list, alive=None) -> list:
         """(return, cost, length) of one test episode per seed; `alive(n)`, when given, is called after the n-th
-        (a worker's sign of life). reset(seed) rebuilds the layout from the seed alone, so every evaluation
-        starts episode i from the same state, whatever came before."""
+        (a worker's sign of life). reset(seed) rebuilds the world from the seed alone, in a new MjData, and
+        make_env gives an env's first reset the same path as every later one (envs.forward_after_first_build), so
+        every evaluation starts episode i from the same state, whatever the env played before."""
         results = []
         with torch.inference_mode():
             for seed in seeds:
