@@ -171,7 +171,7 @@ def contact_run(script: str, env: str, runs_dir) -> list:
     args += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]
     if is_off_policy(script):
         return args + ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "2000"]
-    return args + ["--num-steps", "250", "--batch-size", "50"]
+    return args + ["--num-steps", "100", "--batch-size", "50"]  # updates at 1,100 and 1,200 learn from episode 2
 
 
 @pytest.fixture(scope="module")
