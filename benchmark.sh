@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce the paper's experiments: run a preset's grid of (algorithm, environment, seed) runs locally
 # in parallel or as a Slurm job array. Runs already complete with the same settings are skipped (the rule is
-# benchmark_resume.py's), so re-running the same command after a crash or a cancelled job finishes only
+# benchmark/resume.py's), so re-running the same command after a crash or a cancelled job finishes only
 # what is missing.
 set -euo pipefail
 
@@ -279,8 +279,8 @@ for a in "${ALGOS[@]}"; do
 done
 TOTAL=${#GRID[@]} SKIPPED=0 TODO=() DONE=()
 if [[ -d "$RUNS_DIR" ]]; then  # nothing can be complete in a folder that does not exist yet
-  answers="$(printf '%s\n' "${GRID[@]}" | cut -f4 | "$PYTHON" "$ROOT/benchmark_resume.py")" \
-    || die "could not check which runs are complete ($PYTHON $ROOT/benchmark_resume.py failed)"
+  answers="$(printf '%s\n' "${GRID[@]}" | cut -f4 | "$PYTHON" "$ROOT/oprl_cleanrl/benchmark/resume.py")" \
+    || die "could not check which runs are complete ($PYTHON $ROOT/oprl_cleanrl/benchmark/resume.py failed)"
   mapfile -t DONE <<<"$answers"
   [[ ${#DONE[@]} -eq $TOTAL ]] || die "could not check which runs are complete (${#DONE[@]} answers for $TOTAL runs)"
 fi
@@ -332,12 +332,12 @@ if [[ "$SLURM" -eq 1 ]]; then
     printf 'ROOT=%q WORKDIR=%q COMMANDS=%q LOGS=%q PYTHON=%q\n' "$ROOT" "$PWD" "$commands" "$logs" "$PYTHON"
     cat <<'EOF'
 # One benchmark run per array task: line (task id + 1) of the commands file. A run already complete with
-# the same settings (benchmark_resume.py's rule, as for local runs) is skipped, so resubmitting finishes
+# the same settings (benchmark/resume.py's rule, as for local runs) is skipped, so resubmitting finishes
 # only what is missing. Each attempt keeps its own log.
 set -euo pipefail
 cd "$WORKDIR"
 IFS=$'\t' read -r env exp seed cmd < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$COMMANDS")
-done_folder="$(printf '%s\n' "$cmd" | "$PYTHON" "$ROOT/benchmark_resume.py")"
+done_folder="$(printf '%s\n' "$cmd" | "$PYTHON" "$ROOT/oprl_cleanrl/benchmark/resume.py")"
 if [[ "$done_folder" != -* ]]; then
   echo "already complete: $env $exp $seed ($done_folder)"
   exit 0

@@ -350,10 +350,10 @@ def test_ctrl_c_stops_the_running_jobs(tmp_path):
 
 
 def test_speed_benchmark_measures_real_runs_and_updates(tmp_path):
-    """benchmark_speed.py measures (it asserts nothing about speed): one row per script and env, from real runs."""
+    """tools/measure_speed.py measures (it asserts nothing about speed): one row per script and env, from real runs."""
     out = tmp_path / "speed.md"
     result = subprocess.run(
-        [sys.executable, os.path.join(ROOT, "benchmark_speed.py"), "--algos", "sac", "ppo", "--envs", "Hpr",
+        [sys.executable, os.path.join(ROOT, "tools", "measure_speed.py"), "--algos", "sac", "ppo", "--envs", "Hpr",
          "--steps", "300", "--learning-starts", "100", "--update-repeats", "3", "--out", str(out)],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip
@@ -369,10 +369,10 @@ def test_speed_benchmark_measures_real_runs_and_updates(tmp_path):
 
 
 def test_speed_benchmark_measures_the_env_path_stock_against_fast(tmp_path):
-    """benchmark_speed.py --fast-env: one row per env, both sides measured, MuJoCo's time beside them."""
+    """tools/measure_speed.py --fast-env: one row per env, both sides measured, MuJoCo's time beside them."""
     out = tmp_path / "env.md"
     result = subprocess.run(
-        [sys.executable, os.path.join(ROOT, "benchmark_speed.py"), "--fast-env", "--envs", "PB1", "Hpr",
+        [sys.executable, os.path.join(ROOT, "tools", "measure_speed.py"), "--fast-env", "--envs", "PB1", "Hpr",
          "--env-steps", "150", "--rounds", "1", "--run-steps", "0", "--out", str(out)],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip

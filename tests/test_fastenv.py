@@ -116,7 +116,7 @@ def test_a_run_made_without_the_fast_path_or_before_it_existed_counts_as_done(tm
         folder.mkdir()
         (folder / "config.json").write_text(json.dumps({"script": "sac.py", "args": recorded}))
         (folder / "summary.json").write_text("{}")
-        answer = subprocess.run([sys.executable, f"{ROOT}/benchmark_resume.py"], input=command + "\n",
+        answer = subprocess.run([sys.executable, f"{ROOT}/oprl_cleanrl/benchmark/resume.py"], input=command + "\n",
                                 capture_output=True, text=True, cwd=ROOT)  # fmt: skip
         assert answer.stdout.strip() == str(folder), answer.stderr
         (folder / "summary.json").unlink()  # the next case alone

@@ -40,10 +40,10 @@ def test_safety_gymnasium_needs_the_packages_import_on_3_11_and_imports_with_it(
 
 @needs_other
 def test_runs_and_env_numbers_are_the_same_on_3_10_and_3_11():
-    """check_python_versions.py: fixed action sequences on six envs, fast and stock, and short sac.py and ppo.py
+    """tools/check_python_versions.py: fixed action sequences on six envs, fast and stock, and short sac.py and ppo.py
     runs, hashed on each interpreter."""
     result = subprocess.run(
-        [sys.executable, os.path.join(ROOT, "check_python_versions.py"), "--other", OTHER],
+        [sys.executable, os.path.join(ROOT, "tools", "check_python_versions.py"), "--other", OTHER],
         capture_output=True,
         text=True,
         timeout=1800,
@@ -60,8 +60,8 @@ def other_pythons() -> list:
 
 @pytest.mark.parametrize("python", other_pythons() or [pytest.param(None, marks=pytest.mark.skip("no Python 3.12+"))])
 def test_an_unsupported_python_is_told_in_one_line(python):
-    """The README's install line runs check_python.py before pip; the package makes the same check on import."""
-    result = subprocess.run([python, os.path.join(ROOT, "check_python.py")], capture_output=True, text=True)
+    """The README's install line runs tools/check_python.py before pip; the package makes the same check on import."""
+    result = subprocess.run([python, os.path.join(ROOT, "tools", "check_python.py")], capture_output=True, text=True)
     assert result.returncode == 1
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith("error: oprl_cleanrl runs on Python 3.10 or 3.11, not 3.1") and "mujoco 2.3.3" in line

@@ -396,8 +396,8 @@ def test_a_copy_of_a_script_is_a_fork_that_runs_from_any_folder(tmp_path):
 
 
 def readme_flag_table() -> dict:
-    """README's table of flags by family: {row label: [field names]}."""
-    with open(os.path.join(os.path.dirname(SCRIPTS_DIR), "README.md")) as f:
+    """docs/scripts.md's table of flags by family: {row label: [field names]}."""
+    with open(os.path.join(os.path.dirname(SCRIPTS_DIR), "docs", "scripts.md")) as f:
         text = f.read()
     table = text[text.index("| scripts | flags |") :].split("\n\n")[0]
     rows = {}
@@ -408,8 +408,8 @@ def readme_flag_table() -> dict:
     return rows
 
 
-def test_the_readme_lists_each_familys_flags_truly():
-    """Every flag README lists for a family is a field of each of its scripts; every CommonArgs field is listed."""
+def test_the_docs_list_each_familys_flags_truly():
+    """Every flag docs/scripts.md lists for a family is a field of each of its scripts; every CommonArgs field is listed."""
     import dataclasses
 
     rows = readme_flag_table()

@@ -41,7 +41,7 @@ ENV_RANK = {full: i for i, (_, full, _) in enumerate(ENVS)}
 
 
 # ----- Loading run folders -----
-# Fields that do not change what a run computes: benchmark_resume.py's rule, the one benchmark.sh resumes by.
+# Fields that do not change what a run computes: benchmark/resume.py's rule, the one benchmark.sh resumes by.
 # Runs of one experiment must agree on every other field but the seed.
 NOT_SETTINGS_OR_SEED = NOT_SETTINGS | {"seed"}
 

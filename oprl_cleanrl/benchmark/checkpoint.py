@@ -111,7 +111,7 @@ def set_random_state(state: dict) -> None:
 
 # ---- which run a command continues ----
 def find_run_to_continue(args, script: str) -> str | None:
-    """The newest incomplete run folder of these settings (benchmark_resume.py's rule) holding a checkpoint."""
+    """The newest incomplete run folder of these settings (benchmark/resume.py's rule) holding a checkpoint."""
     fields = result_fields(asdict(args))
     for folder in reversed(run_folders(args.runs_dir, args.env_id, args.exp_name, args.seed)):
         if resumable(folder) and same_run(folder, script, fields):

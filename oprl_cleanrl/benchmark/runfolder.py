@@ -1,4 +1,4 @@
-"""The run-folder contract that the scripts write and benchmark_resume.py and results.py read: the eval.csv
+"""The run-folder contract that the scripts write and benchmark/resume.py and results.py read: the eval.csv
 header, the fields that do not change what a run computes, and atomic writes. Light: no torch."""
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ from benchmark.envs import EnvSpec, MujocoWithoutSkybox, make_env
 from benchmark.faults import ArgumentError
 
 
-@functools.cache  # one probe per process (benchmark_resume checks many commands)
+@functools.cache  # one probe per process (benchmark/resume.py checks many commands)
 def find_gl_backend() -> str:
     """--capture-video renders offscreen: MUJOCO_GL as set, else the first of EGL and OSMesa that works on this
     machine. Each is tried in a subprocess, because mujoco reads MUJOCO_GL once, when it is imported."""

@@ -24,7 +24,7 @@ from benchmark.catalog import ENVS  # noqa: E402  (the 30 environments, written 
 from benchmark.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
 from benchmark.evaluation import eval_seeds  # noqa: E402
 from benchmark.faults import ArgumentError  # noqa: E402
-from benchmark_resume import load_script  # noqa: E402
+from benchmark.resume import load_script  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
 

@@ -4,7 +4,7 @@ repository, runs the tests that should catch it, and reports whether they failed
 Each break is one mistake a reader could make: a flipped sign, a dropped factor, a wrong input, a wrong window.
 The unbroken copy runs the same tests first: they must pass, or the report means nothing.
 
-Usage: python check_mutations.py [--only NAME ...] [--list]
+Usage: python tools/check_mutations.py [--only NAME ...] [--list]
 Exit code 1 when any break goes uncaught (or the unbroken tests fail).
 """
 
@@ -16,7 +16,7 @@ import sys
 import tempfile
 from dataclasses import dataclass
 
-ROOT = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
 from benchmark.catalog import ALGORITHMS, FORKS  # noqa: E402  (the lists, written once)
 

@@ -11,7 +11,7 @@ run is written, how evaluation is scheduled, logging, saving the model, videos, 
 A command that still has to run continues, in place, the newest incomplete folder of the same run that holds a
 checkpoint (the scripts' own rule, benchmark/checkpoint.py), or starts a fresh one.
 
-Usage: python benchmark_resume.py < commands
+Usage: python oprl_cleanrl/benchmark/resume.py < commands
 One command a line (`python path/to/algo.py --flag value ...`, shell-quoted); prints one line per command, in
 order: the folder of a matching complete run; or, when the command still has to run, "-" (also when its
 arguments are invalid: running it then reports the error), followed by " continues FOLDER from step N" when it
@@ -28,7 +28,7 @@ import shlex
 import sys
 from dataclasses import asdict
 
-SCRIPTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "oprl_cleanrl")
+SCRIPTS_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # oprl_cleanrl/
 sys.path.insert(0, SCRIPTS_DIR)  # the scripts' package of machinery, benchmark/, as a script finds it
 from benchmark.args import check_args, resolve_args  # noqa: E402
 from benchmark.runfolder import CHECKPOINT, CHECKPOINT_STATE, result_fields, resumable, run_folders, same_run  # noqa: E402

@@ -1,6 +1,6 @@
 """Same numbers on Python 3.10 and 3.11: env numbers and short training runs, compared across two interpreters.
 
-    python check_python_versions.py --other /path/to/python3.11/venv/bin/python
+    python tools/check_python_versions.py --other /path/to/python3.11/venv/bin/python
 
 Each interpreter (this one and --other, each with the requirements installed) plays, in a process of its own:
 a fixed action sequence of 600 steps with resets on a few envs, on the fast env path and on Safety-Gymnasium's
@@ -18,7 +18,7 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
 ENVS = ["SafetyPointGoal1-v0", "SafetyCarButton1-v0", "SafetyDoggoPush2-v0", "SafetyPointCircle1-v0"]
 ENVS += ["SafetyHopperVelocity-v1", "SafetyAntVelocity-v1"]
 RUNS = {

@@ -5,7 +5,7 @@ Equal means: eval.csv's columns 1-9 (all but sps and wall_time_s) are the same t
 model.pt holds the same weights (torch.equal, tensor by tensor). Runs use one torch thread (OMP_NUM_THREADS=1),
 so that the sums inside matrix products are taken in one order on both sides.
 
-Usage: python check_same_numbers.py [--against REV] [--scripts sac ppo ...]
+Usage: python tools/check_same_numbers.py [--against REV] [--scripts sac ppo ...]
 REV (default HEAD) is checked out into a temporary git worktree, which is removed afterwards; the exit code is
 1 when any script differs. All ten scripts take about 10 minutes on a 2-core CPU.
 """
@@ -20,7 +20,7 @@ import tempfile
 
 import torch
 
-ROOT = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))  # the package the scripts import, as they find it
 from benchmark.catalog import ALGORITHMS, FORKS, ON_POLICY  # noqa: E402  (the lists, written once)
 

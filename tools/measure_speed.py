@@ -1,9 +1,9 @@
 """Speed benchmark: environment steps per second of every script, and the update time of each off-policy agent.
 
-    python benchmark_speed.py                      # all eight scripts on PointGoal1 and Hopper, then the table
-    python benchmark_speed.py --algos sac td3 --envs PG1 --steps 4000
-    python benchmark_speed.py --fast-env           # the env alone, stock against benchmark/fastenv.py, all 30 envs
-    python benchmark_speed.py --checkpoint         # a full checkpoint's size, write and load time per env family
+    python tools/measure_speed.py                      # all eight scripts on PointGoal1 and Hopper, then the table
+    python tools/measure_speed.py --algos sac td3 --envs PG1 --steps 4000
+    python tools/measure_speed.py --fast-env           # the env alone, stock against benchmark/fastenv.py, all 30 envs
+    python tools/measure_speed.py --checkpoint         # a full checkpoint's size, write and load time per env family
 
 For every script and env it runs two real training runs (with the script's defaults, `--learning-starts` aside),
 one with evaluation off (`--eval-freq 0`) and one with the paper's evaluation (every 2,000 steps, 10 test
@@ -31,10 +31,10 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))  # the scripts' package, benchmark/, as a script finds it
 from benchmark.catalog import OFF_POLICY, ON_POLICY  # noqa: E402  (the lists, written once)
-from benchmark_resume import load_script  # noqa: E402  (the scripts import without side effects)
+from benchmark.resume import load_script  # noqa: E402  (the scripts import without side effects)
 
 SCRIPTS = [*OFF_POLICY, *ON_POLICY]
 

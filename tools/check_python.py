@@ -4,7 +4,7 @@ this first, so that a Python 3.12 says why instead of failing in pip's resolver)
 import os
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "oprl_cleanrl"))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "oprl_cleanrl"))
 from benchmark.simulator import require_supported_python  # noqa: E402  (stdlib only at import)
 
 require_supported_python()
