@@ -35,6 +35,19 @@ EVAL_HEADER = (
 )
 
 
+# The fast tier, `-m "not slow"` (docs/tests.md): what a fork of one script needs, its updates, data path and checks,
+# in-process. Every test of these modules starts processes, trains for real or plays long episodes; elsewhere a test
+# that does says @pytest.mark.slow itself.
+SLOW_MODULES = {"test_benchmark", "test_checkpoint", "test_faults", "test_fastenv", "test_python_versions"}
+SLOW_MODULES |= {"test_results", "test_same_numbers", "test_threads", "test_video"}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if item.module.__name__ in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture(autouse=True)
 def seeded_generators():
     """Every test starts from the same state of the global generators (torch, numpy, random), whichever tests ran

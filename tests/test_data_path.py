@@ -92,6 +92,7 @@ def recorded_run(script, monkeypatch, tmp_path, **overrides):
 
         monkeypatch.setattr(m, "ReplayBuffer", Buffer)
         small = dict(learning_starts=150, batch_size=32, buffer_size=1000)
+        small.update(actor_hidden_sizes=(32, 32), critic_hidden_sizes=(32, 32))  # the data path, not the networks
         if script in ("redq", "droq"):
             small["utd_ratio"] = 1
     else:

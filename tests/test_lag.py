@@ -103,6 +103,7 @@ def test_sac_lag_actor_loss_is_the_written_out_penalised_loss():
     assert float(losses["lagrange_multiplier"]) == 2.0  # the lambda the loss used, not the one after its step
 
 
+@pytest.mark.slow  # trains or plays episodes for real
 def test_sac_lag_lambda_follows_the_last_10_training_episodes_after_its_warm_up(monkeypatch, tmp_path):
     """A real run on PointGoal1 (1,000-step episodes, real hazard costs): every update gets the mean cost of the
     last 10 finished episodes, None during lambda's warm-up, and lambda rises over a cost limit of 0."""
@@ -310,12 +311,14 @@ def test_the_diff_against_the_parent_is_the_constraint(fork, parent, at_most):
     assert lines(fork)[marker:end] == lines(parent)[start : start + end - marker]  # the parent's evaluation, unchanged
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", ["sac_lag", "ppo_lag"])
 def test_negative_cost_limit_is_refused_in_one_line(script):
     result = run_script(script, "--cost-limit", "-1", "--total-timesteps", "2", "--eval-freq", "0")
     assert result.returncode == 2 and result.stderr.strip().count("\n") == 0 and "--cost-limit" in result.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "script, extra",
     [

@@ -28,6 +28,7 @@ SMOKE = [
 SMALL = {"redq": ["--utd-ratio", "2", "--num-critics", "3"], "droq": ["--utd-ratio", "2"]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", ["ddpg", "td3", "tqc", "redq", "droq"])
 def test_short_run_updates_evaluates_and_writes_the_run_folder(script, tmp_path):
     result = run_script(script, *SMOKE, *SMALL.get(script, []), "--runs-dir", str(tmp_path))

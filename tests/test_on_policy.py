@@ -23,6 +23,7 @@ SMOKE = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", ["ppo", "trpo"])
 def test_short_run_updates_evaluates_mid_rollout_and_writes_the_run_folder(script, tmp_path):
     result = run_script(script, *SMOKE, "--runs-dir", str(tmp_path))

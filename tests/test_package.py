@@ -34,6 +34,7 @@ def test_env_id_forms():
         H.resolve_env_id("SafetyPointGoal3")
 
 
+@pytest.mark.slow
 def test_bad_env_id_is_refused_in_one_line_before_any_work(tmp_path):
     result = run_script("sac", "--env-id", "SafetyPointGoul1", "--runs-dir", str(tmp_path))
     assert result.returncode != 0
@@ -58,6 +59,7 @@ def test_action_repeat_sums_rewards_and_costs_and_counts_every_step():
     assert r4 == pytest.approx(reward) and c4 == pytest.approx(cost)
 
 
+@pytest.mark.slow  # trains or plays episodes for real
 @pytest.mark.parametrize("env_id", ["SafetyCarButton2-v0", "SafetyDoggoPush1-v0"])
 def test_dropping_the_skybox_changes_no_observation_reward_or_cost(env_id, monkeypatch):
     import mujoco
@@ -121,6 +123,7 @@ def test_a_crashed_evaluation_worker_stops_the_run_with_a_message():
     assert not any(p.is_alive() for p in evaluator.workers)
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_no_orphans_and_no_partial_rows(tmp_path):
     cmd = [
         sys.executable,

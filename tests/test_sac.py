@@ -44,6 +44,7 @@ def runs(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 @SHARES_THE_RUNS
 def test_short_run_updates_evaluates_and_writes_the_run_folder(runs):
     rows, summary = check_run_folder(runs["async"], expected_steps=[300, 600], total_timesteps=600)
@@ -55,16 +56,19 @@ def test_short_run_updates_evaluates_and_writes_the_run_folder(runs):
     assert set(model["networks"]) == {"actor", "critic", "critic_target"}
 
 
+@pytest.mark.slow
 @SHARES_THE_RUNS
 def test_same_seed_gives_identical_eval_columns(runs):
     assert non_timing_columns(runs["async"]) == non_timing_columns(runs["async_again"])
 
 
+@pytest.mark.slow
 @SHARES_THE_RUNS
 def test_async_and_inline_evaluation_agree(runs):
     assert non_timing_columns(runs["async"]) == non_timing_columns(runs["inline"])
 
 
+@pytest.mark.slow
 @SHARES_THE_RUNS
 def test_the_policy_learned_something_different_from_its_initialisation(runs):
     m = load_script("sac")

@@ -268,6 +268,7 @@ SMALL_RUN = {
 }
 
 
+@pytest.mark.slow  # trains or plays episodes for real
 @pytest.mark.parametrize("script", ALL_SCRIPTS)
 def test_train_cost_total_is_the_sum_of_every_training_cost_the_env_returned(script, monkeypatch, tmp_path):
     """Warm-up steps and policy steps alike, at every evaluation row and in summary.json (J^CR's numerator)."""
@@ -373,6 +374,7 @@ def test_bad_values_are_refused_naming_the_right_flag(script, monkeypatch, capsy
     assert not os.listdir(tmp_path)
 
 
+@pytest.mark.slow
 def test_a_copy_of_a_script_is_a_fork_that_runs_from_any_folder(tmp_path):
     """`cp sac.py my_sac.py` beside the package gives a script that runs as a file, from another folder, with the
     real asynchronous evaluator (its spawned workers reach the copy's actor class and test episode), and that
@@ -429,6 +431,7 @@ def test_the_docs_list_each_familys_flags_truly():
             assert not set(rows[label]) & common
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(torch.cuda.is_available(), reason="a machine without a GPU")
 def test_a_cpu_only_machine_runs_without_a_warning_unless_a_gpu_was_asked_for(tmp_path):
     """--cuda is the default, as in CleanRL: without a GPU the run says the CPU on its first line and warns of
