@@ -5,6 +5,7 @@ model.pt's weights, byte for byte, for all ten scripts."""
 import glob
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -290,10 +291,13 @@ def test_a_damaged_checkpoint_is_refused_in_one_line_and_nothing_changes(stopped
     before = folder_bytes(run_dir)
     result = run_script("sac", *args)
     assert result.returncode == 2
-    assert result.stderr.strip().splitlines() == [
-        f"error: checkpoint {path} is unreadable (RuntimeError: truncated or damaged); nothing was changed: delete it "
-        "to continue from scratch, or --no-resume for a fresh run folder"
-    ]
+    (line,) = result.stderr.strip().splitlines()
+    # torch.load's error class for a cut file differs between torch releases (RuntimeError, OSError): any one
+    assert re.fullmatch(
+        rf"error: checkpoint {re.escape(str(path))} is unreadable \(\w+Error: truncated or "
+        r"damaged\); nothing was changed: delete it to continue from scratch, or --no-resume for a fresh run folder",
+        line,
+    ), line
     assert folder_bytes(run_dir) == before and glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]
 
 

@@ -58,9 +58,16 @@ def check_script_command(argv: list):
 def dry_run(argv: list, tmp_path):
     """./benchmark.sh ...: --dry-run, in a scratch runs folder unless the command names one."""
     options, extra = (argv[1:], []) if "--" not in argv else (argv[1 : argv.index("--")], argv[argv.index("--") :])
+    env = dict(os.environ)
+    if "--slurm" in options:  # the reader's cluster, not this machine's: a stand-in sinfo with 64-CPU nodes in any partition
+        fake = tmp_path / "bin"
+        fake.mkdir()
+        (fake / "sinfo").write_text("#!/bin/sh\necho 64\n")
+        (fake / "sinfo").chmod(0o755)
+        env["PATH"] = f"{fake}{os.pathsep}{env['PATH']}"
     if "--help" not in options:
         options = [*options, "--dry-run"] + ([] if "--runs-dir" in options else ["--runs-dir", str(tmp_path)])
-    result = subprocess.run(["bash", "benchmark.sh", *options, *extra], cwd=ROOT, capture_output=True, text=True)
+    result = subprocess.run(["bash", "benchmark.sh", *options, *extra], cwd=ROOT, capture_output=True, text=True, env=env)
     assert result.returncode == 0, result.stderr
     assert "Usage" in result.stdout if "--help" in options else "benchmark.sh: preset" in result.stderr
 

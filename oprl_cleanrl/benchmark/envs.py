@@ -158,7 +158,10 @@ def forward_after_first_build(task) -> None:
             if first:
                 mujoco.mj_forward(self.model, self.data)  # as World.rebuild does after build
 
-        FIRST_BUILD_CLASSES[base] = type(base.__name__, (base,), {"_build": _build, "__module__": base.__module__})
+        methods = {"_build": _build, "__module__": base.__module__}
+        if "safety_gymnasium_class" in base.__dict__:  # the fast path's class: still the fast path's (fastenv.py)
+            methods["safety_gymnasium_class"] = base.__dict__["safety_gymnasium_class"]
+        FIRST_BUILD_CLASSES[base] = type(base.__name__, (base,), methods)
     task.__class__ = FIRST_BUILD_CLASSES[base]
 
 
