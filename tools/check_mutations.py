@@ -317,8 +317,8 @@ BREAKS += [
         "benchmark/fastenv",
         [
             (
-                "flat[plan.hinge[1]], flat[plan.hinge[1] + 1] = np.sin(theta), np.cos(theta)",
-                "flat[plan.hinge[1]], flat[plan.hinge[1] + 1] = np.cos(theta), np.sin(theta)",
+                "flat[lookup.hinge[1]], flat[lookup.hinge[1] + 1] = np.sin(theta), np.cos(theta)",
+                "flat[lookup.hinge[1]], flat[lookup.hinge[1] + 1] = np.cos(theta), np.sin(theta)",
             )
         ],
         [f"{SAME}[SafetyDoggoCircle1-v0]"],
@@ -414,7 +414,7 @@ def run_tests(tree: str, tests: list) -> int:
     return subprocess.run(cmd, cwd=tree, capture_output=True, text=True).returncode
 
 
-def apply(tree: str, br: Break) -> None:
+def apply(tree: str, br: Break, write: bool = True) -> None:
     for script in (br.script,) if isinstance(br.script, str) else br.script:
         path = os.path.join(tree, "oprl_cleanrl", f"{script}.py")
         with open(path) as f:
@@ -423,8 +423,9 @@ def apply(tree: str, br: Break) -> None:
             if source.count(old) != 1:
                 raise SystemExit(f"{br.name}: {old!r} is in {script}.py {source.count(old)} times, not once")
             source = source.replace(old, new)
-        with open(path, "w") as f:
-            f.write(source)
+        if write:
+            with open(path, "w") as f:
+                f.write(source)
 
 
 def main():
@@ -437,6 +438,8 @@ def main():
         for b in chosen:
             print(f"{b.name}\n    {' '.join(b.tests)}")
         return
+    for br in chosen:  # every edit applies, checked before an hour of tests rather than at its break
+        apply(ROOT, br, write=False)
     uncaught = []
     with tempfile.TemporaryDirectory() as tmp:
         clean = os.path.join(tmp, "clean")
