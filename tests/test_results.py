@@ -482,6 +482,29 @@ def test_aggregates_over_environments_with_rliable(report):
     assert "python oprl_cleanrl/results.py" in readme and "### SAC" in readme and "torch 2.x" in readme
 
 
+def test_the_fast_probability_of_improvement_profile_and_iqm_curve_are_rliables_to_the_bit():
+    """analysis/aggregates.py counts P(X > Y), the profile's fractions and the IQM of every step in numpy rather
+    than through rliable's per-environment, per-threshold and per-step calls: on scores with ties, equal runs,
+    few and many runs, the same floats (the committed reports' bytes rest on it)."""
+    import numpy as np
+    from analysis import aggregates
+    from rliable import library, metrics
+
+    rng = np.random.default_rng(5)
+    for runs_x, runs_y, envs in ((3, 3, 2), (2, 5, 4), (10, 7, 6), (1, 1, 3)):
+        x = rng.integers(0, 4, size=(runs_x, envs)) / 3  # few values: many ties
+        y = rng.integers(0, 4, size=(runs_y, envs)) / 3
+        if runs_x == runs_y:
+            y[:, 0] = x[:, 0]  # an environment where both hold the same scores
+        assert aggregates.probability_of_improvement(x, y) == metrics.probability_of_improvement(x, y)
+        assert aggregates.probability_of_improvement(y, x) == metrics.probability_of_improvement(y, x)
+        taus = np.linspace(-0.1, 1.1, 81)
+        assert np.array_equal(aggregates.score_distribution(x, taus), library.score_distributions(x, taus))
+        curves = rng.normal(size=(runs_x, envs, 9)) * 10.0 ** rng.integers(-3, 4, size=9)  # sums that round
+        by_step = [metrics.aggregate_iqm(curves[..., j]) for j in range(9)]
+        assert aggregates.iqm_per_step(curves).tolist() == by_step
+
+
 # ----------------------------- grouping and bad folders (never pool what differs, never die) -----------------------------
 def run_report(results, roots, tmp_path, *extra):
     out = str(tmp_path / "out")

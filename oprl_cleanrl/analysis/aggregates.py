@@ -95,6 +95,38 @@ def normalized_scores(plain: dict, norm: dict, max_points: int = 50) -> Scores:
 AGGREGATES = ("IQM", "mean", "median", "optimality gap")
 
 
+def probability_of_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
+    """rliable's P(X > Y) (metrics.probability_of_improvement: per environment, the Mann-Whitney U of X's runs
+    against Y's over the number of pairs, 0.5 where both hold the same scores; then the mean over environments),
+    with U counted directly: the pairs where X's run scores above Y's, ties counting half. The same floats as
+    rliable's (U is a whole or half number either way), without a scipy call per environment and resample: the
+    bootstrap calls it `reps` times per pair, and those calls were most of a report's time."""
+    beats = (scores_x[:, None, :] > scores_y[None, :, :]).sum(axis=(0, 1))
+    ties = (scores_x[:, None, :] == scores_y[None, :, :]).sum(axis=(0, 1))
+    pairs = scores_x.shape[0] * scores_y.shape[0]
+    per_env = [
+        0.5 if np.array_equal(scores_x[:, m], scores_y[:, m]) else (beats[m] + 0.5 * ties[m]) / pairs
+        for m in range(scores_x.shape[1])
+    ]
+    return np.mean(per_env)
+
+
+def iqm_per_step(curves: np.ndarray) -> np.ndarray:
+    """rliable's IQM (metrics.aggregate_iqm: scipy's 25% trimmed mean over all runs x environments) at every step
+    of `curves` (runs x environments x steps), in one call: each step's scores are one contiguous row, trimmed
+    and averaged as the 1-d array rliable takes, so the floats are the same."""
+    import scipy.stats
+
+    rows = np.ascontiguousarray(np.moveaxis(curves, -1, 0).reshape(curves.shape[-1], -1))
+    return scipy.stats.trim_mean(rows, 0.25, axis=1)
+
+
+def score_distribution(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """rliable's score distribution (library.score_distributions: at each threshold, the fraction of run x
+    environment scores above it), for all thresholds in one comparison instead of a Python call per threshold."""
+    return (scores.reshape(-1, 1) > taus).mean(axis=0)
+
+
 def aggregate(scores: Scores, reps: int = 2000, seed: int = 0):
     """Over environments: IQM, mean, median and optimality gap of the normalised score with 95% stratified-
     bootstrap CIs; the probability of improvement of every algorithm pair; IQM at every shared evaluation step.
@@ -131,7 +163,7 @@ def aggregate(scores: Scores, reps: int = 2000, seed: int = 0):
     pairs = {f"{x},{y}": [scores.final[x], scores.final[y]] for i, x in enumerate(algos) for y in algos[i + 1 :]}
     poi = []
     if pairs:
-        p_point, p_ci = rly.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=reps)
+        p_point, p_ci = rly.get_interval_estimates(pairs, probability_of_improvement, reps=reps)
         poi = [
             {
                 "algo_x": k.split(",")[0],
@@ -146,7 +178,6 @@ def aggregate(scores: Scores, reps: int = 2000, seed: int = 0):
     for a, curve in scores.curves.items():
         if not curve.shape[-1]:
             continue
-        iqm_per_step = lambda x: np.array([metrics.aggregate_iqm(x[..., j]) for j in range(x.shape[-1])])  # noqa: E731
         c_point, c_ci = rly.get_interval_estimates({a: curve}, iqm_per_step, reps=reps)
         curve_rows += [
             {
@@ -255,7 +286,9 @@ def plot_profiles(scores: Scores, style: FigureStyle, out) -> str:
     low = min(0.0, min(s.min() for s in scores.final.values()))
     high = max(1.0, max(s.max() for s in scores.final.values()))
     taus = np.linspace(low - 0.05 * (high - low), high, 81)
-    profiles, profile_cis = rly.create_performance_profile({names[a]: scores.final[a] for a in algos}, taus, reps=reps)
+    profiles, profile_cis = rly.create_performance_profile(
+        {names[a]: scores.final[a] for a in algos}, taus, custom_profile_func=score_distribution, reps=reps
+    )
     fig, ax = figure(5, 3.8)
     plot_utils.plot_performance_profiles(
         profiles,
