@@ -70,7 +70,7 @@ def stop_after_checkpoint(script: str, args: list, runs_dir, step: int, sig=sign
         assert time.time() < deadline, "no checkpoint in time"
         time.sleep(0.02)
     p.send_signal(sig)
-    p.communicate(timeout=timeout)
+    _, p.stderr_text = p.communicate(timeout=timeout)
     return p
 
 
@@ -108,30 +108,24 @@ def uninterrupted(tmp_path_factory):
 
 
 @pytest.mark.parametrize("script", BY_SCRIPT)
-def test_killed_between_checkpoints_resumes_to_the_same_run(script, tmp_path, uninterrupted):
+def test_killed_twice_between_checkpoints_resumes_to_the_same_run(script, tmp_path, uninterrupted):
     """SIGKILL after the checkpoint at step 500 (mid-episode; evaluation asynchronous, rows after 500 already
-    written): the same command continues the folder from 500 and ends with the uninterrupted run's numbers."""
-    args = short_run(script, tmp_path) + ["--checkpoint-every", "500", "--eval-mode", "async", "--eval-workers", "1"]
-    stop_after_checkpoint(script, args, tmp_path, 500)
+    written): the same command continues the folder from 500. Killed again after the checkpoint at 1,000 (a
+    navigation episode's end) while it ran with --eval-mode inline and --no-fast-env (neither is a setting: a
+    resume may change them, and neither changes a number), and continued once more: the folder ends with the
+    uninterrupted run's numbers. One run for both stops: each stop's resume is checked by the end's equality."""
+    args = short_run(script, tmp_path) + ["--checkpoint-every", "500"]
+    first, second = args + ["--eval-mode", "async", "--eval-workers", "1"], args + ["--eval-mode", "inline", "--no-fast-env"]
+    stop_after_checkpoint(script, first, tmp_path, 500)
     (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
     assert not os.path.exists(os.path.join(run_dir, "summary.json"))
-    resumed = run_script(script, *args)
+    p = stop_after_checkpoint(script, second, tmp_path, 1000)
+    assert "continuing" in p.stderr_text and "from its checkpoint at step 500" in p.stderr_text
+    resumed = run_script(script, *second)
     assert resumed.returncode == 0, resumed.stderr
-    assert "continuing" in resumed.stderr and "from its checkpoint at step" in resumed.stderr
+    assert "from its checkpoint at step 1,000" in resumed.stderr
     assert glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]  # in place
     assert not os.path.exists(os.path.join(run_dir, "checkpoint.pt"))  # a complete run keeps none
-    assert_same(uninterrupted(script), run_dir)
-
-
-@pytest.mark.parametrize("script", BY_SCRIPT)
-def test_stopped_at_an_episode_end_without_the_fast_env_path_resumes_to_the_same_run(script, tmp_path, uninterrupted):
-    """Checkpoint at step 1,000 (a navigation episode's end), killed, continued with --eval-mode inline and
-    --no-fast-env (neither changes a number)."""
-    args = short_run(script, tmp_path) + ["--checkpoint-every", "1000", "--eval-mode", "inline", "--no-fast-env"]
-    stop_after_checkpoint(script, args, tmp_path, 1000)
-    resumed = run_script(script, *args)
-    assert resumed.returncode == 0, resumed.stderr
-    (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
     assert_same(uninterrupted(script), run_dir)
 
 
