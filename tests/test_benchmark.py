@@ -399,6 +399,7 @@ def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
     runs = tmp_path / "runs"
     args = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "5000", "--runs-dir", str(runs)]
     args += ["--", "--eval-freq", "1000", "--checkpoint-every", "500"]
+    args += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]  # the stop is tested, not the updates' cost
     proc = subprocess.Popen(
         [BENCH, *args],
         stdout=subprocess.PIPE,
@@ -417,7 +418,7 @@ def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
     (folder,) = glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*"))
     (step,) = checkpoint_steps(runs)
     assert not summaries(runs) and 500 <= step < 5000
-    dry = bench(*args[:-5], "--dry-run", *args[-5:])
+    dry = bench(*args[:-9], "--dry-run", *args[-9:])
     assert dry.returncode == 0 and "(1 of them continue from a checkpoint)" in dry.stderr, dry.stderr
     assert f"continues {folder} from step {step}" in dry.stderr
     again = bench(*args)
@@ -437,6 +438,7 @@ def test_slurm_task_warned_before_its_time_limit_requeues_itself_and_completes_t
     runs, plain = tmp_path / "runs", tmp_path / "plain"
     grid = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "3000"]
     extra = ["--", "--eval-freq", "1000", "--checkpoint-every", "500", "--threads", "1"]
+    extra += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]  # the requeue is tested, not the updates
     slurm = ["--slurm", "--time", "3", "--signal-before", "60", "--cpus-per-task", "1"]
     submitted = bench(*grid, "--runs-dir", str(runs), *slurm, *extra)
     assert submitted.returncode == 0, submitted.stderr

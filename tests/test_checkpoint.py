@@ -16,22 +16,36 @@ import torch
 from conftest import ALL_SCRIPTS, ROOT, SCRIPTS_DIR, is_off_policy, non_timing_columns, read_json, run_script
 
 TIMING = {"wall_time_s", "sps"}
-# Each script on one env family: navigation (episodes of 1,000 steps, so a checkpoint at step 1,000 falls at an
-# episode's end) or velocity (Hopper's random episodes end early, anywhere)
-ENV_OF = {s: "SafetyPointGoal1" for s in ("sac", "td3", "redq", "ppo", "sac_lag")}
-ENV_OF.update({s: "SafetyHopperVelocity" for s in ("ddpg", "tqc", "droq", "trpo", "ppo_lag")})
+# One script of each family on navigation (episodes of 1,000 steps, so a checkpoint at step 1,000 falls at an
+# episode's end, and the env has a fast path, so --no-fast-env changes the env code a resume rebuilds); the others on
+# Hopper, whose untrained episodes end early, anywhere, and cost a fraction to play. A family's scripts share their
+# training loop (tests/test_scripts.py), so the loop's cases are covered once per family; what differs by script,
+# the state a checkpoint holds, is checked for all ten.
+NAVIGATION = ("sac", "ppo")
+# total steps, evaluation every, checkpoint every, the two stops, learning starts, buffer (smaller than the run:
+# the ring wraps after the second stop), on-policy rollout length (checkpoints land at rollout ends)
+PLAN = {
+    "SafetyPointGoal1": dict(total=1200, eval_freq=400, every=500, stops=(500, 1000), starts=300, buffer=1100, rollout=250),
+    "SafetyHopperVelocity": dict(total=600, eval_freq=200, every=200, stops=(200, 400), starts=100, buffer=500, rollout=100),
+}
+
+
+def env_of(script: str) -> str:
+    return "SafetyPointGoal1" if script in NAVIGATION else "SafetyHopperVelocity"
 
 
 def short_run(script: str, runs_dir) -> list:
-    args = ["--env-id", ENV_OF[script], "--seed", "3", "--total-timesteps", "1200", "--eval-freq", "400"]
-    args += ["--eval-episodes", "1", "--save-model", "--threads", "1", "--runs-dir", str(runs_dir)]
+    plan = PLAN[env_of(script)]
+    args = ["--env-id", env_of(script), "--seed", "3", "--total-timesteps", str(plan["total"])]
+    args += ["--eval-freq", str(plan["eval_freq"]), "--eval-episodes", "1", "--save-model", "--threads", "1"]
+    args += ["--runs-dir", str(runs_dir), "--checkpoint-every", str(plan["every"])]
     args += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]  # what a resume restores, at a tenth the cost
-    if is_off_policy(script):  # a buffer smaller than the run: the ring wraps after the checkpoint
-        args += ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "1100"]
+    if is_off_policy(script):
+        args += ["--learning-starts", str(plan["starts"]), "--batch-size", "32", "--buffer-size", str(plan["buffer"])]
         if script in ("redq", "droq"):
             args += ["--utd-ratio", "2"]
-    else:  # rollouts end at 250, 500, ...: checkpoints land at 500 (mid-episode) and 1000
-        args += ["--num-steps", "250", "--batch-size", "50"]
+    else:
+        args += ["--num-steps", str(plan["rollout"]), "--batch-size", "25"]
     if script == "sac_lag":
         args += ["--lagrange-multiplier-warmup", "0"]
     return args
@@ -109,21 +123,22 @@ def uninterrupted(tmp_path_factory):
 
 @pytest.mark.parametrize("script", BY_SCRIPT)
 def test_killed_twice_between_checkpoints_resumes_to_the_same_run(script, tmp_path, uninterrupted):
-    """SIGKILL after the checkpoint at step 500 (mid-episode; evaluation asynchronous, rows after 500 already
-    written): the same command continues the folder from 500. Killed again after the checkpoint at 1,000 (a
-    navigation episode's end) while it ran with --eval-mode inline and --no-fast-env (neither is a setting: a
-    resume may change them, and neither changes a number), and continued once more: the folder ends with the
-    uninterrupted run's numbers. One run for both stops: each stop's resume is checked by the end's equality."""
-    args = short_run(script, tmp_path) + ["--checkpoint-every", "500"]
+    """SIGKILL after the first checkpoint (mid-episode; evaluation asynchronous, its snapshot pending or its row
+    written): the same command continues the folder from there. Killed again after the second (on navigation an
+    episode's end) while it ran with --eval-mode inline and --no-fast-env (neither is a setting: a resume may change
+    them, and neither changes a number), and continued once more: the folder ends with the uninterrupted run's
+    numbers. One run for both stops: each resume is checked by the end's equality."""
+    first_stop, second_stop = PLAN[env_of(script)]["stops"]
+    args = short_run(script, tmp_path)
     first, second = args + ["--eval-mode", "async", "--eval-workers", "1"], args + ["--eval-mode", "inline", "--no-fast-env"]
-    stop_after_checkpoint(script, first, tmp_path, 500)
+    stop_after_checkpoint(script, first, tmp_path, first_stop)
     (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
     assert not os.path.exists(os.path.join(run_dir, "summary.json"))
-    p = stop_after_checkpoint(script, second, tmp_path, 1000)
-    assert "continuing" in p.stderr_text and "from its checkpoint at step 500" in p.stderr_text
+    p = stop_after_checkpoint(script, second, tmp_path, second_stop)
+    assert "continuing" in p.stderr_text and f"from its checkpoint at step {first_stop}" in p.stderr_text
     resumed = run_script(script, *second)
     assert resumed.returncode == 0, resumed.stderr
-    assert "from its checkpoint at step 1,000" in resumed.stderr
+    assert f"from its checkpoint at step {second_stop:,}" in resumed.stderr
     assert glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]  # in place
     assert not os.path.exists(os.path.join(run_dir, "checkpoint.pt"))  # a complete run keeps none
     assert_same(uninterrupted(script), run_dir)
@@ -139,7 +154,7 @@ def test_killed_twice_between_checkpoints_resumes_to_the_same_run(script, tmp_pa
 def test_a_signal_writes_a_checkpoint_and_the_run_resumes(script, sig, code, tmp_path, uninterrupted):
     """Ctrl-C / SIGTERM between periodic checkpoints: the step in progress ends, a checkpoint is written, the exit
     code is 130 / 143, and the same command completes the run."""
-    args = short_run(script, tmp_path) + ["--checkpoint-every", "500"]
+    args = short_run(script, tmp_path)  # navigation: checkpoints every 500 steps
     p = stop_after_checkpoint(script, args, tmp_path, 500, sig=sig)
     assert p.returncode == code
     (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
@@ -158,14 +173,14 @@ CONTACT_ENVS = ["SafetyCarButton1", "SafetyDoggoPush1"]
 
 def contact_run(script: str, env: str, runs_dir) -> list:
     """Seed 0 (CarButton1's training episodes and both envs' test episode show the drift), every episode reseeded
-    (each reset is a later one in the uninterrupted run, a new env's first in a resumed one), evaluations at 600
-    and 1,200. The checkpoint that the stop follows falls in the second episode (sac: at 1,100) or at its start
-    (ppo, whose checkpoints fall at rollout ends: at 1,000), before the second evaluation."""
-    args = ["--env-id", env, "--seed", "0", "--total-timesteps", "1200", "--eval-freq", "600", "--eval-episodes", "1"]
+    (each reset is a later one in the uninterrupted run, a new env's first in a resumed one), evaluations at 400,
+    800 and 1,200; sac learns from step 900, so that its updates before and after the second stop read the
+    replayed episode."""
+    args = ["--env-id", env, "--seed", "0", "--total-timesteps", "1200", "--eval-freq", "400", "--eval-episodes", "1"]
     args += ["--reseed-every-episode", "--save-model", "--threads", "1", "--runs-dir", str(runs_dir)]
     args += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]
     if is_off_policy(script):
-        return args + ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "2000"]
+        return args + ["--learning-starts", "900", "--batch-size", "32", "--buffer-size", "2000"]
     return args + ["--num-steps", "100", "--batch-size", "50"]  # updates at 1,100 and 1,200 learn from episode 2
 
 
@@ -185,28 +200,30 @@ def uninterrupted_on_contacts(tmp_path_factory):
 
 
 @pytest.mark.parametrize(
-    "script, env, mode, sig",
-    [
-        pytest.param("sac", env, mode, signal.SIGKILL, marks=pytest.mark.xdist_group("contacts_sac"))
-        for env in CONTACT_ENVS
-        for mode in ("inline", "async")
-    ]
-    + [
-        pytest.param("ppo", env, "inline", signal.SIGTERM, marks=pytest.mark.xdist_group("contacts_ppo"))
-        for env in CONTACT_ENVS
-    ],
+    "script, env, sig",
+    [pytest.param("sac", env, signal.SIGKILL, marks=pytest.mark.xdist_group("contacts_sac")) for env in CONTACT_ENVS]
+    + [pytest.param("ppo", env, signal.SIGTERM, marks=pytest.mark.xdist_group("contacts_ppo")) for env in CONTACT_ENVS],
 )
-def test_a_resume_is_exact_on_envs_with_contacts_at_the_reset(script, env, mode, sig, tmp_path, uninterrupted_on_contacts):
-    """Stopped after the checkpoint at 1,100 (ppo: 1,000) and run again: the replayed episode, the evaluation on the resumed
-    run's new env (or new worker) and the weights are the uninterrupted run's."""
-    every, at = (1100, 1100) if is_off_policy(script) else (500, 1000)
-    args = contact_run(script, env, tmp_path) + ["--checkpoint-every", str(every), "--eval-mode", mode]
-    stop_after_checkpoint(script, args, tmp_path, at, sig=sig)
-    resumed = run_script(script, *args)
+def test_a_resume_is_exact_on_envs_with_contacts_at_the_reset(script, env, sig, tmp_path, uninterrupted_on_contacts):
+    """Against the uninterrupted run (inline), one run stopped twice: inline after the checkpoint at 550 (ppo: 500,
+    a rollout's end) and continued asynchronously, where a new worker plays the evaluation at 800 (the uninterrupted
+    run's env had played the one at 400); stopped again after the checkpoint at 1,100 (ppo: 1,000, episode 2's
+    start) and continued inline: the replayed start of episode 2 (a later reset uninterrupted, a new env's first
+    here) and the evaluation at 1,200 on a new env. The rows and the weights are the uninterrupted run's."""
+    every, stops = (550, (550, 1100)) if is_off_policy(script) else (500, (500, 1000))
+    args = contact_run(script, env, tmp_path) + ["--checkpoint-every", str(every)]
+    stop_after_checkpoint(script, args + ["--eval-mode", "inline"], tmp_path, stops[0], sig=sig)
+    stop_after_checkpoint(script, args + ["--eval-mode", "async", "--eval-workers", "1"], tmp_path, stops[1], sig=sig)
+    resumed = run_script(script, *args, "--eval-mode", "inline")
     assert resumed.returncode == 0, resumed.stderr
-    assert "from its checkpoint at step" in resumed.stderr
+    assert checkpoint_step_of(resumed.stderr) >= stops[1]
     (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
     assert_same(uninterrupted_on_contacts(script, env), run_dir)
+
+
+def checkpoint_step_of(stderr: str) -> int:
+    """The step a resumed run says it continues from."""
+    return int(re.search(r"from its checkpoint at step ([\d,]+)", stderr).group(1).replace(",", ""))
 
 
 def run_in_process(script: str, monkeypatch, capsys, *argv) -> tuple:
@@ -262,10 +279,10 @@ def test_a_full_disk_during_a_checkpoint_keeps_the_previous_one_and_every_row(mo
 
 @pytest.fixture
 def stopped_run(tmp_path):
-    """A SAC run on Hopper killed after its checkpoint at step 500: (its arguments, its folder)."""
+    """A SAC run on Hopper killed after its checkpoint at step 200: (its arguments, its folder)."""
     args = short_run("ddpg", tmp_path)[2:]  # the off-policy arguments, on Hopper
-    args = ["--env-id", "Hpr", *args, "--checkpoint-every", "500", "--eval-mode", "inline"]
-    stop_after_checkpoint("sac", args, tmp_path, 500)
+    args = ["--env-id", "Hpr", *args, "--eval-mode", "inline"]
+    stop_after_checkpoint("sac", args, tmp_path, 200)
     (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
     return args, run_dir
 

@@ -45,6 +45,19 @@ def make_run(
     return path
 
 
+@pytest.fixture
+def figures_not_rendered(monkeypatch):
+    """For the tests of tables, texts and pivots: every figure is still built (its code runs, its caption is
+    written), but its PNG and PDF are left empty instead of rendered, the report's slowest step. The figures' own
+    tests (the shared report, the committed examples, the curves' marks) render them."""
+    import matplotlib.figure
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", lambda fig, path, **kw: open(path, "wb").close())
+
+
+TABLES_ONLY = pytest.mark.usefixtures("figures_not_rendered")
+
+
 @pytest.fixture(scope="module")
 def runs_dir(tmp_path_factory):
     """The synthetic runs, made once for the module (no test writes into them)."""
@@ -283,6 +296,7 @@ def test_pivot_costs_per_seed_including_not_reached(report, tmp_path):
     assert sac["n_reached"].tolist() == [2, 2, 2]
 
 
+@TABLES_ONLY
 def test_evaluations_before_the_first_update_reach_no_pivot(tmp_path):
     results = load_script("results")
     root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000, 4000]
@@ -306,6 +320,7 @@ def write_random(tmp_path, env: str, j_r: float):
     return path
 
 
+@TABLES_ONLY
 def test_a_seed_that_never_reaches_a_pivot_is_censored_at_its_whole_runs_cost(tmp_path):
     """Its cost is at least all it spent: the mean over seeds is then a lower bound, never the mean of the seeds
     that got there alone, and no std is given."""
@@ -329,6 +344,7 @@ def test_a_seed_that_never_reaches_a_pivot_is_censored_at_its_whole_runs_cost(tm
     assert "\u2265 160.0" in open(os.path.join(out, "onoff_costs.md")).read()
 
 
+@TABLES_ONLY
 def test_the_papers_pivot_rule_and_no_std_from_one_seed(tmp_path):
     """The default: pivots at 10/50/100% of the smallest final return, whatever the random policy scores; a
     pivot reached by a single seed gives no std."""
@@ -349,6 +365,7 @@ def test_the_papers_pivot_rule_and_no_std_from_one_seed(tmp_path):
     assert costs.loc[("ppo", 0.5), "train_cost_std"] == pytest.approx(50.0)
 
 
+@TABLES_ONLY
 @pytest.mark.parametrize(
     "sac_returns, ppo_returns, expected_pivots",
     [
@@ -512,6 +529,7 @@ def run_report(results, roots, tmp_path, *extra):
     return out
 
 
+@TABLES_ONLY
 def test_runs_that_differ_in_settings_are_not_pooled_and_a_seed_counts_once(tmp_path, capsys):
     results = load_script("results")
     root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
@@ -537,6 +555,7 @@ def test_runs_that_differ_in_settings_are_not_pooled_and_a_seed_counts_once(tmp_
     assert set(comparison[comparison["env_id"] == pg1]["algo"]) == {"sac", "sac_oprl"}
 
 
+@TABLES_ONLY
 def test_the_report_does_not_depend_on_where_the_runs_were_written(tmp_path):
     """A run records its --runs-dir as given, often an absolute path on the machine that ran it (a clone elsewhere,
     a cluster's scratch disk): the same runs make the same report wherever they were written and wherever the
@@ -552,6 +571,7 @@ def test_the_report_does_not_depend_on_where_the_runs_were_written(tmp_path):
     assert readmes[0] == readmes[1]
 
 
+@TABLES_ONLY
 def test_bad_folders_are_skipped_with_their_path_and_reason(tmp_path, capsys):
     results = load_script("results")
     root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
@@ -614,6 +634,7 @@ def test_bad_folders_are_skipped_with_their_path_and_reason(tmp_path, capsys):
     assert set(read(out, "table1.csv")["algo"]) == {"td3"}
 
 
+@TABLES_ONLY
 def test_runs_with_no_common_evaluation_step_do_not_stop_the_report(tmp_path, capsys):
     results = load_script("results")
     root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
@@ -643,6 +664,7 @@ def test_a_failure_half_way_leaves_the_output_folder_as_it_was(runs_dir, tmp_pat
     assert [p for p in os.listdir(tmp_path) if p.startswith(".results-")] == []
 
 
+@TABLES_ONLY
 def test_bad_options_are_refused_in_one_line(runs_dir, tmp_path, capsys):
     results = load_script("results")
     blocker = tmp_path / "a_file"
@@ -662,6 +684,7 @@ def test_bad_options_are_refused_in_one_line(runs_dir, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@TABLES_ONLY
 def test_constrained_forks_join_the_tables_the_pivots_and_the_cost_plots(tmp_path, random_csv, monkeypatch):
     import matplotlib.axes
 
@@ -765,6 +788,7 @@ def test_return_curves_mark_the_random_policy_the_warm_up_and_the_pivots(tmp_pat
     assert "random policy" in caption and "pivot levels" in caption and "first gradient update" in caption
 
 
+@TABLES_ONLY
 def test_the_papers_statements_are_checked_point_by_point_with_censored_seeds_as_bounds(tmp_path):
     """onoff_claims.md: a verdict "yes" only where every SAC seed is below every PPO seed, a censored seed counts as
     the bound it is (a censored PPO seed only raises PPO's side; a censored SAC seed rules "yes" out)."""
