@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 import torch
-from conftest import OFF_POLICY, check_args, load_package, load_script
+from conftest import ALL_SCRIPTS, OFF_POLICY, check_args, load_package, load_script
 
 H = load_package()
 
@@ -30,6 +30,22 @@ def linear_members(module, m):
         elif isinstance(layer, m.EnsembleLinear):
             out += [(w.detach(), b.detach()) for w, b in zip(layer.weight, layer.bias)]
     return out
+
+
+# (actor, critic) hidden layers of each script's defaults, as its Args docstrings cite them (the short runs of the
+# other tests use smaller networks; these are what a user's run gets)
+AUTHORS_SHAPES = {s: ((256, 256), (256, 256)) for s in ("sac", "td3", "ddpg", "redq", "droq", "sac_lag")}
+AUTHORS_SHAPES |= {"tqc": ((256, 256), (512, 512, 512))} | {s: ((64, 64), (64, 64)) for s in ("ppo", "trpo", "ppo_lag")}
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_default_networks_have_the_authors_shapes(script):
+    m = load_script(script)
+    args = m.Args()
+    assert (args.actor_hidden_sizes, args.critic_hidden_sizes) == AUTHORS_SHAPES[script]
+    if script in AGENTS:  # and the agent builds them: every hidden layer of the stacked critics that wide
+        agent = getattr(m, AGENTS[script])(args, 6, np.full(2, -1.0), np.full(2, 1.0), torch.device("cpu"))
+        assert tuple(layer.weight.shape[-1] for layer in agent.critic.layers) == AUTHORS_SHAPES[script][1]
 
 
 @pytest.mark.parametrize("script", OFF_POLICY)

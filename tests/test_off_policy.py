@@ -21,9 +21,14 @@ SMOKE = [
     "--eval-freq",
     "300",
     "--eval-episodes",
-    "2",
+    "1",
     "--seed",
     "2",
+    # 64-wide networks: the run's path is tested here, the default shapes in tests/test_fidelity.py
+    "--actor-hidden-sizes",
+    "64",
+    "--critic-hidden-sizes",
+    "64",
 ]
 SMALL = {"redq": ["--utd-ratio", "2", "--num-critics", "3"], "droq": ["--utd-ratio", "2"]}
 

@@ -17,7 +17,7 @@ SMOKE = [
     "--eval-freq",
     "300",
     "--eval-episodes",
-    "2",
+    "1",
     "--seed",
     "4",
 ]

@@ -21,10 +21,14 @@ SMOKE = [
     "--eval-freq",
     "300",
     "--eval-episodes",
-    "2",
+    "1",
     "--seed",
     "3",
     "--save-model",
+    "--actor-hidden-sizes",  # 64-wide: the run's path is tested here, the default shapes in tests/test_fidelity.py
+    "64",
+    "--critic-hidden-sizes",
+    "64",
 ]
 
 
@@ -74,7 +78,7 @@ def test_the_policy_learned_something_different_from_its_initialisation(runs):
     m = load_script("sac")
     model = torch.load(f"{runs['async']}/model.pt")
     torch.manual_seed(3)
-    fresh = m.Actor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (256, 256))
+    fresh = m.Actor(60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (64, 64))
     assert any(not torch.equal(v, fresh.state_dict()[k]) for k, v in model["networks"]["actor"].items())
 
 
