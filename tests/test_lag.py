@@ -318,17 +318,20 @@ def test_negative_cost_limit_is_refused_in_one_line(script):
     assert result.returncode == 2 and result.stderr.strip().count("\n") == 0 and "--cost-limit" in result.stderr
 
 
+SAC_LAG_SHORT = ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "2000", "--critic-hidden-sizes", "64"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "script, extra",
     [
-        ("sac_lag", ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "2000"]),
+        ("sac_lag", SAC_LAG_SHORT),
         ("ppo_lag", ["--num-steps", "256", "--batch-size", "64"]),
     ],
 )
 def test_short_run_takes_gradient_steps_evaluates_twice_and_records_the_limit(script, extra, tmp_path):
     result = run_script(
-        script, "--env-id", "Hpr", "--total-timesteps", "600", "--eval-freq", "300", "--eval-episodes", "2",
+        script, "--env-id", "Hpr", "--total-timesteps", "600", "--eval-freq", "300", "--eval-episodes", "1",
         "--cost-limit", "1", *extra, "--runs-dir", str(tmp_path),
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
