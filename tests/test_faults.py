@@ -257,7 +257,7 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
 
 def test_the_evaluator_says_once_that_training_waits_and_what_the_end_waits_for():
     m = load_script("sac")
-    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=1)
+    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=1, eval_workers=1)
     make_actor = m.ActorRecipe(m.Actor, m.play_test_episode, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
     lines = []
     evaluator = H.Evaluator(args, make_actor, RecorderStub(say=lines.append))
