@@ -60,7 +60,7 @@ def untrained_runs(tmp_path_factory):
         runs_dir = tmp_path_factory.mktemp(mode.replace(" ", "_"))
         result = run_script(
             "sac", "--env-id", "CB1", "--seed", "0", "--total-timesteps", "400", "--eval-freq", "200",
-            "--eval-episodes", "1", "--learning-starts", "10000", "--actor-hidden-sizes", "16", "--threads", "1",
+            "--eval-episodes", "2", "--learning-starts", "10000", "--actor-hidden-sizes", "16", "--threads", "1",
             "--runs-dir", str(runs_dir), *extra,
         )  # fmt: skip
         assert result.returncode == 0, result.stderr[-3000:]
