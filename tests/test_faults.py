@@ -226,10 +226,14 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
         evaluator.poll(block=True)
         episode_s = (time.time() - start) / args.eval_episodes  # one test episode, at this machine's speed
         assert written.keys() == {1, 2} and all(length == 1000 for _, _, length in written[1])  # to the time limit
-        floor = 1.5 * episode_s + 2.0
+        # The limit (floor) and the delay from the measured episode time e: each delayed episode takes e' + 2e + 1 s
+        # (e' its own play, under whatever load the machine has then), half the floor 4e + 2 plus e': silent for less
+        # than the limit while e' < 2e + 1, and three of them outlast it whatever e' is, so the machine's load,
+        # rising or falling between the measurement and the snapshot, does not decide the outcome.
+        floor = 4 * episode_s + 2.0
         monkeypatch.setattr(H.Evaluator, "MIN_TIMEOUT_S", floor)
         evaluator.longest_s = 0.0  # the limit is the floor
-        actor.delay.fill_(1e-3)  # 1 ms per step: each episode takes a second longer, and the snapshot twice the floor
+        actor.delay.fill_((2 * episode_s + 1.0) / 1000)  # per step, over an episode's 1,000 steps
         start = time.time()
         evaluator.submit(3, actor, {})
         evaluator.poll(block=True)
