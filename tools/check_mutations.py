@@ -434,6 +434,8 @@ def main():
     parser.add_argument("--list", action="store_true", help="list the breaks and their tests, run nothing")
     options = parser.parse_args()
     chosen = [b for b in BREAKS if not options.only or any(word in b.name for word in options.only)]
+    if not chosen:  # else the clean check below runs pytest with no test named: the whole suite
+        raise SystemExit(f"no break's name contains any of {options.only}")
     if options.list:
         for b in chosen:
             print(f"{b.name}\n    {' '.join(b.tests)}")
