@@ -4,6 +4,7 @@ Slurm request."""
 
 import errno
 import glob
+import io
 import json
 import os
 import re
@@ -15,6 +16,7 @@ import time
 
 import numpy as np
 import pytest
+import torch
 from conftest import (
     ROOT,
     SCRIPTS_DIR,
@@ -204,6 +206,40 @@ def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeyp
             os.kill(p.pid, signal.SIGCONT)
         evaluator.close()
     assert not any(p.is_alive() for p in evaluator.workers)
+
+
+def test_a_checkpoint_keeps_each_pending_snapshot_as_it_was_submitted(monkeypatch):
+    """A checkpoint step is an evaluation step: the trainer saves the pending snapshot just after it submitted it,
+    while the queue may still be sending it to a worker. What the checkpoint saves is the actor at its step, every
+    time, in tensors no other thread touches. (It was not: the queue's feeder thread moved the snapshot's tensors
+    into shared memory while torch.save read them, a few times in a hundred, and a resumed run evaluated freed
+    memory: an eval.csv row of -inf.)"""
+    m = load_script("sac")
+    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=1, eval_workers=1)
+    make_actor = m.ActorRecipe(m.Actor, m.play_test_episode, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (256, 256))
+    monkeypatch.setattr(H.Evaluator, "MAX_PENDING", 10**6)  # submit never waits for the worker
+    evaluator, actor, changed = H.Evaluator(args, make_actor, RecorderStub()), make_actor(), []
+    try:
+        evaluator.submit(0, actor, {})
+        while not evaluator.busy:  # the worker has taken the snapshot: the queue has sent it
+            evaluator.poll()
+            time.sleep(0.01)
+        assert not any(weight.is_shared() for weight in evaluator.snapshots[0][0].values())
+        for step in range(1, 300):
+            with torch.no_grad():
+                for weight in actor.parameters():
+                    weight.normal_()
+            submitted = {k: v.clone() for k, v in actor.state_dict().items()}
+            evaluator.submit(step, actor, {})
+            saved = io.BytesIO()
+            torch.save(evaluator.snapshots[step][0], saved)  # what Checkpoint.save writes of it
+            saved.seek(0)
+            kept = torch.load(saved, weights_only=True)
+            if not all(torch.equal(kept[k], submitted[k]) for k in submitted):
+                changed.append(step)
+    finally:
+        evaluator.close()
+    assert changed == []
 
 
 def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_still_caught(monkeypatch):

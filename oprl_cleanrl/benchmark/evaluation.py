@@ -4,6 +4,7 @@ seed) -> (return, cost, length)`) on snapshots of the actor, inline or in worker
 
 from __future__ import annotations
 
+import io
 import multiprocessing as mp
 import os
 import queue
@@ -52,7 +53,7 @@ class ActorRecipe:
 
 
 def eval_worker(index, env_spec: EnvSpec, recipe: ActorRecipe, seeds, tasks, results, parent_pid):
-    """Evaluation process `index`: takes (step, actor weights) from the queue all workers share, plays the test
+    """Evaluation process `index`: takes (step, actor weights as torch.save bytes, video path) from the queue all workers share, plays the test
     episodes and sends back their results. Every message carries the time it was sent, and the worker sends one
     when it takes a snapshot, after every test episode and every 100 video frames: the trainer tells a stuck
     worker from a slow evaluation by the gaps between them (Evaluator.check_workers)."""
@@ -69,13 +70,13 @@ def eval_worker(index, env_spec: EnvSpec, recipe: ActorRecipe, seeds, tasks, res
                 continue
             if task is None:
                 return
-            step, weights, video_path = task
+            step, weights_bytes, video_path = task
 
             def alive(episodes_done=None, step=step):
                 results.put(("alive", index, step, time.time(), episodes_done))
 
             alive(0)
-            actor.load_state_dict(weights)
+            actor.load_state_dict(torch.load(io.BytesIO(weights_bytes), weights_only=True))
             episodes = recipe.play(env, actor, seeds, alive)
             if video_path:
                 record_video(env_spec, recipe, actor, seeds[0], video_path, alive)
@@ -184,7 +185,11 @@ class Evaluator:
             self.heard = time.time()  # the clock runs only while the workers owe something
         self.pending[step] = [train_stats, None]
         self.snapshots[step] = (weights, video_path)
-        self.tasks.put((step, weights, video_path))
+        # The queue gets the weights as bytes, serialized here: a tensor put on it is moved into shared memory later,
+        # by the queue's feeder thread, and a checkpoint saving the same tensor meanwhile read freed memory.
+        message = io.BytesIO()
+        torch.save(weights, message)
+        self.tasks.put((step, message.getvalue(), video_path))
 
     def finish(self):
         """Wait for every evaluation still pending: the run ends only after the last one is written."""
