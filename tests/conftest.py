@@ -15,6 +15,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPTS_DIR = os.path.join(ROOT, "oprl_cleanrl")
 if SCRIPTS_DIR not in sys.path:  # the package of machinery, as the scripts find it (spawned workers unpickle by name)
     sys.path.insert(0, SCRIPTS_DIR)
+import script_process  # noqa: E402
+
 from benchmark import catalog  # noqa: E402  (the lists, written once)
 from benchmark.evaluation import ActorRecipe  # noqa: E402
 
@@ -155,10 +157,13 @@ class RecorderStub:
         pass
 
 
-def run_script(name: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run a script for real, as a user would, on the CPU."""
-    cmd = [sys.executable, os.path.join(SCRIPTS_DIR, f"{name}.py"), "--no-cuda", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+def run_script(name: str, *args: str, timeout: float = 300, interpreter: bool = False) -> subprocess.CompletedProcess:
+    """Run a script for real, as a user would, on the CPU, in a process of its own: forked from one that has
+    imported torch (tests/script_process.py), or with interpreter=True a new `python` process."""
+    path, argv = os.path.join(SCRIPTS_DIR, f"{name}.py"), ["--no-cuda", *args]
+    if not interpreter:
+        return script_process.run(path, argv, cwd=ROOT, timeout=timeout)
+    return subprocess.run([sys.executable, path, *argv], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
 def children_of(pid: int) -> list:

@@ -7,11 +7,11 @@ import json
 import os
 import re
 import signal
-import subprocess
 import sys
 import time
 
 import pytest
+import script_process
 import torch
 from conftest import ALL_SCRIPTS, ROOT, SCRIPTS_DIR, is_off_policy, non_timing_columns, read_json, run_script
 
@@ -60,9 +60,8 @@ def shares_its_reference(script: str) -> pytest.MarkDecorator:
 BY_SCRIPT = [pytest.param(script, marks=shares_its_reference(script)) for script in ALL_SCRIPTS]
 
 
-def popen(script: str, args: list) -> subprocess.Popen:
-    cmd = [sys.executable, os.path.join(SCRIPTS_DIR, f"{script}.py"), "--no-cuda", *args]
-    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def popen(script: str, args: list) -> script_process.ScriptProcess:
+    return script_process.ScriptProcess(os.path.join(SCRIPTS_DIR, f"{script}.py"), ["--no-cuda", *args], cwd=ROOT)
 
 
 def checkpoint_step(runs_dir) -> int:

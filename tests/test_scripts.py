@@ -241,20 +241,26 @@ def test_track_without_wandb_is_refused_before_any_work(script, monkeypatch, cap
 
 class CostLedger:
     """The real Safety-Gymnasium env, with every cost it returns written down in order. So that the sums are
-    never trivially zero, every seventh step adds a known extra cost of 0.25 to the env's own."""
+    never trivially zero, every seventh step adds a known extra cost of 0.25 to the env's own. Its episodes are
+    cut at EPISODE_STEPS (truncated, as the time limit does): training crosses episode ends, where a cost could
+    be lost, and an evaluation plays a fraction of the 1,000 steps it would."""
+
+    EPISODE_STEPS = 150
 
     def __init__(self, env, ledger):
-        self.env, self.ledger = env, ledger
+        self.env, self.ledger, self.t = env, ledger, 0
         self.action_space, self.observation_space, self.unwrapped = env.action_space, env.observation_space, env.unwrapped
 
     def reset(self, **kwargs):
+        self.t = 0
         return self.env.reset(**kwargs)
 
     def step(self, action):
         obs, reward, cost, terminated, truncated, info = self.env.step(action)
         cost = float(cost) + (0.25 if len(self.ledger) % 7 == 0 else 0.0)
         self.ledger.append(cost)
-        return obs, reward, cost, terminated, truncated, info
+        self.t += 1
+        return obs, reward, cost, terminated, truncated or self.t == self.EPISODE_STEPS, info
 
     def close(self):
         self.env.close()
@@ -305,6 +311,7 @@ def test_train_cost_total_is_the_sum_of_every_training_cost_the_env_returned(scr
     run_dir = m.train(args)
     train_costs = np.cumsum([0.0] + ledgers[0])
     assert len(ledgers[0]) == 600 and train_costs[-1] >= 0.25 * 600 / 7
+    assert sum(len(ledger) for ledger in ledgers[1:]) == 3 * CostLedger.EPISODE_STEPS  # a test episode an evaluation
     _, rows = read_eval_csv(run_dir)
     assert [int(r["global_step"]) for r in rows] == [200, 400, 600]
     for r in rows:

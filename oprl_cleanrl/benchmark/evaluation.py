@@ -53,10 +53,10 @@ class ActorRecipe:
 
 
 def eval_worker(index, env_spec: EnvSpec, recipe: ActorRecipe, seeds, tasks, results, parent_pid):
-    """Evaluation process `index`: takes (step, actor weights as torch.save bytes, video path) from the queue all workers share, plays the test
-    episodes and sends back their results. Every message carries the time it was sent, and the worker sends one
-    when it takes a snapshot, after every test episode and every 100 video frames: the trainer tells a stuck
-    worker from a slow evaluation by the gaps between them (Evaluator.check_workers)."""
+    """Evaluation process `index`: takes (step, actor weights as torch.save bytes, video path) from the queue all
+    workers share, plays the test episodes and sends back their results. Every message carries the time it was
+    sent, and the worker sends one when it takes a snapshot, after every test episode and every 100 video frames:
+    the trainer tells a stuck worker from a slow evaluation by the gaps between them (Evaluator.check_workers)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
     torch.set_num_threads(1)
     try:
