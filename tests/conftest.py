@@ -44,6 +44,12 @@ SLOW_MODULES = {"test_benchmark", "test_checkpoint", "test_faults", "test_fasten
 SLOW_MODULES |= {"test_results", "test_same_numbers", "test_threads", "test_video"}
 
 
+def pytest_xdist_auto_num_workers(config):
+    """-n auto: one worker more than the cores. A worker spends much of its time waiting (on a script's process,
+    on a test that sleeps between signs of life, on Slurm's hold of a requeued task), and the extra one fills it."""
+    return len(os.sched_getaffinity(0)) + 1
+
+
 def pytest_collection_modifyitems(items):
     for item in items:
         if item.module.__name__ in SLOW_MODULES:
