@@ -453,3 +453,25 @@ def test_a_cpu_only_machine_runs_without_a_warning_unless_a_gpu_was_asked_for(tm
         assert first.startswith("sac on SafetyHopperVelocity-v1, seed 1, 200 steps on the CPU (1 torch thread"), first
         assert ("warning: --cuda was given but no GPU is available" in result.stderr) == warned, result.stderr
         assert "warning" not in result.stderr.replace("warning: --cuda was given", "")
+
+
+@pytest.mark.slow  # starts the real interpreter, three times
+def test_a_script_forked_from_the_test_server_runs_as_python_runs_it(tmp_path):
+    """Most tests run the scripts forked from a server that imported torch once (tests/script_process.py); the real
+    interpreter gives the same: a refused argument's exit code and line, --help's text, and a short run's numbers."""
+    from conftest import non_timing_columns, run_script
+
+    for argv in (["--env-id", "Nowhere"], ["--help"]):
+        forked, real = run_script("sac", *argv), run_script("sac", *argv, interpreter=True)
+        assert (forked.returncode, forked.stdout, forked.stderr) == (real.returncode, real.stdout, real.stderr)
+    assert forked.returncode == 0 and "--env-id" in forked.stdout
+    folders = []
+    for side in ("forked", "real"):
+        runs = tmp_path / side
+        argv = ["--env-id", "Hpr", "--total-timesteps", "120", "--learning-starts", "40", "--batch-size", "16"]
+        argv += ["--eval-freq", "60", "--eval-episodes", "1", "--eval-mode", "inline", "--threads", "1"]
+        result = run_script("sac", *argv, "--runs-dir", str(runs), interpreter=side == "real")
+        assert result.returncode == 0, result.stderr
+        folders.append(single_run_dir(runs))
+    assert len(non_timing_columns(folders[0])) == 2
+    assert non_timing_columns(folders[0]) == non_timing_columns(folders[1])
