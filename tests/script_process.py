@@ -4,7 +4,9 @@ process, most of what a short run costs. The processes are forked from a server 
 (multiprocessing's forkserver) and that has run nothing; the child then runs the script as `__main__`, with its
 own argv, working directory, stdout and stderr, exit code and signals. A test of what `python` itself does with
 a script (the command line, a copy of a script in another folder, what the interpreter prints at its exit) starts
-the real interpreter instead (conftest.run_script(..., interpreter=True))."""
+the real interpreter instead (conftest.run_script(..., interpreter=True)). One difference remains: the children
+of one server share its seed of Python's string hashes, where new interpreters draw one each; no number of the
+scripts depends on it (no set of strings is iterated), and tools/check_same_numbers.py compares real interpreters."""
 
 from __future__ import annotations
 
