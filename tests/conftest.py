@@ -163,13 +163,18 @@ class RecorderStub:
         pass
 
 
+def start_script(name: str, *args: str) -> script_process.ScriptProcess:
+    """Start a script for real, as a user would, on the CPU, in a process of its own forked from one that has
+    imported torch (tests/script_process.py): what Popen gives, for the tests that signal or poll it."""
+    return script_process.ScriptProcess(os.path.join(SCRIPTS_DIR, f"{name}.py"), ["--no-cuda", *args], cwd=ROOT)
+
+
 def run_script(name: str, *args: str, timeout: float = 300, interpreter: bool = False) -> subprocess.CompletedProcess:
-    """Run a script for real, as a user would, on the CPU, in a process of its own: forked from one that has
-    imported torch (tests/script_process.py), or with interpreter=True a new `python` process."""
-    path, argv = os.path.join(SCRIPTS_DIR, f"{name}.py"), ["--no-cuda", *args]
+    """Run a script to its end as start_script does, or with interpreter=True in a new `python` process."""
     if not interpreter:
-        return script_process.run(path, argv, cwd=ROOT, timeout=timeout)
-    return subprocess.run([sys.executable, path, *argv], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+        return script_process.run(start_script(name, *args), timeout)
+    cmd = [sys.executable, os.path.join(SCRIPTS_DIR, f"{name}.py"), "--no-cuda", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
 def children_of(pid: int) -> list:

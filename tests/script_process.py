@@ -13,6 +13,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import runpy
+import signal
 import subprocess
 import sys
 import tempfile
@@ -81,7 +82,7 @@ class ScriptProcess:
             os.kill(self.pid, sig)
 
     def kill(self):
-        self.send_signal(9)
+        self.send_signal(signal.SIGKILL)
 
     def communicate(self, timeout: float | None = None) -> tuple:
         self.wait(timeout)
@@ -94,13 +95,12 @@ class ScriptProcess:
         return tuple(texts)
 
 
-def run(path: str, argv: list, cwd: str, timeout: float) -> subprocess.CompletedProcess:
-    """subprocess.run(..., capture_output=True, text=True) for a script run by run_as_main."""
-    p = ScriptProcess(path, argv, cwd)
+def run(p: ScriptProcess, timeout: float) -> subprocess.CompletedProcess:
+    """subprocess.run(..., capture_output=True, text=True, timeout=timeout) for a started ScriptProcess."""
     try:
         stdout, stderr = p.communicate(timeout)
     except subprocess.TimeoutExpired:
         p.kill()
-        p.wait()
+        p.communicate()  # reaps it and removes its output files
         raise
     return subprocess.CompletedProcess(p.args, p.returncode, stdout, stderr)

@@ -11,9 +11,8 @@ import sys
 import time
 
 import pytest
-import script_process
 import torch
-from conftest import ALL_SCRIPTS, ROOT, SCRIPTS_DIR, is_off_policy, non_timing_columns, read_json, run_script
+from conftest import ALL_SCRIPTS, is_off_policy, non_timing_columns, read_json, run_script, start_script
 
 TIMING = {"wall_time_s", "sps"}
 # One script of each family on navigation (episodes of 1,000 steps, so a checkpoint at step 1,000 falls at an
@@ -60,10 +59,6 @@ def shares_its_reference(script: str) -> pytest.MarkDecorator:
 BY_SCRIPT = [pytest.param(script, marks=shares_its_reference(script)) for script in ALL_SCRIPTS]
 
 
-def popen(script: str, args: list) -> script_process.ScriptProcess:
-    return script_process.ScriptProcess(os.path.join(SCRIPTS_DIR, f"{script}.py"), ["--no-cuda", *args], cwd=ROOT)
-
-
 def checkpoint_step(runs_dir) -> int:
     for path in glob.glob(os.path.join(str(runs_dir), "*", "checkpoint.json")):
         try:
@@ -76,7 +71,7 @@ def checkpoint_step(runs_dir) -> int:
 
 def stop_after_checkpoint(script: str, args: list, runs_dir, step: int, sig=signal.SIGKILL, timeout=300):
     """Run until a checkpoint at `step` or later is on disk, then send `sig`; returns the finished process."""
-    p = popen(script, args)
+    p = start_script(script, *args)
     deadline = time.time() + timeout
     while checkpoint_step(runs_dir) < step:
         assert p.poll() is None, p.communicate()

@@ -224,7 +224,8 @@ def test_a_checkpoint_keeps_each_pending_snapshot_as_it_was_submitted(monkeypatc
         while not evaluator.busy:  # the worker has taken the snapshot: the queue has sent it
             evaluator.poll()
             time.sleep(0.01)
-        assert not any(weight.is_shared() for weight in evaluator.snapshots[0][0].values())
+        ((_, _, kept_first, _),) = evaluator.state_dict()["pending"]  # (step, train stats, weights, video path)
+        assert not any(weight.is_shared() for weight in kept_first.values())
         for step in range(1, 300):
             with torch.no_grad():
                 for weight in actor.parameters():
@@ -232,7 +233,7 @@ def test_a_checkpoint_keeps_each_pending_snapshot_as_it_was_submitted(monkeypatc
             submitted = {k: v.clone() for k, v in actor.state_dict().items()}
             evaluator.submit(step, actor, {})
             saved = io.BytesIO()
-            torch.save(evaluator.snapshots[step][0], saved)  # what Checkpoint.save writes of it
+            torch.save(evaluator.state_dict()["pending"][-1][2], saved)  # what Checkpoint.save writes of it
             saved.seek(0)
             kept = torch.load(saved, weights_only=True)
             if not all(torch.equal(kept[k], submitted[k]) for k in submitted):

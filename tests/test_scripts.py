@@ -20,7 +20,9 @@ from conftest import (
     is_off_policy,
     load_package,
     load_script,
+    non_timing_columns,
     read_json,
+    run_script,
     single_run_dir,
 )
 
@@ -459,8 +461,6 @@ def test_a_cpu_only_machine_runs_without_a_warning_unless_a_gpu_was_asked_for(tm
 def test_a_script_forked_from_the_test_server_runs_as_python_runs_it(tmp_path):
     """Most tests run the scripts forked from a server that imported torch once (tests/script_process.py); the real
     interpreter gives the same: a refused argument's exit code and line, --help's text, and a short run's numbers."""
-    from conftest import non_timing_columns, run_script
-
     for argv in (["--env-id", "Nowhere"], ["--help"]):
         forked, real = run_script("sac", *argv), run_script("sac", *argv, interpreter=True)
         assert (forked.returncode, forked.stdout, forked.stderr) == (real.returncode, real.stdout, real.stderr)
