@@ -54,6 +54,10 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if item.module.__name__ in SLOW_MODULES:
             item.add_marker(pytest.mark.slow)
+    # The slow tests first (in their file order), then the rest: under -n, xdist hands out tests in this order, so
+    # the long ones start while every worker has work left, and the short ones fill the end instead of one long
+    # test running alone on an otherwise idle machine. (pytest-randomly, where installed, shuffles after this.)
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
 
 
 @pytest.fixture(autouse=True)

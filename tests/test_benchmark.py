@@ -397,7 +397,7 @@ def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
     """Ctrl-C on benchmark.sh: each run writes a checkpoint as it stops; --dry-run names the runs that continue and
     from which step, and the same command completes them in their own folders."""
     runs = tmp_path / "runs"
-    args = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "5000", "--runs-dir", str(runs)]
+    args = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "2000", "--runs-dir", str(runs)]
     args += ["--", "--eval-freq", "1000", "--checkpoint-every", "500"]
     args += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]  # the stop is tested, not the updates' cost
     proc = subprocess.Popen(
@@ -417,7 +417,7 @@ def test_interrupted_runs_continue_from_their_checkpoints(tmp_path):
     assert proc.returncode == 130
     (folder,) = glob.glob(str(runs / "SafetyHopperVelocity-v1__sac__0__*"))
     (step,) = checkpoint_steps(runs)
-    assert not summaries(runs) and 500 <= step < 5000
+    assert not summaries(runs) and 500 <= step < 2000
     dry = bench(*args[:-9], "--dry-run", *args[-9:])
     assert dry.returncode == 0 and "(1 of them continue from a checkpoint)" in dry.stderr, dry.stderr
     assert f"continues {folder} from step {step}" in dry.stderr
@@ -436,7 +436,7 @@ def test_slurm_task_warned_before_its_time_limit_requeues_itself_and_completes_t
     stops at a checkpoint, the task requeues itself, and its next allocation completes the run in place, with the
     eval.csv of the same run uninterrupted."""
     runs, plain = tmp_path / "runs", tmp_path / "plain"
-    grid = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "3000"]
+    grid = ["smoke", "--algos", "sac", "--envs", "Hpr", "--seeds", "1", "--steps", "2000"]
     extra = ["--", "--eval-freq", "1000", "--checkpoint-every", "500", "--threads", "1"]
     extra += ["--actor-hidden-sizes", "32", "--critic-hidden-sizes", "32"]  # the requeue is tested, not the updates
     slurm = ["--slurm", "--time", "3", "--signal-before", "60", "--cpus-per-task", "1"]

@@ -8,8 +8,11 @@ import pytest
 from conftest import load_package, non_timing_columns, run_script, single_run_dir
 
 H = load_package()
-# FASTENV_STEPS=5000 python -m pytest tests/test_fastenv.py compares longer (CI: 1,000 steps per env)
-STEPS, RESET_EVERY, NUDGE_EVERY = int(os.environ.get("FASTENV_STEPS", "1000")), 250, 50
+# 500 steps per env: four layouts (a seeded reset, then three drawn by the env's own generator), each with goals
+# and hazards nudged under the agent (the checks of tools/check_mutations.py's fastenv breaks fail within them).
+# FASTENV_STEPS=4000 python -m pytest tests/test_fastenv.py compares longer: four whole episodes of 1,000 steps.
+STEPS = int(os.environ.get("FASTENV_STEPS", "500"))
+RESET_EVERY, NUDGE_EVERY = STEPS // 4, 50
 
 
 def nudge(env, to_goal: bool):
@@ -86,11 +89,11 @@ def test_velocity_tasks_and_no_fast_env_are_left_as_they_are():
 
 
 def test_a_run_is_the_same_with_and_without_the_fast_path(tmp_path):
-    """sac.py on CarButton1 (gremlins, buttons, hazards): learning, costs and the evaluation, with its workers."""
+    """sac.py on CarButton1 (gremlins, buttons, hazards): learning, costs and the evaluation, in its worker."""
     common = ["--env-id", "CB1", "--total-timesteps", "600", "--learning-starts", "300", "--batch-size", "32"]
     common += ["--eval-freq", "300", "--eval-episodes", "2", "--threads", "1", "--seed", "3"]
     for flag in ("--fast-env", "--no-fast-env"):
-        result = run_script("sac", *common, "--runs-dir", str(tmp_path / flag), "--eval-workers", "2")
+        result = run_script("sac", *common, "--runs-dir", str(tmp_path / flag), "--eval-workers", "1")
         assert result.returncode == 0, result.stderr
     fast, stock = (non_timing_columns(single_run_dir(tmp_path / flag)) for flag in ("--fast-env", "--no-fast-env"))
     assert fast == stock and len(fast) == 2

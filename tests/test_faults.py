@@ -177,8 +177,8 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
 
 def test_a_stuck_worker_fails_the_run_and_pending_snapshots_stay_bounded(monkeypatch):
     m = load_script("sac")
-    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=2, eval_workers=2)
-    make_actor = m.ActorRecipe(m.Actor, m.play_test_episode, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    args = m.Args(env_id="SafetyHopperVelocity-v1", eval_episodes=2, eval_workers=2)
+    make_actor = m.ActorRecipe(m.Actor, m.play_test_episode, 11, -np.ones(3), np.ones(3), (16,))
     written = []
     evaluator = H.Evaluator(args, make_actor, RecorderStub(on_row=lambda step, *a: written.append(step)))
     actor, most_pending = make_actor(), 0
@@ -246,10 +246,11 @@ def test_a_checkpoint_keeps_each_pending_snapshot_as_it_was_submitted(monkeypatc
 def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_still_caught(monkeypatch):
     """The limit is on the silence between signs of life (one per test episode), not on a snapshot's length: a
     snapshot that takes twice the limit is written, and a worker stopped in the middle of one is caught. The
-    limit is derived from this machine's own episode time, so the test holds on a slow CPU as on a fast one."""
+    limit is derived from this machine's own episode time, so the test holds on a slow CPU as on a fast one.
+    On Hopper, whose untrained episodes end within tens of steps: what is timed is the waiting, not the play."""
     m = load_script("sac")
-    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=3, eval_workers=1)
-    make_actor = SlowActorRecipe("sac", 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    args = m.Args(env_id="SafetyHopperVelocity-v1", eval_episodes=3, eval_workers=1)
+    make_actor = SlowActorRecipe("sac", 11, -np.ones(3), np.ones(3), (16,))
     written, lines = {}, []
     evaluator = H.Evaluator(
         args, make_actor, RecorderStub(on_row=lambda step, stats, episodes: written.update({step: episodes}), say=lines.append)
@@ -262,15 +263,18 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
         evaluator.submit(2, actor, {})
         evaluator.poll(block=True)
         episode_s = (time.time() - start) / args.eval_episodes  # one test episode, at this machine's speed
-        assert written.keys() == {1, 2} and all(length == 1000 for _, _, length in written[1])  # to the time limit
-        # The limit (floor) and the delay from the measured episode time e: each delayed episode takes e' + 2e + 1 s
-        # (e' its own play, under whatever load the machine has then), half the floor 4e + 2 plus e': silent for less
-        # than the limit while e' < 2e + 1, and three of them outlast it whatever e' is, so the machine's load,
-        # rising or falling between the measurement and the snapshot, does not decide the outcome.
+        assert written.keys() == {1, 2} and written[2] == written[1]  # the same weights, the same test episodes
+        lengths = [length for _, _, length in written[1]]
+        assert min(lengths) > 2 / 3 * max(lengths), lengths  # so that three delayed episodes outlast the limit
+        # The limit (floor) and the delay from the measured episode time e: each delayed episode takes at most
+        # e' + 2e + 1 s (e' its own play, under whatever load the machine has then), half the floor 4e + 2 plus e':
+        # silent for less than the limit while e' < 2e + 1; and each at least 2/3 of 2e + 1 s of delay, so three of
+        # them outlast it whatever e' is: the machine's load, rising or falling between the measurement and the
+        # snapshot, does not decide the outcome.
         floor = 4 * episode_s + 2.0
         monkeypatch.setattr(H.Evaluator, "MIN_TIMEOUT_S", floor)
         evaluator.longest_s = 0.0  # the limit is the floor
-        actor.delay.fill_((2 * episode_s + 1.0) / 1000)  # per step, over an episode's 1,000 steps
+        actor.delay.fill_((2 * episode_s + 1.0) / max(lengths))  # per step: the longest episode is delayed 2e + 1 s
         start = time.time()
         evaluator.submit(3, actor, {})
         evaluator.poll(block=True)
@@ -298,11 +302,12 @@ def test_an_evaluation_longer_than_the_limit_completes_and_a_stopped_worker_is_s
 
 def test_the_evaluator_says_once_that_training_waits_and_what_the_end_waits_for():
     m = load_script("sac")
-    args = m.Args(env_id="SafetyPointGoal1-v0", eval_episodes=1, eval_workers=1)
-    make_actor = m.ActorRecipe(m.Actor, m.play_test_episode, 60, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), (16,))
+    args = m.Args(env_id="SafetyHopperVelocity-v1", eval_episodes=1, eval_workers=1)
+    make_actor = SlowActorRecipe("sac", 11, -np.ones(3), np.ones(3), (16,))
     lines = []
     evaluator = H.Evaluator(args, make_actor, RecorderStub(say=lines.append))
     actor = make_actor()
+    actor.delay.fill_(0.02)  # a test episode (tens of steps on Hopper) takes a fraction of a second, asleep
     try:
         for step in range(1, 3 + 2 * evaluator.MAX_PENDING):  # far faster than one worker evaluates
             evaluator.submit(step, actor, {})

@@ -395,7 +395,7 @@ def test_a_copy_of_a_script_is_a_fork_that_runs_from_any_folder(tmp_path):
     elsewhere.mkdir()
     cmd = [sys.executable, str(tree / "my_sac.py"), "--no-cuda", "--env-id", "Hpr", "--total-timesteps", "400",
            "--learning-starts", "100", "--batch-size", "32", "--buffer-size", "1000", "--actor-hidden-sizes", "16",
-           "--critic-hidden-sizes", "16", "--eval-freq", "200", "--eval-episodes", "2", "--eval-workers", "2"]  # fmt: skip
+           "--critic-hidden-sizes", "16", "--eval-freq", "200", "--eval-episodes", "2", "--eval-workers", "1"]  # fmt: skip
     result = subprocess.run(cmd, cwd=elsewhere, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = single_run_dir(elsewhere / "runs")

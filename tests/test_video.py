@@ -80,7 +80,7 @@ def test_videos_leave_the_evaluation_numbers_unchanged(tmp_path):
     gl_backend()
     runs = {}
     for name, extra in [("plain", []), ("video", ["--capture-video", "--video-every", "1"])]:
-        result = run_script("sac", *HOPPER, "--runs-dir", str(tmp_path / name), *extra)
+        result = run_script("sac", *HOPPER, "--eval-workers", "1", "--runs-dir", str(tmp_path / name), *extra)
         assert result.returncode == 0, result.stderr[-3000:]
         runs[name] = single_run_dir(tmp_path / name)
     assert non_timing_columns(runs["plain"]) == non_timing_columns(runs["video"])
@@ -121,7 +121,9 @@ SHARES_THE_MODEL = pytest.mark.xdist_group("saved_model")
 def saved(tmp_path_factory):
     """A short SAC run on Hopper that saves its model."""
     runs_dir = tmp_path_factory.mktemp("saved")
-    result = run_script("sac", *HOPPER, "--eval-episodes", "3", "--save-model", "--runs-dir", str(runs_dir))
+    result = run_script(
+        "sac", *HOPPER, "--eval-episodes", "3", "--eval-workers", "1", "--save-model", "--runs-dir", str(runs_dir)
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     return single_run_dir(runs_dir)
 

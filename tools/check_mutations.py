@@ -273,6 +273,7 @@ BREAKS += [
                  "nn.utils.clip_grad_norm_(self.cost_opt.param_groups[0][\"params\"], self.args.max_grad_norm)", "pass"),
 ]  # fmt: skip
 
+SAME_NUMBERS = "tests/test_same_numbers.py"
 # The fast env path (benchmark/fastenv.py): each break must make it differ from Safety-Gymnasium's own code.
 SAME = "tests/test_fastenv.py::test_the_fast_path_gives_safety_gymnasiums_numbers"
 BREAKS += [
@@ -398,6 +399,15 @@ BREAKS += [
           [COUNTERS]),
     Break("counters: no evaluation at the end", ALL_SCRIPTS, [(EVAL_AT, EVAL_AT.replace(" or global_step >= args.total_timesteps", ""))],
           [COUNTERS]),
+    # Safety-Gymnasium's first world, built with one mj_forward (benchmark/envs.py, forward_after_first_build): each
+    # group of tests must catch it on its own
+    *[Break(f"envs: the first world's second mj_forward dropped ({what})", "benchmark/envs",
+            [("mujoco.mj_forward(self.model, self.data)  # as World.rebuild does after build", "pass")], [tests])
+      for what, tests in [("resets", f"{SAME_NUMBERS}::test_a_reset_forgets_what_its_env_played_before"),
+                          ("evaluations", f"{SAME_NUMBERS}::test_an_evaluation_is_the_same_on_a_new_env_and_on_one_that_has_played"),
+                          ("runs' rows", f"{SAME_NUMBERS}::test_the_same_weights_give_the_same_row_at_every_evaluation"),
+                          ("workers' rows", f"{SAME_NUMBERS}::test_the_rows_are_the_same_inline_and_with_one_or_two_workers"),
+                          ("resumes", "tests/test_checkpoint.py::test_a_resume_is_exact_on_envs_with_contacts_at_the_reset")]],
     Break("counters: test seeds the same for every training seed", "benchmark/evaluation",
           [("return [10**6 + 1000 * seed + i for i in range(episodes)]", "return [10**6 + i for i in range(episodes)]")],
           [COUNTERS]),

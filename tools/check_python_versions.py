@@ -69,11 +69,18 @@ def probe() -> dict:
     return out
 
 
-def measure(python: str) -> dict:
-    result = subprocess.run([python, os.path.abspath(__file__), "--probe"], capture_output=True, text=True, cwd=ROOT)
-    if result.returncode != 0:
-        sys.exit(f"error: {python} could not run the check: {result.stderr.strip().splitlines()[-1:]}")
-    return json.loads(result.stdout)
+def measure(*pythons: str) -> list:
+    """Each interpreter's probe, all at once (each is one process, on one core)."""
+    probes = [
+        subprocess.Popen([python, os.path.abspath(__file__), "--probe"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, cwd=ROOT)
+        for python in pythons
+    ]  # fmt: skip
+    outputs = [probe.communicate() for probe in probes]
+    for python, probe, (_, err) in zip(pythons, probes, outputs):
+        if probe.returncode != 0:
+            sys.exit(f"error: {python} could not run the check: {err.strip().splitlines()[-1:]}")
+    return [json.loads(out) for out, _ in outputs]
 
 
 def main():
@@ -86,7 +93,7 @@ def main():
         return
     if not opts.other:
         parser.error("--other PYTHON is required")
-    mine, theirs = measure(sys.executable), measure(opts.other)
+    mine, theirs = measure(sys.executable, opts.other)
     differ = [k for k in mine if k != "python" and mine[k] != theirs.get(k)]
     print(f"| what | Python {mine['python']} | Python {theirs['python']} |")
     print("| --- | --- | --- |")
