@@ -710,6 +710,67 @@ def test_constrained_forks_join_the_tables_the_pivots_and_the_cost_plots(tmp_pat
     assert style_of("sac_lag") != style_of("sac")
 
 
+def with_multiplier(path, values):
+    """Add the forks' own eval.csv column, lagrange_multiplier, as sac_lag.py and ppo_lag.py write it."""
+    with open(os.path.join(path, "eval.csv")) as f:
+        lines = f.read().splitlines()
+    lines = [lines[0] + ",lagrange_multiplier"] + [f"{line},{v}" for line, v in zip(lines[1:], values)]
+    with open(os.path.join(path, "eval.csv"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+def test_the_forks_table_gives_each_forks_cost_against_its_limit_and_the_return_it_gives_up(tmp_path, random_csv):
+    """Numbers known by hand. sac: J^R 10 at every evaluation, to step 10,000. sac_lag (limit 25), to 12,000, J^R =
+    step / 1000: seed 0 costs 60, but 20 at step 2,000 and from step 7,000 on (under from there); seed 1 costs 30,
+    then 10 at the last evaluation only (its window's J^C (5 x 30 + 10) / 6 is over the limit)."""
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    for seed in (0, 1):
+        make_run(root, pg1, "sac", seed, 10.0, 40.0, lambda s: s / 10, steps=STEPS[:10])
+    returns = [float(i) for i in range(1, 13)]
+    with_multiplier(
+        make_run(root, pg1, "sac_lag", 0, returns, [60.0, 20.0] + [60.0] * 4 + [20.0] * 6, lambda s: s / 100, cost_limit=25.0),
+        [0.1 * i for i in range(12)],
+    )
+    with_multiplier(
+        make_run(root, pg1, "sac_lag", 1, returns, [30.0] * 11 + [10.0], lambda s: s / 50, cost_limit=25.0), [0.5] * 12
+    )
+    with pytest.MonkeyPatch.context() as m:  # tables only here; the figure is rendered below
+        import matplotlib.figure
+
+        m.setattr(matplotlib.figure.Figure, "savefig", lambda fig, path, **kw: open(path, "wb").close())
+        out = run_report(results, [root], tmp_path, "--random", random_csv)
+    table = read(out, "forks.csv").set_index("seed")
+    assert list(table.index) == [0, 1] and set(table["fork"]) == {"sac_lag"}
+    assert tuple(table.loc[0, ["J_C", "jc_min", "jc_max", "under_limit"]]) == (20.0, 20.0, 20.0, True)
+    assert table.loc[1, "J_C"] == pytest.approx(160 / 6) and not table.loc[1, "under_limit"]
+    assert tuple(table.loc[1, ["jc_min", "jc_max"]]) == (10.0, 30.0)
+    assert table.loc[0, "J_R"] == pytest.approx(9.5)  # the window, steps 7,000-12,000
+    # against sac at the last step both reached, 10,000: the fork's window there is steps 6,000-10,000
+    assert (table["compared_at"] == 10000).all() and (table["J_R_base"] == 10.0).all()
+    assert table.loc[0, "J_R_same_step"] == pytest.approx(8.0) and table.loc[0, "given_up"] == pytest.approx(2.0)
+    assert tuple(table.loc[0, ["first_under", "stays_under_from", "train_cost_then"]]) == (2000, 7000, 70.0)
+    assert tuple(table.loc[1, ["first_under", "stays_under_from", "train_cost_then"]]) == (12000, 12000, 240.0)
+    assert tuple(table["lambda_final"]) == (pytest.approx(1.1), 0.5)
+    text = (tmp_path / "out" / "forks.md").read_text()
+    assert "| SafetyPointGoal1-v0 | sac_lag |       2 |        25.00 |      23.33 | 20.0-26.7   | 1 of 2" in text
+    assert (
+        "the multiplier at the last evaluation" in text
+        and "forks_multiplier.png" in (tmp_path / "out" / "README.md").read_text()
+    )
+    # the multiplier figure: one panel, a line per fork and seed, its caption beside it
+    from analysis.forks import plot_multiplier
+
+    runs, _ = load_runs([root], False)
+    groups = {pg1: {}}
+    for r in runs:
+        groups[pg1].setdefault(r.algo, []).append(r)
+    assert plot_multiplier(groups, str(tmp_path / "multiplier.png")) == 1
+    with Image.open(tmp_path / "multiplier.png") as img:
+        assert img.format == "PNG" and img.size == (800, 600)
+    assert "Lagrange multiplier" in (tmp_path / "multiplier.caption.md").read_text()
+
+
 def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):
     """results/reference/random_policy.py plays sac.py's test episode with uniform actions: on Hopper (short
     episodes) it remakes the committed row of results/reference/random_policy.csv exactly."""

@@ -26,6 +26,7 @@ from analysis.aggregates import (
     plot_aggregates,
 )
 from analysis.figures import by_env_algo, plot_curves
+from analysis.forks import forks_table, forks_text, plot_multiplier
 from analysis.onoff import COST_RULE, PIVOT_RULES, claims_text, onoff_costs, plot_onoff
 from analysis.runs import (
     ENV_CODE,
@@ -200,6 +201,7 @@ def report(args, argv, runs, skipped, folder: str):
         *write_onoff(plain, random, args, out),
         *write_ablation(runs, out),
         *write_aggregates(table, plain, random, args, out),
+        *write_forks(plain, out),
     ]
     write_readme(runs, skipped, made, argv, out)
 
@@ -355,6 +357,22 @@ def write_aggregates(table, plain: dict, random: dict, args, out) -> list:
                 f.write("No aggregate over environments: no environment has runs of every algorithm and a normaliser.\n")
         made.append("Per environment: `aggregate.md`, `aggregate_per_env.csv` (mean ± std over seeds, n)")
     return made
+
+
+def write_forks(plain: dict, out) -> list:
+    """The constrained forks against their cost limit, and their Lagrange multipliers."""
+    table = forks_table(plain)
+    if table.empty:
+        return []
+    table.to_csv(out("forks.csv"), index=False)
+    with open(out("forks.md"), "w") as f:
+        f.write(forks_text(table))
+    n = plot_multiplier(plain, out("forks_multiplier.png"))
+    return [
+        "The constrained forks against their cost limit: `forks.md`, `forks.csv` (per run and per task: J^C against "
+        "the limit, the return given up against the script each forks, the training cost before the evaluations "
+        f"stayed under the limit); their Lagrange multipliers: `forks_multiplier.png` ({n} panel{'s' * (n != 1)})"
+    ]
 
 
 def write_readme(runs, skipped, made: list, argv, out):
