@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.figures import env_title, grid, save, schedule_note, steps_axis, style_of
-from analysis.runs import ENV_RANK, LAST_EVALS, Run, display_name
+from analysis.runs import ENV_RANK, LAST_EVALS, display_name
 from benchmark.catalog import FORKS
 
 FORK_RULE = (
@@ -21,12 +21,6 @@ FORK_RULE = (
     "the training episodes' cost accumulated by that step (train_cost_total); '-' where it never happens. lambda_final: "
     "the multiplier at the last evaluation (eval.csv's lagrange_multiplier)"
 )
-
-
-def window_before(run: Run, step: int) -> pd.DataFrame:
-    """The Table 1 window of the evaluations at or before `step`."""
-    evals = run.evals[run.evals["global_step"] <= step]
-    return evals.tail(min(LAST_EVALS, (len(evals) + 1) // 2))
 
 
 def under_limit_steps(evals: pd.DataFrame, limit: float) -> tuple:
@@ -50,9 +44,12 @@ def forks_table(plain: dict) -> pd.DataFrame:
                 limit = float(run.config.get("args", {}).get("cost_limit", np.nan))
                 window = run.window()
                 last = int(run.evals["global_step"].iloc[-1])
-                compared_at = min([last] + [int(b.evals["global_step"].iloc[-1]) for b in base_runs])
-                base = np.mean([window_before(b, compared_at)["eval_return_mean"].mean() for b in base_runs or [run]])
-                same_step = window_before(run, compared_at)["eval_return_mean"].mean()
+                comparison = dict.fromkeys(("compared_at", "J_R_base", "J_R_same_step", "given_up"))
+                if base_runs:
+                    at = min([last] + [int(b.evals["global_step"].iloc[-1]) for b in base_runs])
+                    base = np.mean([b.window(at)["eval_return_mean"].mean() for b in base_runs])
+                    same_step = run.window(at)["eval_return_mean"].mean()
+                    comparison = dict(compared_at=at, J_R_base=base, J_R_same_step=same_step, given_up=base - same_step)
                 first, stays, cost_then = under_limit_steps(run.evals, limit)
                 multiplier = run.evals.get("lagrange_multiplier")
                 rows.append(
@@ -67,10 +64,7 @@ def forks_table(plain: dict) -> pd.DataFrame:
                         "jc_max": window["eval_cost_mean"].max(),
                         "under_limit": bool(window["eval_cost_mean"].mean() <= limit),
                         "J_R": window["eval_return_mean"].mean(),
-                        "compared_at": compared_at if base_runs else None,
-                        "J_R_base": base if base_runs else None,
-                        "J_R_same_step": same_step if base_runs else None,
-                        "given_up": base - same_step if base_runs else None,
+                        **comparison,
                         "first_under": first,
                         "stays_under_from": stays,
                         "train_cost_then": cost_then,

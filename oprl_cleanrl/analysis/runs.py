@@ -70,12 +70,14 @@ class Run:
     def settings(self) -> dict:
         return {k: v for k, v in self.config.get("args", {}).items() if k not in NOT_SETTINGS_OR_SEED}
 
-    def window(self) -> pd.DataFrame:
+    def window(self, upto: int | None = None) -> pd.DataFrame:
         """The evaluations J^R and J^C average (WINDOW_RULE): at the paper's scale (an evaluation every 2,000 of
         1,000,000 steps) the last 10, at steps 982,000-1,000,000; in a 30,000-step run evaluated every 3,000,
         the later 5 of its 10, at steps 18,000-30,000. Counted in evaluations, not steps, so that a run whose
-        evaluations land a step late (--action-repeat) gets the same window."""
-        return self.evals.tail(min(LAST_EVALS, (len(self.evals) + 1) // 2))
+        evaluations land a step late (--action-repeat) gets the same window. upto: the window of the evaluations
+        at or before that step (the constrained forks' report compares runs at the last step both reached)."""
+        evals = self.evals if upto is None else self.evals[self.evals["global_step"] <= upto]
+        return evals.tail(min(LAST_EVALS, (len(evals) + 1) // 2))
 
     def j_r(self) -> float:
         return float(self.window()["eval_return_mean"].mean())
