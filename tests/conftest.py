@@ -181,18 +181,22 @@ def run_script(name: str, *args: str, timeout: float = 300, interpreter: bool = 
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
-def children_of(pid: int) -> list:
-    """The pids of a process's children (from /proc), e.g. a training run's evaluation workers."""
-    kids = []
+def evaluation_workers_of(pid: int) -> list:
+    """The pids of a training run's evaluation workers: its children (from /proc) started by multiprocessing's
+    spawn. A child that ends while it is read (a short-lived helper process) is not one."""
+    workers = []
     for entry in os.listdir("/proc"):
         if entry.isdigit():
             try:
                 with open(f"/proc/{entry}/stat") as f:
-                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
-                        kids.append(int(entry))
+                    parent = int(f.read().rsplit(")", 1)[1].split()[1])
+                if parent == pid:
+                    with open(f"/proc/{entry}/cmdline", "rb") as f:
+                        if b"spawn_main" in f.read():
+                            workers.append(int(entry))
             except (OSError, IndexError, ValueError):
                 pass
-    return kids
+    return workers
 
 
 def single_run_dir(runs_dir) -> str:

@@ -23,7 +23,7 @@ from conftest import (
     RecorderStub,
     SlowActorRecipe,
     check_args,
-    children_of,
+    evaluation_workers_of,
     load_package,
     load_script,
     read_eval_csv,
@@ -161,7 +161,7 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
     deadline, workers = time.time() + 300, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.5)
-        workers = [k for k in children_of(proc.pid) if b"spawn_main" in open(f"/proc/{k}/cmdline", "rb").read()]
+        workers = evaluation_workers_of(proc.pid)
     assert len(workers) == 2, "the evaluation workers did not start"
     time.sleep(5)
     proc.send_signal(signal.SIGTERM)

@@ -12,7 +12,7 @@ import pytest
 from conftest import (
     SCRIPTS_DIR,
     RecorderStub,
-    children_of,
+    evaluation_workers_of,
     load_package,
     load_script,
     run_script,
@@ -153,7 +153,7 @@ def test_ctrl_c_leaves_no_orphans_and_no_partial_rows(tmp_path):
     deadline, workers = time.time() + 300, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.5)
-        workers = [k for k in children_of(proc.pid) if b"spawn_main" in open(f"/proc/{k}/cmdline", "rb").read()]
+        workers = evaluation_workers_of(proc.pid)
     assert len(workers) == 2, "the evaluation workers did not start"
     time.sleep(8)  # let it train and evaluate a little
     proc.send_signal(signal.SIGINT)
