@@ -786,16 +786,28 @@ def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):
     assert made.loc["Hpr"].equals(committed.loc["Hpr"])
 
 
-@pytest.mark.parametrize("name", ["mini", "ablation", "slice"])
+# each committed example and the run folders its command reads (lag sets the forks beside slice's unconstrained runs)
+EXAMPLES = {"mini": ["mini"], "ablation": ["ablation"], "slice": ["slice"], "lag": ["lag", "slice"]}
+
+
+def without_runs_in_flight(folder, names):
+    """copytree's ignore: a run folder without summary.json (a run still going in a checkout) is not committed."""
+    runs = [n for n in names if "__" in n and os.path.isdir(os.path.join(folder, n))]
+    return [n for n in runs if not os.path.isfile(os.path.join(folder, n, "summary.json"))]
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
 def test_the_committed_example_regenerates_from_its_committed_runs(name, tmp_path):
-    """README's command on results/NAME/runs (committed: each run's config.json, eval.csv and summary.json)
+    """README's command on the example's runs (committed: each run's config.json, eval.csv and summary.json)
     remakes every table and text of results/NAME byte for byte: a missing or stale file fails here. It runs in
     a scratch folder with the same relative paths, so that the command the example's README records is the same."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     example = os.path.join(root, "results", name)
-    shutil.copytree(os.path.join(example, "runs"), tmp_path / "results" / name / "runs")
+    runs = [f"results/{source}/runs" for source in EXAMPLES[name]]
+    for folder in runs:
+        shutil.copytree(os.path.join(root, folder), tmp_path / folder, ignore=without_runs_in_flight)
     result = subprocess.run(
-        [sys.executable, os.path.join(root, "oprl_cleanrl", "results.py"), f"results/{name}/runs", "--out", f"results/{name}"],
+        [sys.executable, os.path.join(root, "oprl_cleanrl", "results.py"), *runs, "--out", f"results/{name}"],
         capture_output=True, text=True, cwd=tmp_path, timeout=600,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
