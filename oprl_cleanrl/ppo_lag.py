@@ -80,7 +80,9 @@ class Args(CommonArgs):
     lagrange_multiplier_init: float = 0.001
     """initial lambda (OmniSafe 0.5.0's PPOLag.yaml, commit 15603dd)"""
     lagrange_multiplier_lr: float = 0.035
-    """Adam learning rate of lambda, one step per rollout, before its policy update (OmniSafe 0.5.0's PPOLag)"""
+    """Adam learning rate of lambda, one step per rollout, before its policy update (OmniSafe 0.5.0's PPOLag; its
+    rollout, an epoch, is 20,000 steps, this one SB3's 2,048, so lambda takes about 10 times as many steps per
+    environment step as OmniSafe's)"""
 
 
 # ===================== Algorithm: PPO-Lag networks =====================
