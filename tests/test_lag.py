@@ -4,11 +4,15 @@ parent at lambda = 0, the diff against the parent, and real short runs."""
 import difflib
 import json
 import os
+import sys
 
 import numpy as np
 import pytest
 import torch
 from conftest import SCRIPTS_DIR, check_args, check_run_folder, filled_buffer, load_script, run_script, single_run_dir
+
+sys.path.insert(0, os.path.join(os.path.dirname(SCRIPTS_DIR), "tools"))
+import check_cost_critic as critic_check  # noqa: E402  (tools/check_cost_critic.py, tested at the end)
 
 LOW, HIGH = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
 
@@ -343,22 +347,11 @@ def test_short_run_takes_gradient_steps_evaluates_twice_and_records_the_limit(sc
 
 
 # ----------------------------- tools/check_cost_critic.py -----------------------------
-def load_cost_critic_check():
-    import importlib.util
-
-    path = os.path.join(os.path.dirname(SCRIPTS_DIR), "tools", "check_cost_critic.py")
-    spec = importlib.util.spec_from_file_location("check_cost_critic", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_the_cost_critic_check_discounts_as_the_critics_target_and_counts_only_whole_returns():
-    tool = load_cost_critic_check()
-    assert tool.discounted_cost_to_go(np.array([1.0, 0.0, 2.0]), 0.5).tolist() == [1.5, 1.0, 2.0]
-    assert tool.counted_steps(37, terminated=True, horizon=500) == slice(0, 37)  # nothing after a termination
-    assert tool.counted_steps(1000, terminated=False, horizon=500) == slice(0, 500)  # G_t cut short near the limit
-    assert tool.counted_steps(300, terminated=False, horizon=500) == slice(0, 0)
+    assert critic_check.discounted_cost_to_go(np.array([1.0, 0.0, 2.0]), 0.5).tolist() == [1.5, 1.0, 2.0]
+    assert critic_check.counted_steps(37, terminated=True, horizon=500) == slice(0, 37)  # nothing after a termination
+    assert critic_check.counted_steps(1000, terminated=False, horizon=500) == slice(0, 500)  # G_t cut short near the limit
+    assert critic_check.counted_steps(300, terminated=False, horizon=500) == slice(0, 0)
 
 
 @pytest.mark.slow  # trains, saves and plays a model of each fork for real
@@ -370,16 +363,15 @@ def test_the_cost_critic_check_reads_a_forks_saved_model_and_refuses_another_scr
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
     model_path = os.path.join(single_run_dir(tmp_path), "model.pt")
-    tool = load_cost_critic_check()
-    checked = tool.check(model_path, episodes=2, horizon=0, seed=5)
+    checked = critic_check.check(model_path, episodes=2, horizon=0, seed=5)
     assert checked["script"] == script and len(checked["rows"]) == 2
     # Hopper's untrained episodes terminate: every step counts, and each side's mean is over the same steps
     assert checked["pooled"]["steps"] == sum(row["steps"] for row in checked["rows"]) > 0
     assert np.isfinite(checked["pooled"]["estimate"]) and checked["pooled"]["to_go"] >= 0
-    again = tool.check(model_path, episodes=2, horizon=0, seed=5)
+    again = critic_check.check(model_path, episodes=2, horizon=0, seed=5)
     assert json.dumps(again) == json.dumps(checked)  # the seed fixes the episodes (json: NaN correlations compare)
     model = torch.load(model_path, weights_only=False)
     model["script"] = "sac.py"
     torch.save(model, tmp_path / "other.pt")
     with pytest.raises(SystemExit, match="not by a constrained fork"):
-        tool.check(str(tmp_path / "other.pt"), episodes=1, horizon=0, seed=5)
+        critic_check.check(str(tmp_path / "other.pt"), episodes=1, horizon=0, seed=5)

@@ -15,7 +15,6 @@ Usage: python tools/check_cost_critic.py RUN/model.pt [--episodes 20] [--horizon
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
 import sys
 
@@ -24,9 +23,9 @@ import torch
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
+from benchmark.catalog import FORKS  # noqa: E402
 from benchmark.envs import EnvSpec, make_env  # noqa: E402
-
-FORKS = ("sac_lag", "ppo_lag")
+from benchmark.resume import load_script  # noqa: E402
 
 
 def discounted_cost_to_go(costs, gamma: float) -> np.ndarray:
@@ -49,18 +48,13 @@ def load_agent(model_path: str):
     name = os.path.splitext(model["script"])[0]
     if name not in FORKS:
         raise SystemExit(f"error: {model_path} was saved by {model['script']}, not by a constrained fork ({', '.join(FORKS)})")
-    path = os.path.join(ROOT, "oprl_cleanrl", f"{name}.py")
-    spec = importlib.util.spec_from_file_location(f"check_cost_critic_{name}", path)
-    script = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = script  # dataclasses with postponed annotations look their module up there
-    spec.loader.exec_module(script)
+    script = load_script(os.path.join(ROOT, "oprl_cleanrl", f"{name}.py"))
     args = script.Args(**{k: tuple(v) if isinstance(v, list) else v for k, v in model["args"].items()})
     env = make_env(EnvSpec.of(args))
     low, high = env.action_space.low, env.action_space.high
     agent = (script.SACLag if name == "sac_lag" else script.PPOLag)(args, env.observation_space.shape[0], low, high, "cpu")
     for net, state in model["networks"].items():
-        if hasattr(agent, net):
-            getattr(agent, net).load_state_dict(state)
+        getattr(agent, net).load_state_dict(state)
     return name, args, agent, env
 
 
