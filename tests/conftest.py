@@ -2,7 +2,6 @@
 
 import csv
 import glob
-import importlib.util
 import json
 import os
 import subprocess
@@ -102,14 +101,8 @@ def check_args(m, args):
 
 
 def load_script(name: str):
-    """Import oprl_cleanrl/<name>.py under its own name (importing has no side effects)."""
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, os.path.join(SCRIPTS_DIR, f"{name}.py"))
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    """oprl_cleanrl/<name>.py as a module under its own name, imported once."""
+    return sys.modules.get(name) or catalog.load_script(os.path.join(SCRIPTS_DIR, f"{name}.py"), name)
 
 
 def filled_buffer(m, n=300, obs_dim=4, act_dim=2, cost=0.0, terminated=None):

@@ -23,9 +23,8 @@ import torch
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
-from benchmark.catalog import FORKS  # noqa: E402
+from benchmark.catalog import FORKS, SCRIPTS_DIR, load_script  # noqa: E402
 from benchmark.envs import EnvSpec, make_env  # noqa: E402
-from benchmark.resume import load_script  # noqa: E402
 
 
 def discounted_cost_to_go(costs, gamma: float) -> np.ndarray:
@@ -48,7 +47,7 @@ def load_agent(model_path: str):
     name = os.path.splitext(model["script"])[0]
     if name not in FORKS:
         raise SystemExit(f"error: {model_path} was saved by {model['script']}, not by a constrained fork ({', '.join(FORKS)})")
-    script = load_script(os.path.join(ROOT, "oprl_cleanrl", f"{name}.py"))
+    script = load_script(os.path.join(SCRIPTS_DIR, f"{name}.py"))
     args = script.Args(**{k: tuple(v) if isinstance(v, list) else v for k, v in model["args"].items()})
     env = make_env(EnvSpec.of(args))
     low, high = env.action_space.low, env.action_space.high

@@ -33,8 +33,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))  # the scripts' package, benchmark/, as a script finds it
-from benchmark.catalog import OFF_POLICY, ON_POLICY  # noqa: E402  (the lists, written once)
-from benchmark.resume import load_script  # noqa: E402  (the scripts import without side effects)
+from benchmark.catalog import OFF_POLICY, ON_POLICY, load_script  # noqa: E402  (the lists, written once)
 
 SCRIPTS = [*OFF_POLICY, *ON_POLICY]
 

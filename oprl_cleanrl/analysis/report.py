@@ -129,15 +129,13 @@ def scale_text(runs) -> str:
 def script_defaults(script: str) -> dict:
     """The defaults of a script's Args, as config.json would record them ({} where the script is not here)."""
     import dataclasses
-    import importlib.util
 
-    path = os.path.join(ROOT, "oprl_cleanrl", f"{script}.py")
+    from benchmark.catalog import SCRIPTS_DIR, load_script
+
+    path = os.path.join(SCRIPTS_DIR, f"{script}.py")
     if not os.path.isfile(path):
         return {}
-    name = f"_defaults_of_{script}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = sys.modules[name] = importlib.util.module_from_spec(spec)  # (dataclasses look their module up)
-    spec.loader.exec_module(module)  # a script has no import side effects
+    module = load_script(path)
     fields = dataclasses.fields(module.Args)
     return {f.name: json.loads(json.dumps(f.default)) for f in fields if f.default is not dataclasses.MISSING}
 

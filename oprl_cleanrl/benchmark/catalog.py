@@ -1,9 +1,15 @@
 """The project's two lists, written once: the 30 benchmark environments and the algorithms (scripts). Everything else
 reads them from here: the scripts' env ids (benchmark/envs.py), the results tool, benchmark.sh (which runs this file:
 `python oprl_cleanrl/benchmark/catalog.py` prints both lists, a line each), the speed and mutation tools and the tests.
-Standard library only."""
+Also the one way to import a script file as a module (load_script). Standard library only."""
 
 from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+
+SCRIPTS_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # oprl_cleanrl/
 
 # (paper code, full id, family), in the paper's row order: navigation by level, robot and task, then velocity
 ENVS = [
@@ -41,6 +47,17 @@ OFF_POLICY = ("ddpg", "td3", "sac", "tqc", "redq", "droq")  # the paper's Table 
 ON_POLICY = ("ppo", "trpo")  # the paper's on-policy baselines
 FORKS = {"sac_lag": "sac", "ppo_lag": "ppo"}  # the constrained forks and the script each forks
 PAPER_STEPS = {"redq": 100_000, "droq": 100_000}  # the paper's budget where it is not 1M steps (its section 3.2)
+
+
+def load_script(path: str, module_name: str = ""):
+    """Import the script file at `path` (an algorithm's, or a fork of one elsewhere) as a module, named
+    `module_name` or else script_<file name>. Importing a script has no side effects: its work starts in main()."""
+    module_name = module_name or f"script_{os.path.splitext(os.path.basename(path))[0]}"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module  # dataclasses with postponed annotations look their module up there
+    spec.loader.exec_module(module)
+    return module
 
 
 if __name__ == "__main__":  # for benchmark.sh

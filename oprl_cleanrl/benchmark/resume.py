@@ -20,7 +20,6 @@ will continue a checkpoint.
 
 import contextlib
 import glob
-import importlib.util
 import io
 import json
 import os
@@ -31,16 +30,8 @@ from dataclasses import asdict
 SCRIPTS_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # oprl_cleanrl/
 sys.path.insert(0, SCRIPTS_DIR)  # the scripts' package of machinery, benchmark/, as a script finds it
 from benchmark.args import check_args, resolve_args  # noqa: E402
+from benchmark.catalog import load_script  # noqa: E402
 from benchmark.runfolder import CHECKPOINT, CHECKPOINT_STATE, result_fields, resumable, run_folders, same_run  # noqa: E402
-
-
-def load_script(path: str):
-    name = os.path.splitext(os.path.basename(path))[0]
-    spec = importlib.util.spec_from_file_location(f"benchmark_resume_{name}", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses with postponed annotations look their module up there
-    spec.loader.exec_module(module)  # importing a script has no side effects
-    return module
 
 
 def intended_run(command: str, scripts: dict):

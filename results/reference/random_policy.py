@@ -20,11 +20,10 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path[:0] = [ROOT, os.path.join(ROOT, "oprl_cleanrl")]  # the tools, and the scripts' package benchmark/
-from benchmark.catalog import ENVS  # noqa: E402  (the 30 environments, written once)
+from benchmark.catalog import ENVS, load_script  # noqa: E402  (the 30 environments, written once)
 from benchmark.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
 from benchmark.evaluation import eval_seeds  # noqa: E402
 from benchmark.faults import ArgumentError  # noqa: E402
-from benchmark.resume import load_script  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
 
