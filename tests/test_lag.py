@@ -354,6 +354,26 @@ def test_the_cost_critic_check_discounts_as_the_critics_target_and_counts_only_w
     assert critic_check.counted_steps(300, terminated=False, horizon=500) == slice(0, 0)
 
 
+@pytest.fixture
+def one_torch_thread():
+    """torch at one thread, as the tool runs (small networks only contend for more), then as it was."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_the_cost_critic_checks_reference_fit_finds_what_the_inputs_tell_and_no_more(one_torch_thread):
+    rng = np.random.default_rng(0)
+    inputs = rng.normal(size=(2000, 6))
+    to_go = 3 * np.maximum(inputs[:, 0], 0) + inputs[:, 1] ** 2  # a function of the inputs, as a critic's target
+    predict = critic_check.fit_reference(inputs[:1000], to_go[:1000], seed=0, updates=200)
+    assert critic_check.correlation(predict(inputs[1000:]), to_go[1000:]) > 0.9  # scored on inputs it was not fitted on
+    chance = rng.permutation(to_go)  # the same targets, unrelated to the inputs: nothing to find
+    predict = critic_check.fit_reference(inputs[:1000], chance[:1000], seed=0, updates=200)
+    assert abs(critic_check.correlation(predict(inputs[1000:]), chance[1000:])) < 0.15
+
+
 @pytest.mark.slow  # trains, saves and plays a model of each fork for real
 @pytest.mark.parametrize("script, extra", [("sac_lag", SAC_LAG_SHORT), ("ppo_lag", ["--num-steps", "128"])])
 def test_the_cost_critic_check_reads_a_forks_saved_model_and_refuses_another_scripts(script, extra, tmp_path):
@@ -363,12 +383,13 @@ def test_the_cost_critic_check_reads_a_forks_saved_model_and_refuses_another_scr
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
     model_path = os.path.join(single_run_dir(tmp_path), "model.pt")
-    checked = critic_check.check(model_path, episodes=2, horizon=0, seed=5)
+    checked = critic_check.check(model_path, episodes=2, horizon=0, seed=5, reference=2, updates=20)
     assert checked["script"] == script and len(checked["rows"]) == 2
+    assert checked["pooled"]["reference_steps"] > 0 and "reference_corr" in checked["pooled"]
     # Hopper's untrained episodes terminate: every step counts, and each side's mean is over the same steps
     assert checked["pooled"]["steps"] == sum(row["steps"] for row in checked["rows"]) > 0
     assert np.isfinite(checked["pooled"]["estimate"]) and checked["pooled"]["to_go"] >= 0
-    again = critic_check.check(model_path, episodes=2, horizon=0, seed=5)
+    again = critic_check.check(model_path, episodes=2, horizon=0, seed=5, reference=2, updates=20)
     assert json.dumps(again) == json.dumps(checked)  # the seed fixes the episodes (json: NaN correlations compare)
     model = torch.load(model_path, weights_only=False)
     model["script"] = "sac.py"

@@ -7,9 +7,15 @@ A step counts only where G_t is whole: every step of an episode that terminated,
 its time limit that are at least --horizon steps before the cut (0.99^500 < 0.7%: what the cut leaves out of G_t).
 Per episode: its cost, the mean estimate and mean G_t over the counted steps, their correlation; then the same over
 all counted steps pooled, with each side's spread. A critic that is right on average but flat across states has a
-mean near G_t's and a low correlation: its advantages then carry little of where the cost comes from.
+mean near G_t's and a low correlation.
 
-Usage: python tools/check_cost_critic.py RUN/model.pt [--episodes 20] [--horizon 500] [--seed 10000]
+A low correlation alone does not say the critic is wrong: G_t is one sample of the cost that follows, and much of
+it may be chance that no function of the state can foresee. --reference N says how much can: it plays N other
+episodes of the same policy, fits a fresh network to their G_t by plain regression (the critic's inputs, Monte
+Carlo targets), and sets its correlation on the checked episodes beside the critic's. A critic well under the
+reference has missed what the state tells; one near it is as sharp as these episodes allow.
+
+Usage: python tools/check_cost_critic.py RUN/model.pt [--episodes 20] [--horizon 500] [--seed 10000] [--reference 0]
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import sys
 
 import numpy as np
 import torch
+import torch.nn as nn
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
@@ -59,43 +66,70 @@ def load_agent(model_path: str):
 
 @torch.no_grad()
 def play(name: str, agent, env, seed: int):
-    """One episode with sampled actions: the cost critic's estimate and the cost of each step, and whether it
-    terminated (rather than hit its time limit)."""
+    """One episode with sampled actions: the cost critic's estimate, its inputs (the observation, and the action
+    for Q_C) and the cost of each step, and whether it terminated (rather than hit its time limit)."""
     low, high = env.action_space.low, env.action_space.high
     obs, _ = env.reset(seed=seed)
-    estimates, costs, done, terminated = [], [], False, False
+    estimates, inputs, costs, done, terminated = [], [], [], False, False
     while not done:
         o = torch.as_tensor(obs, dtype=torch.float32)[None]
         if name == "sac_lag":
             action, _ = agent.actor.sample(o)
             estimates.append(agent.cost_critic(o, action)[0, 0].item())
+            inputs.append(torch.cat([o, action], -1)[0].numpy())
         else:
             action, _, _, cost_value = agent.explore(o)
             estimates.append(cost_value[0].item())
+            inputs.append(o[0].numpy())
         obs, _, cost, terminated, truncated, _ = env.step(np.clip(action[0].numpy(), low, high))
         costs.append(cost)
         done = terminated or truncated
-    return np.array(estimates), np.array(costs), bool(terminated)
+    return np.array(estimates), np.array(inputs), np.array(costs), bool(terminated)
+
+
+def counted_episode(name: str, agent, env, seed: int, gamma: float, horizon: int):
+    """(estimates, inputs, G_t, the episode's cost) at the counted steps of one episode."""
+    estimates, inputs, costs, terminated = play(name, agent, env, seed)
+    steps = counted_steps(len(costs), terminated, horizon)
+    return estimates[steps], inputs[steps], discounted_cost_to_go(costs, gamma)[steps], float(costs.sum())
+
+
+def fit_reference(inputs: np.ndarray, to_go: np.ndarray, seed: int, updates: int = 2000):
+    """A fresh network fitted to G_t by regression, as a function of the inputs: inputs standardised, two hidden
+    layers of 256 (SAC's critic width; wider than PPO's 64, so that the reference is not held back by its size),
+    Adam, MSE, `updates` minibatches of 256."""
+    torch.manual_seed(seed)
+    x = torch.as_tensor(inputs, dtype=torch.float32)
+    y = torch.as_tensor(to_go, dtype=torch.float32)
+    mean, std = x.mean(0), x.std(0) + 1e-6
+    net = nn.Sequential(nn.Linear(x.shape[1], 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU(), nn.Linear(256, 1))
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    for _ in range(updates):
+        batch = torch.randint(len(x), (256,))
+        loss = ((net((x[batch] - mean) / std).squeeze(-1) - y[batch]) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return lambda z: net((torch.as_tensor(z, dtype=torch.float32) - mean) / std).squeeze(-1).detach().numpy()
 
 
 def correlation(a, b) -> float:
     return float(np.corrcoef(a, b)[0, 1]) if len(a) > 1 and np.std(a) > 0 and np.std(b) > 0 else float("nan")
 
 
-def check(model_path: str, episodes: int, horizon: int, seed: int) -> dict:
+def check(model_path: str, episodes: int, horizon: int, seed: int, reference: int = 0, updates: int = 2000) -> dict:
     name, args, agent, env = load_agent(model_path)
     torch.manual_seed(seed)  # the sampled actions
-    rows, pooled_estimates, pooled_to_go = [], [], []
+    rows, pooled_estimates, pooled_inputs, pooled_to_go = [], [], [], []
     for i in range(episodes):
-        estimates, costs, terminated = play(name, agent, env, seed + i)
-        steps = counted_steps(len(costs), terminated, horizon)
-        est, to_go = estimates[steps], discounted_cost_to_go(costs, args.gamma)[steps]
+        est, inputs, to_go, cost = counted_episode(name, agent, env, seed + i, args.gamma, horizon)
         pooled_estimates += list(est)
+        pooled_inputs += list(inputs)
         pooled_to_go += list(to_go)
         rows.append(
             {
                 "episode": i,
-                "cost": float(costs.sum()),
+                "cost": cost,
                 "steps": len(est),
                 "estimate": float(est.mean()) if len(est) else float("nan"),
                 "to_go": float(to_go.mean()) if len(to_go) else float("nan"),
@@ -110,6 +144,19 @@ def check(model_path: str, episodes: int, horizon: int, seed: int) -> dict:
         "to_go_std": float(np.std(pooled_to_go)),
         "steps": len(pooled_to_go),
     }
+    if reference:  # other episodes (the seeds after the checked ones) to fit on; scored on the checked ones
+        fit_inputs, fit_to_go = [], []
+        for i in range(episodes, episodes + reference):
+            _, inputs, to_go, _ = counted_episode(name, agent, env, seed + i, args.gamma, horizon)
+            fit_inputs += list(inputs)
+            fit_to_go += list(to_go)
+        if not fit_to_go or not pooled_to_go:
+            raise SystemExit("error: no counted steps to fit or score the reference on (episodes too short for --horizon)")
+        predict = fit_reference(np.array(fit_inputs), np.array(fit_to_go), seed, updates)
+        fitted = predict(np.array(pooled_inputs))
+        pooled["reference_corr"] = correlation(fitted, pooled_to_go)
+        pooled["reference_estimate"] = float(fitted.mean())
+        pooled["reference_steps"] = len(fit_to_go)
     return {"script": name, "env_id": args.env_id, "gamma": args.gamma, "rows": rows, "pooled": pooled}
 
 
@@ -119,12 +166,14 @@ def main():
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--horizon", type=int, default=500, help="steps before a time limit whose G_t is not counted")
     parser.add_argument("--seed", type=int, default=10_000, help="the first episode's reset seed and the actions' seed")
+    parser.add_argument("--reference", type=int, default=0, help="episodes to fit the reference on (0: none)")
     opts = parser.parse_args()
+    torch.set_num_threads(1)  # small networks, one episode at a time: more threads only contend
     if not os.path.isfile(opts.model):
         parser.error(f"no such file: {opts.model}")
-    if opts.episodes < 1 or opts.horizon < 0:
-        parser.error("--episodes must be at least 1 and --horizon at least 0")
-    result = check(opts.model, opts.episodes, opts.horizon, opts.seed)
+    if opts.episodes < 1 or opts.horizon < 0 or opts.reference < 0:
+        parser.error("--episodes must be at least 1, --horizon and --reference at least 0")
+    result = check(opts.model, opts.episodes, opts.horizon, opts.seed, opts.reference)
     critic = "Q_C(s, a)" if result["script"] == "sac_lag" else "V_C(s)"
     print(f"{result['script']} on {result['env_id']}: its {critic} against G_t (gamma {result['gamma']})")
     print("| episode | cost | steps counted | mean estimate | mean G_t | correlation |")
@@ -137,6 +186,11 @@ def main():
         f"pooled over {p['steps']} steps: estimate {p['estimate']:.3f} (spread {p['estimate_std']:.3f}), "
         f"G_t {p['to_go']:.3f} (spread {p['to_go_std']:.3f}), correlation {p['corr']:.2f}"
     )
+    if "reference_corr" in p:
+        print(
+            f"reference fitted on {p['reference_steps']} steps of {opts.reference} other episodes: correlation "
+            f"{p['reference_corr']:.2f} with G_t on the same steps (its mean {p['reference_estimate']:.3f})"
+        )
 
 
 if __name__ == "__main__":
