@@ -374,6 +374,30 @@ def test_the_cost_critic_checks_reference_fit_finds_what_the_inputs_tell_and_no_
     assert abs(critic_check.correlation(predict(inputs[1000:]), chance[1000:])) < 0.15
 
 
+@pytest.mark.parametrize("script", ["sac_lag", "ppo_lag"])
+def test_the_cost_critic_check_takes_the_networks_of_a_copied_checkpoint(script, tmp_path):
+    from dataclasses import asdict
+
+    from benchmark.checkpoint import state_of  # how a checkpoint holds each object
+    from benchmark.envs import EnvSpec, make_env
+
+    m = load_script(script)
+    args = m.Args(env_id="Hpr", cuda=False)
+    check_args(m, args)
+    env = make_env(EnvSpec.of(args))
+    low, high = env.action_space.low, env.action_space.high
+    agent = (m.SACLag if script == "sac_lag" else m.PPOLag)(args, env.observation_space.shape[0], low, high, "cpu")
+    with torch.no_grad():
+        for net in agent.networks().values():
+            for p in net.parameters():
+                p.add_(0.5)  # weights no fresh agent draws
+    path = tmp_path / "checkpoint.pt"
+    torch.save({"script": f"{script}.py", "args": asdict(args), "objects": {"agent": state_of(agent)}}, path)
+    _, _, loaded, _ = critic_check.load_agent(str(path))
+    for name, net in agent.networks().items():
+        assert_same_weights(getattr(loaded, name), net)
+
+
 @pytest.mark.slow  # trains, saves and plays a model of each fork for real
 @pytest.mark.parametrize("script, extra", [("sac_lag", SAC_LAG_SHORT), ("ppo_lag", ["--num-steps", "128"])])
 def test_the_cost_critic_check_reads_a_forks_saved_model_and_refuses_another_scripts(script, extra, tmp_path):

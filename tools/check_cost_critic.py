@@ -1,7 +1,8 @@
 """Does a constrained fork's cost critic know where the cost is? For a model.pt saved by sac_lag.py or ppo_lag.py
-(--save-model), play episodes with the policy as it trains (sampled actions) and set the cost critic's estimate at
-each step, Q_C(s_t, a_t) for SAC-Lag and V_C(s_t) for PPO-Lag, beside the cost that actually followed, discounted
-as the critic's target discounts it: G_t = sum_k gamma^k c_{t+k}. Both estimate that same quantity.
+(--save-model), or a copy of a run's checkpoint.pt taken while it ran (the critic part way), play episodes with
+the policy as it trains (sampled actions) and set the cost critic's estimate at each step, Q_C(s_t, a_t) for
+SAC-Lag and V_C(s_t) for PPO-Lag, beside the cost that actually followed, discounted as the critic's target
+discounts it: G_t = sum_k gamma^k c_{t+k}. Both estimate that same quantity.
 
 A step counts only where G_t is whole: every step of an episode that terminated, and the steps of an episode cut by
 its time limit that are at least --horizon steps before the cut (0.99^500 < 0.7%: what the cut leaves out of G_t).
@@ -49,7 +50,8 @@ def counted_steps(length: int, terminated: bool, horizon: int) -> slice:
 
 
 def load_agent(model_path: str):
-    """(script name, its args, the agent with the saved networks, the env) of a fork's model.pt."""
+    """(script name, its args, the agent with the saved networks, the env) of a fork's model.pt, or of a copy of a
+    fork's checkpoint.pt taken while it ran (its networks as they were at the checkpoint's step)."""
     model = torch.load(model_path, weights_only=False)
     name = os.path.splitext(model["script"])[0]
     if name not in FORKS:
@@ -59,7 +61,11 @@ def load_agent(model_path: str):
     env = make_env(EnvSpec.of(args))
     low, high = env.action_space.low, env.action_space.high
     agent = (script.SACLag if name == "sac_lag" else script.PPOLag)(args, env.observation_space.shape[0], low, high, "cpu")
-    for net, state in model["networks"].items():
+    if "objects" in model:  # a checkpoint: the agent's whole state; model.pt's networks are those of networks()
+        networks = {net: model["objects"]["agent"][net] for net in agent.networks()}
+    else:
+        networks = model["networks"]
+    for net, state in networks.items():
         getattr(agent, net).load_state_dict(state)
     return name, args, agent, env
 
@@ -162,7 +168,7 @@ def check(model_path: str, episodes: int, horizon: int, seed: int, reference: in
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("model", help="a model.pt saved by sac_lag.py or ppo_lag.py with --save-model")
+    parser.add_argument("model", help="a model.pt saved by sac_lag.py or ppo_lag.py (--save-model), or a checkpoint.pt")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--horizon", type=int, default=500, help="steps before a time limit whose G_t is not counted")
     parser.add_argument("--seed", type=int, default=10_000, help="the first episode's reset seed and the actions' seed")
