@@ -889,6 +889,22 @@ def test_the_papers_statements_are_checked_point_by_point_with_censored_seeds_as
     assert "steps (the paper: 1,000,000) and 2 seeds per algorithm and task (the paper: 10)" in text
 
 
+@TABLES_ONLY
+def test_a_ratio_over_a_mean_of_zero_is_written_undefined_not_nan(tmp_path):
+    """The other algorithm paid no training cost before a pivot: SAC / it has no value, and onoff_claims.md says so
+    (a dash, explained once) instead of printing nan."""
+    root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000, 4000]
+    make_run(root, env, "sac", 0, [1.0, 10.0, 10.0, 10.0], 0.0, lambda s: s / 100, steps=steps)
+    make_run(root, env, "ppo", 0, [1.0, 10.0, 10.0, 10.0], 0.0, lambda s: 0.0, steps=steps)
+    text = open(os.path.join(run_report(load_script("results"), [root], tmp_path), "onoff_claims.md")).read()
+    assert "nan" not in text and "A ratio of the means is \u2014 where the other's mean is 0." in text
+    cost_rows = [line for line in text.splitlines() if line.startswith("| less cost")]
+    assert len(cost_rows) == 3 and all(r.split("|")[7].strip() == "\u2014" for r in cost_rows)
+    steps_row = next(line for line in text.splitlines() if line.startswith("| fewer samples"))
+    assert steps_row.split("|")[7].strip() == "1.00"  # both reach every pivot at 2000: a ratio, and no dash note
+    assert "less cost than PPO: no at 10%, 50%, 100% (means, SAC / PPO: 10%: \u2014, 50%: \u2014, 100%: \u2014)" in text
+
+
 def test_the_committed_slice_is_its_whole_grid_at_300k_steps():
     """results/slice/runs holds the slice preset's grid, complete: SAC, PPO and TRPO on SafetyPointGoal1-v0 and
     SafetyPointCircle1-v0, seeds 0-2, one folder each, with its summary and its last evaluation at 300,000 steps."""

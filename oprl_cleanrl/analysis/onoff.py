@@ -249,6 +249,11 @@ def value_range(values: list) -> str:
     return f"{at_least}{mean:,.0f}{spread}"
 
 
+def ratio_text(ratio: float, bound: str, unit: str = "") -> str:
+    """ours / theirs as written: '\u2014' where it is undefined (the other's mean is 0, or a side has no seeds)."""
+    return "\u2014" if np.isnan(ratio) else f"{bound}{ratio:.2f}{unit}"
+
+
 def claims(costs: pd.DataFrame, ours: str = "sac") -> pd.DataFrame:
     """Per statement, task and pivot: each algorithm's seeds, and ours against each other algorithm (the verdict
     of compare and the ratio of the means, ours / theirs)."""
@@ -303,7 +308,11 @@ def claims_text(costs: pd.DataFrame, runs, ours: str = "sac") -> str:
         f"A verdict is **yes** where every seed of {name} is below every seed of the other algorithm, **no** where "
         "every one is above, else **overlap** (with few seeds, a difference of means alone says little). A seed "
         "that never reached a pivot is censored: its cost is at least its whole run's and its steps more than it ran "
-        "(\u2265, +). " + PIVOT_RULES["paper"][0].upper() + PIVOT_RULES["paper"][1:] + ".",
+        "(\u2265, +). "
+        + ("A ratio of the means is \u2014 where the other's mean is 0. " if table["ratio"].isna().any() else "")
+        + PIVOT_RULES["paper"][0].upper()
+        + PIVOT_RULES["paper"][1:]
+        + ".",
         "",
         "## Per task",
         "",
@@ -315,7 +324,8 @@ def claims_text(costs: pd.DataFrame, runs, ours: str = "sac") -> str:
                 by = {v: [f"{f:.0%}" for f in rows[rows["verdict"] == v]["pivot_fraction"]] for v in ("yes", "no", "overlap")}
                 said = "; ".join(f"{v} at {', '.join(fs)}" for v, fs in by.items() if fs)
                 ratios = ", ".join(
-                    f"{f:.0%}: {b}{r:.2f}x" for f, r, b in zip(rows["pivot_fraction"], rows["ratio"], rows["ratio_bound"])
+                    f"{f:.0%}: {ratio_text(r, b, 'x')}"
+                    for f, r, b in zip(rows["pivot_fraction"], rows["ratio"], rows["ratio_bound"])
                 )
                 parts.append(f"{label} than {display_name(other)}: {said} (means, {name} / {display_name(other)}: {ratios})")
         text.append(f"- **{ENV_CODE[env]}** ({env}): " + "; ".join(parts) + ".")
@@ -339,6 +349,6 @@ def claims_text(costs: pd.DataFrame, runs, ours: str = "sac") -> str:
         text.append(
             f"| {r['statement']} ({r['measured']}) | {ENV_CODE[r['env_id']]} | {r['pivot_fraction']:.0%} "
             f"($J^R$ \u2265 {r['pivot_return']:.3g}) | {r['ours']} | {display_name(r['other_algo'])} | {r['other']} | "
-            f"{r['ratio_bound']}{r['ratio']:.2f} | {r['verdict']} |"
+            f"{ratio_text(r['ratio'], r['ratio_bound'])} | {r['verdict']} |"
         )
     return "\n".join(text) + "\n"
