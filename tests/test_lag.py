@@ -379,14 +379,11 @@ def test_the_cost_critic_check_takes_the_networks_of_a_copied_checkpoint(script,
     from dataclasses import asdict
 
     from benchmark.checkpoint import state_of  # how a checkpoint holds each object
-    from benchmark.envs import EnvSpec, make_env
 
     m = load_script(script)
     args = m.Args(env_id="Hpr", cuda=False)
     check_args(m, args)
-    env = make_env(EnvSpec.of(args))
-    low, high = env.action_space.low, env.action_space.high
-    agent = (m.SACLag if script == "sac_lag" else m.PPOLag)(args, env.observation_space.shape[0], low, high, "cpu")
+    agent, _ = critic_check.make_agent(m, script, args)
     with torch.no_grad():
         for net in agent.networks().values():
             for p in net.parameters():

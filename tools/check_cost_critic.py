@@ -32,6 +32,7 @@ import torch.nn as nn
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
 from benchmark.catalog import FORKS, SCRIPTS_DIR, load_script  # noqa: E402
+from benchmark.checkpoint import load_state  # noqa: E402
 from benchmark.envs import EnvSpec, make_env  # noqa: E402
 
 
@@ -49,6 +50,14 @@ def counted_steps(length: int, terminated: bool, horizon: int) -> slice:
     return slice(0, length if terminated else max(length - horizon, 0))
 
 
+def make_agent(script, name: str, args):
+    """A fresh agent of the fork `name` (its module `script`) for `args`, on the CPU, and the env it plays."""
+    env = make_env(EnvSpec.of(args))
+    low, high = env.action_space.low, env.action_space.high
+    agent = (script.SACLag if name == "sac_lag" else script.PPOLag)(args, env.observation_space.shape[0], low, high, "cpu")
+    return agent, env
+
+
 def load_agent(model_path: str):
     """(script name, its args, the agent with the saved networks, the env) of a fork's model.pt, or of a copy of a
     fork's checkpoint.pt taken while it ran (its networks as they were at the checkpoint's step)."""
@@ -58,15 +67,12 @@ def load_agent(model_path: str):
         raise SystemExit(f"error: {model_path} was saved by {model['script']}, not by a constrained fork ({', '.join(FORKS)})")
     script = load_script(os.path.join(SCRIPTS_DIR, f"{name}.py"))
     args = script.Args(**{k: tuple(v) if isinstance(v, list) else v for k, v in model["args"].items()})
-    env = make_env(EnvSpec.of(args))
-    low, high = env.action_space.low, env.action_space.high
-    agent = (script.SACLag if name == "sac_lag" else script.PPOLag)(args, env.observation_space.shape[0], low, high, "cpu")
-    if "objects" in model:  # a checkpoint: the agent's whole state; model.pt's networks are those of networks()
-        networks = {net: model["objects"]["agent"][net] for net in agent.networks()}
-    else:
-        networks = model["networks"]
-    for net, state in networks.items():
-        getattr(agent, net).load_state_dict(state)
+    agent, env = make_agent(script, name, args)
+    if "objects" in model:  # a checkpoint: the agent's whole state, put back as a continued run puts it back
+        load_state(agent, model["objects"]["agent"])
+    else:  # model.pt: the networks of the agent's networks()
+        for net, state in model["networks"].items():
+            getattr(agent, net).load_state_dict(state)
     return name, args, agent, env
 
 
