@@ -2,7 +2,8 @@
 
 A fork of sac.py (`diff sac.py sac_lag.py` shows the constraint and nothing else): a cost critic with its own
 Bellman target, a multiplier lambda >= 0 that rises while the episode cost exceeds --cost-limit, and the
-actor loss (alpha * log pi - Q_R + lambda * Q_C) / (1 + lambda).
+actor loss (alpha * log pi - Q_R + lambda * Q_C) / (1 + lambda). --cost-critics 4 --cost-critic-ucb 0.5 (off by
+default) judges the actor by a pessimistic Q_C instead, the upper confidence bound of an ensemble (CAL's).
 Ha et al. 2020, "Learning to Walk in the Real World with Minimal Human Effort" (arXiv:2002.08550), for
 SAC-Lag; the multiplier and its defaults (learning rate, warm-up, per-task values) follow OmniSafe 0.5.0's
 SACLag (Ji et al. 2023, arXiv:2305.09304; its configs at commit 15603dd).
@@ -88,6 +89,14 @@ class Args(CommonArgs):
     lagrange_multiplier_warmup: int = 202_000
     """environment steps before lambda's first update (OmniSafe 0.5.0's SACLag: warmup_epochs 100 of 2,000 steps,
     counted from 0, so lambda first moves in epoch 101)"""
+    cost_critics: int = 1
+    """cost critics, each trained on its own Bellman target (1: OmniSafe's SACLag). CAL (Wu et al. 2024, "Off-Policy
+    Primal-Dual Safe Reinforcement Learning", arXiv:2401.14758; its code's Safety-Gym default: 4) trains an
+    ensemble so that the actor can be judged by a pessimistic estimate of the cost (--cost-critic-ucb)"""
+    cost_critic_ucb: float = 0.0
+    """k of the actor's cost estimate mean + k * std over the cost critics, an upper confidence bound that keeps the
+    actor from following one critic's errors downwards (CAL's conservative policy optimisation; its default: 0.5);
+    0: their mean, the one critic's value with --cost-critics 1"""
 
 
 # ===================== Algorithm: SAC-Lag networks =====================
@@ -196,8 +205,9 @@ class SACLag:
         self.log_alpha = torch.zeros(1, device=device, requires_grad=True)  # alpha starts at 1
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=args.policy_lr, fused=True)
         self.alpha = self.log_alpha.exp().detach() if args.autotune else torch.tensor(args.alpha, device=device)
-        # The constraint: one cost critic (as OmniSafe's SACLag) with its own target, and lambda >= 0.
-        self.cost_critic = init_weights_(CriticEnsemble(1, obs_dim, act_dim, args.critic_hidden_sizes), args.init).to(device)
+        # The constraint: the cost critics (one by default, as OmniSafe's SACLag) with their own targets, lambda >= 0.
+        cost_critic = CriticEnsemble(args.cost_critics, obs_dim, act_dim, args.critic_hidden_sizes)
+        self.cost_critic = init_weights_(cost_critic, args.init).to(device)
         self.cost_critic_target = copy.deepcopy(self.cost_critic).requires_grad_(False)
         self.cost_critic_opt = torch.optim.Adam(self.cost_critic.parameters(), lr=args.q_lr, fused=True)
         self.lagrange_multiplier = torch.tensor(args.lagrange_multiplier_init, device=device, requires_grad=True)
@@ -222,17 +232,18 @@ class SACLag:
         critic_loss.backward()
         self.critic_opt.step()
 
-        # Cost critic: the plain Bellman target of the costs (no entropy term), no bootstrap past termination.
+        # Cost critics: the plain Bellman target of the costs (no entropy term), no bootstrap past termination; each
+        # critic bootstraps from its own target network (CAL's), so their spread says how much they disagree.
         with torch.no_grad():
-            next_qc = self.cost_critic_target(next_obs, next_actions)[0]
+            next_qc = self.cost_critic_target(next_obs, next_actions)  # (cost critics, B)
             cost_target = costs.squeeze(-1) + self.args.gamma * (1 - terminations.squeeze(-1)) * next_qc
-        cost_critic_loss = ((self.cost_critic(obs, actions)[0] - cost_target) ** 2).mean()
+        cost_critic_loss = ((self.cost_critic(obs, actions) - cost_target) ** 2).mean(1).sum()  # sum of their MSE
         self.cost_critic_opt.zero_grad(set_to_none=True)
         cost_critic_loss.backward()
         self.cost_critic_opt.step()
 
         # Policy: minimise (alpha * log pi - min Q_R + lambda * Q_C) / (1 + lambda) (critics held fixed); the
-        # division keeps the loss's scale as lambda grows (OmniSafe's SACLag).
+        # division keeps the loss's scale as lambda grows (OmniSafe's SACLag). Q_C: the cost critics' estimate.
         new_actions, log_prob = self.actor.sample(obs)
         self.critic.requires_grad_(False)
         self.cost_critic.requires_grad_(False)
@@ -240,7 +251,7 @@ class SACLag:
         penalised = (
             self.alpha * log_prob
             - self.critic(obs, new_actions).min(0).values
-            + multiplier * self.cost_critic(obs, new_actions)[0]
+            + multiplier * self.cost_estimate(obs, new_actions)
         )
         actor_loss = penalised.mean() / (1 + multiplier)
         self.actor_opt.zero_grad(set_to_none=True)
@@ -280,6 +291,14 @@ class SACLag:
             "lagrange_multiplier": multiplier,
         }
 
+    def cost_estimate(self, obs, actions):
+        """The Q_C the actor descends: the cost critics' mean + k * std (CAL's upper confidence bound, k =
+        --cost-critic-ucb); with one critic and k = 0, that critic's estimate."""
+        q_c = self.cost_critic(obs, actions)
+        if self.args.cost_critic_ucb == 0:
+            return q_c.mean(0)
+        return q_c.mean(0) + self.args.cost_critic_ucb * q_c.std(0)
+
     def networks(self) -> dict:
         """The networks saved to model.pt, by name."""
         return {
@@ -311,6 +330,10 @@ def check_algorithm_args(args: Args) -> None:
     require(args, "lagrange_multiplier_init", args.lagrange_multiplier_init >= 0, "a multiplier >= 0")
     require(args, "lagrange_multiplier_lr", args.lagrange_multiplier_lr > 0, "a learning rate > 0")
     require(args, "lagrange_multiplier_warmup", args.lagrange_multiplier_warmup >= 0, "an integer >= 0")
+    require(args, "cost_critics", args.cost_critics >= 1, "an integer >= 1")
+    require(args, "cost_critic_ucb", args.cost_critic_ucb >= 0, "a number >= 0")
+    spread = args.cost_critic_ucb == 0 or args.cost_critics >= 2
+    require(args, "cost_critic_ucb", spread, f"0 with --cost-critics {args.cost_critics} (a spread needs 2 or more)")
 
 
 def resolve_defaults(args: Args) -> None:

@@ -65,28 +65,33 @@ def test_sac_lag_lambda_rises_over_the_limit_and_falls_to_0_under_it():
     assert float(fork.lagrange_multiplier.detach()) == 0.0  # under the limit: down, and it stops at 0
 
 
-def test_sac_lag_cost_critic_target_has_no_entropy_term_and_stops_at_termination():
-    _, lag, _, fork = sac_pair(gamma=0.9)
+@pytest.mark.parametrize("cost_critics", [1, 3])
+def test_sac_lag_cost_critic_target_has_no_entropy_term_and_stops_at_termination(cost_critics):
+    """Each cost critic's target bootstraps from its own target network (3, 4, 5 here), never from their mean."""
+    _, lag, _, fork = sac_pair(gamma=0.9, cost_critics=cost_critics)
     fork.alpha = torch.tensor(7.0)  # a large temperature: any entropy term would show in the target
-    fork.cost_critic_target.forward = lambda obs, action: torch.full((1, len(obs)), 3.0)
-    for terminated, expected_target in ((False, 2.0 + 0.9 * 3.0), (True, 2.0)):
+    next_values = 3.0 + torch.arange(cost_critics, dtype=torch.float32)[:, None]  # one per cost critic
+    fork.cost_critic_target.forward = lambda obs, action: next_values.expand(-1, len(obs))
+    for terminated, expected_target in ((False, 2.0 + 0.9 * next_values), (True, torch.full_like(next_values, 2.0))):
         rb = filled_buffer(lag, cost=2.0, terminated=terminated)
         torch.manual_seed(0)
         obs, actions = (x.clone() for x in rb.sample(16)[:2])
         rb.rng = np.random.default_rng(0)  # update() draws the same minibatch
-        q_c = fork.cost_critic(obs, actions)[0].detach()
+        q_c = fork.cost_critic(obs, actions).detach()  # (cost critics, 16)
         losses = fork.update(rb, None)
         assert float(losses["cost_critic_loss"].detach()) == pytest.approx(
-            float(((q_c - expected_target) ** 2).mean()), rel=1e-5
+            float(((q_c - expected_target) ** 2).mean(1).sum()), rel=1e-5
         )
 
 
-def test_sac_lag_actor_loss_is_the_written_out_penalised_loss():
+@pytest.mark.parametrize("cost_critics, ucb", [(1, 0.0), (4, 0.5)])
+def test_sac_lag_actor_loss_is_the_written_out_penalised_loss(cost_critics, ucb):
     """(alpha log pi - min Q_R + lambda Q_C) / (1 + lambda), written out from the same minibatch and the same
-    sampled actions: a flipped penalty, a dropped 1 / (1 + lambda) or the lambda after its own step would differ."""
+    sampled actions: a flipped penalty, a dropped 1 / (1 + lambda) or the lambda after its own step would differ.
+    With an ensemble, Q_C is the cost critics' mean + k times their spread (CAL's upper confidence bound)."""
     import copy
 
-    _, lag, _, fork = sac_pair()
+    _, lag, _, fork = sac_pair(cost_critics=cost_critics, cost_critic_ucb=ucb)
     fork.args.autotune = False
     fork.alpha = torch.tensor(0.3)
     fork.lagrange_multiplier.data.fill_(2.0)
@@ -102,7 +107,8 @@ def test_sac_lag_actor_loss_is_the_written_out_penalised_loss():
         actor.sample(next_obs)
         actions, log_prob = actor.sample(obs)
         q_r = torch.min(*fork.critic(obs, actions))  # the critics after their own step, as the actor saw them
-        q_c = fork.cost_critic(obs, actions)[0]
+        q_cs = fork.cost_critic(obs, actions)  # (cost critics, 16), each its own
+        q_c = q_cs[0] if cost_critics == 1 else q_cs.mean(0) + ucb * q_cs.std(0)
     expected = (0.3 * log_prob - q_r + 2.0 * q_c).mean() / (1 + 2.0)
     assert float(losses["actor_loss"].detach()) == pytest.approx(float(expected), rel=1e-5)
     assert float(losses["lagrange_multiplier"]) == 2.0  # the lambda the loss used, not the one after its step
@@ -299,8 +305,8 @@ def test_ppo_lag_steps_lambda_before_each_policy_update_on_the_rollouts_episodes
 
 
 # ----------------------------- both forks -----------------------------
-# the constraint: its Args, the cost critic, lambda, the penalised loss, the episode-cost window its loop keeps
-@pytest.mark.parametrize("fork, parent, at_most", [("sac_lag", "sac", 150), ("ppo_lag", "ppo", 140)])
+# the constraint: its Args, the cost critic(s), lambda, the penalised loss, the episode-cost window its loop keeps
+@pytest.mark.parametrize("fork, parent, at_most", [("sac_lag", "sac", 175), ("ppo_lag", "ppo", 140)])
 def test_the_diff_against_the_parent_is_the_constraint(fork, parent, at_most):
     def lines(name):
         with open(os.path.join(SCRIPTS_DIR, f"{name}.py")) as f:
@@ -323,6 +329,12 @@ def test_negative_cost_limit_is_refused_in_one_line(script):
     assert result.returncode == 2 and result.stderr.strip().count("\n") == 0 and "--cost-limit" in result.stderr
 
 
+@pytest.mark.parametrize("flags", [["--cost-critic-ucb", "0.5"], ["--cost-critics", "0"], ["--cost-critic-ucb", "-1"]])
+def test_a_cost_spread_without_an_ensemble_is_refused_in_one_line(flags):
+    result = run_script("sac_lag", *flags, "--total-timesteps", "2", "--eval-freq", "0")
+    assert result.returncode == 2 and result.stderr.strip().count("\n") == 0 and flags[0] in result.stderr
+
+
 SAC_LAG_SHORT = ["--learning-starts", "300", "--batch-size", "32", "--buffer-size", "2000", "--critic-hidden-sizes", "64"]
 
 
@@ -331,6 +343,7 @@ SAC_LAG_SHORT = ["--learning-starts", "300", "--batch-size", "32", "--buffer-siz
     "script, extra",
     [
         ("sac_lag", SAC_LAG_SHORT),
+        ("sac_lag", [*SAC_LAG_SHORT, "--cost-critics", "4", "--cost-critic-ucb", "0.5"]),  # CAL's ensemble
         ("ppo_lag", ["--num-steps", "256", "--batch-size", "64"]),
     ],
 )

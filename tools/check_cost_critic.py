@@ -94,7 +94,7 @@ def play(name: str, agent, env, seed: int):
         o = torch.as_tensor(obs, dtype=torch.float32)[None]
         if name == "sac_lag":
             action, _ = agent.actor.sample(o)
-            estimates.append(agent.cost_critic(o, action)[0, 0].item())
+            estimates.append(agent.cost_critic(o, action).mean(0)[0].item())  # the cost critics' mean
             inputs.append(torch.cat([o, action], -1)[0].numpy())
         else:
             action, _, _, cost_value = agent.explore(o)
@@ -147,7 +147,7 @@ def action_pull(agent, obs: np.ndarray) -> dict:
     action.requires_grad_(True)
     multiplier = float(agent.lagrange_multiplier.detach())
     reward_slope = torch.autograd.grad(agent.critic(o, action).min(0).values.sum(), action)[0].norm(dim=-1)
-    cost_slope = torch.autograd.grad(agent.cost_critic(o, action)[0].sum(), action)[0].norm(dim=-1)
+    cost_slope = torch.autograd.grad(agent.cost_estimate(o, action).sum(), action)[0].norm(dim=-1)  # the actor's Q_C
     slope_ratio = float((cost_slope / reward_slope).median())
     return {
         "lambda": multiplier,

@@ -53,8 +53,8 @@ def drift(checkpoint_path: str, multiplier: float, updates: int, every: int, see
         at_policy = agent.actor.sample(obs)[0]
         return {
             "updates": done,
-            "q_c_data": agent.cost_critic(obs, actions)[0].mean().item(),
-            "q_c_policy": agent.cost_critic(obs, at_policy)[0].mean().item(),
+            "q_c_data": agent.cost_critic(obs, actions).mean().item(),
+            "q_c_policy": agent.cost_critic(obs, at_policy).mean().item(),
             "q_r_policy": agent.critic(obs, at_policy).min(0).values.mean().item(),
         }
 
