@@ -469,9 +469,34 @@ def test_the_drift_check_holds_the_lambda_it_is_given_on_the_checkpoints_own_buf
     held_at_0 = cost_critic_drift.drift(str(path), 0.0, updates=40, every=20, probes=100)
     held_at_5 = cost_critic_drift.drift(str(path), 5.0, updates=40, every=20, probes=100)
     assert [r["updates"] for r in held_at_0] == [0, 20, 40]
-    assert held_at_0[0] == held_at_5[0]  # the same start and the same probes
+    assert {**held_at_0[0], "lambda": 5.0} == held_at_5[0]  # the same start and the same probes, lambda apart
     assert held_at_0[-1]["q_c_data"] != held_at_5[-1]["q_c_data"]  # lambda reaches the actor, and so the target
     assert cost_critic_drift.drift(str(path), 5.0, updates=40, every=20, probes=100) == held_at_5  # seeded
     save_checkpoint_copy(tmp_path / "m.pt", "sac_lag", args, agent)  # no buffer
     with pytest.raises(SystemExit, match="no replay buffer"):
         cost_critic_drift.drift(str(tmp_path / "m.pt"), 0.0, updates=1, every=1)
+
+
+def test_the_drift_check_widens_the_checkpoints_cost_critic_into_an_ensemble_and_holds_lambda_after_the_fit(tmp_path):
+    m = load_script("sac_lag")
+    small = dict(batch_size=16, critic_hidden_sizes=(16, 16), actor_hidden_sizes=(16, 16))
+    args = m.Args(env_id="Hpr", cuda=False, **small)
+    check_args(m, args)
+    agent, env = critic_check.make_agent(m, "sac_lag", args)
+    agent.log_alpha.data.fill_(-1.5)
+    wide = cost_critic_drift.with_cost_critics(m, args, agent, 3, 0.5, seed=0)
+    assert wide.cost_critic.n == 3 and wide.args.cost_critic_ucb == 0.5 and args.cost_critics == 1
+    for net in ("cost_critic", "cost_critic_target"):
+        for mine, saved in zip(getattr(wide, net).parameters(), getattr(agent, net).parameters()):
+            assert torch.equal(mine[:1], saved) and not torch.equal(mine[1], mine[0])  # the checkpoint's, then fresh
+    assert_same_weights(wide.actor, agent.actor), assert_same_weights(wide.critic, agent.critic)
+    assert float(wide.log_alpha.detach()) == -1.5
+
+    rb = filled_buffer(m, n=200, obs_dim=env.observation_space.shape[0], act_dim=env.action_space.shape[0], cost=1.0)
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint_copy(path, "sac_lag", args, agent, rb)
+    rows = cost_critic_drift.drift(str(path), 5.0, updates=20, every=10, probes=100, cost_critics=3, ucb=0.5, fit=10)
+    assert [(r["updates"], r["lambda"]) for r in rows] == [(0, 0.0), (10, 0.0), (20, 5.0), (30, 5.0)]
+    assert all(r["spread"] > 0 and r["q_c_actor"] > r["q_c_policy"] for r in rows)  # mean + 0.5 std, above the mean
+    single = cost_critic_drift.drift(str(path), 5.0, updates=20, every=10, probes=100, cost_critics=1, fit=10)
+    assert all(r["spread"] == 0 and r["q_c_actor"] == r["q_c_policy"] for r in single)
