@@ -556,6 +556,60 @@ def test_runs_that_differ_in_settings_are_not_pooled_and_a_seed_counts_once(tmp_
 
 
 @TABLES_ONLY
+def test_a_run_made_before_its_script_gained_a_field_pools_with_one_that_records_the_fields_default(tmp_path, capsys):
+    """sac_lag's committed runs predate --cost-critics: their config.json lacks it, and they ran as its default 1
+    does, so a new run at the default joins their group while one with --cost-critics 4 does not."""
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    make_run(root, pg1, "sac_lag", 0, 10.0, 1.0, lambda s: 0.0)  # before the field
+    make_run(root, pg1, "sac_lag", 1, 12.0, 1.0, lambda s: 0.0, cost_critics=1, cost_critic_ucb=0.0)  # its default
+    make_run(root, pg1, "sac_lag", 2, 99.0, 1.0, lambda s: 0.0, cost_critics=4, cost_critic_ucb=0.5)  # another run
+    out = run_report(results, [root], tmp_path)
+    err = capsys.readouterr().err
+    assert "1 run(s) left out, their settings differ" in err and "cost_critic_ucb 0.5 vs 0.0" in err
+    assert cell(read(out, "table1.csv"), pg1, "sac_lag")["n_seeds"] == 2
+
+
+def test_benchmark_sh_counts_a_run_made_before_a_field_as_the_same_run_at_its_default(tmp_path):
+    """The rule benchmark.sh resumes and skips complete runs by (benchmark/runfolder.same_run): a committed run
+    without --cost-critics is the run that the default command makes now, and not the run of --cost-critics 4."""
+    from dataclasses import asdict
+
+    from benchmark.runfolder import result_fields, same_run
+
+    m = load_script("sac_lag")
+    now = asdict(m.Args(env_id="SafetyPointGoal1-v0", lagrange_multiplier_init=0.0, lagrange_multiplier_lr=5e-7))
+    before = {k: v for k, v in now.items() if k not in ("cost_critics", "cost_critic_ucb")}
+    folder = make_run(str(tmp_path), "SafetyPointGoal1-v0", "sac_lag", 0, 1.0, 1.0, lambda s: 0.0)
+    with open(os.path.join(folder, "config.json"), "w") as f:
+        json.dump({"args": before, "script": "sac_lag.py"}, f)
+    assert same_run(folder, "sac_lag.py", result_fields(now))
+    assert not same_run(folder, "sac_lag.py", result_fields({**now, "cost_critics": 4, "cost_critic_ucb": 0.5}))
+
+
+def test_each_field_a_script_gained_later_keeps_its_default_and_no_committed_run_lacks_another():
+    """runfolder.ADDED_LATER says how an older run ran; it must be the script's default, and a field that a
+    committed run's config.json lacks must be named there (else results.py would split its group)."""
+    import dataclasses
+    import glob
+
+    from analysis.report import script_defaults
+
+    from benchmark.runfolder import ADDED_LATER, NOT_SETTINGS
+
+    for script, fields in ADDED_LATER.items():
+        defaults = script_defaults(script)
+        assert all(defaults[name] == value for name, value in fields.items()), script
+    for path in glob.glob(os.path.join(ROOT, "results", "*", "runs", "*", "config.json")):
+        with open(path) as f:
+            config = json.load(f)
+        script = os.path.splitext(config["script"])[0]
+        declared = {f.name for f in dataclasses.fields(load_script(script).Args)}
+        lacking = declared - set(config["args"]) - NOT_SETTINGS - set(ADDED_LATER.get(script, {}))
+        assert not lacking, (path, lacking)
+
+
+@TABLES_ONLY
 def test_the_report_does_not_depend_on_where_the_runs_were_written(tmp_path):
     """A run records its --runs-dir as given, often an absolute path on the machine that ran it (a clone elsewhere,
     a cluster's scratch disk): the same runs make the same report wherever they were written and wherever the

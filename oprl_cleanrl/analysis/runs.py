@@ -13,7 +13,7 @@ import pandas as pd
 
 from benchmark.catalog import ALGORITHMS as ALGO_NAMES  # the lists, written once
 from benchmark.catalog import ENVS, PAPER_STEPS
-from benchmark.runfolder import EVAL_HEADER, NOT_SETTINGS  # the run-folder contract the scripts write
+from benchmark.runfolder import EVAL_HEADER, NOT_SETTINGS, result_fields  # the run-folder contract the scripts write
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the repository
 
@@ -68,7 +68,8 @@ class Run:
 
     @property
     def settings(self) -> dict:
-        return {k: v for k, v in self.config.get("args", {}).items() if k not in NOT_SETTINGS_OR_SEED}
+        fields = result_fields(self.config.get("args", {}), self.script)  # with the fields its script added later
+        return {k: v for k, v in fields.items() if k != "seed"}
 
     def window(self, upto: int | None = None) -> pd.DataFrame:
         """The evaluations J^R and J^C average (WINDOW_RULE): at the paper's scale (an evaluation every 2,000 of

@@ -159,7 +159,8 @@ def check_checkpoint(args, script_path: str) -> None:
             f"checkpoint {path} was written by another version of {script} (commit {saved['git_commit']}): continue it "
             "with that code (e.g. git worktree add), or --no-resume for a fresh run folder"
         )
-    differ = sorted(k for k, v in result_fields(asdict(args)).items() if result_fields(saved["args"]).get(k, object()) != v)
+    saved_fields = result_fields(saved["args"], script)
+    differ = sorted(k for k, v in result_fields(asdict(args)).items() if saved_fields.get(k, object()) != v)
     if differ:
         flags = ", ".join(f"--{k.replace('_', '-')}" for k in differ)
         raise ArgumentError(f"checkpoint {path} was written with other settings ({flags}); nothing was changed")

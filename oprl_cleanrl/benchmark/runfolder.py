@@ -56,13 +56,21 @@ NOT_SETTINGS = {
     "resume_from",
 }
 
+# Fields a script gained after runs of it were made, each with the value that reproduces those runs: a config.json
+# without one ran as that value runs, so it is the same run as one that records it. A new field keeps the code's
+# numbers at its default (tests/test_results.py checks each value here against the script's default, and that no
+# committed run lacks a field not named here).
+ADDED_LATER = {"sac_lag": {"cost_critics": 1, "cost_critic_ucb": 0.0}}
+
 CHECKPOINT = "checkpoint.pt"  # a run folder holding it and no summary.json is a run in progress
 CHECKPOINT_STATE = "checkpoint.json"  # beside it: its step, read without loading it (benchmark.sh --dry-run)
 LOCK = "run.lock"  # held (flock) by the process writing the run folder
 
 
-def result_fields(args: dict) -> dict:
-    """The fields that change what a run computes, as JSON records them (tuples become lists)."""
+def result_fields(args: dict, script: str = "") -> dict:
+    """The fields that change what a run computes, as JSON records them (tuples become lists); given the script
+    (sac_lag or sac_lag.py), an older run's args gain the fields the script added later, at the run's values."""
+    args = {**ADDED_LATER.get(os.path.splitext(script)[0], {}), **args}
     return json.loads(json.dumps({k: v for k, v in args.items() if k not in NOT_SETTINGS}))
 
 
@@ -78,7 +86,7 @@ def same_run(folder: str, script: str, fields: dict) -> bool:
     try:
         with open(os.path.join(folder, "config.json")) as f:
             config = json.load(f)
-        return config.get("script") == script and result_fields(config.get("args", {})) == fields
+        return config.get("script") == script and result_fields(config.get("args", {}), script) == fields
     except (OSError, ValueError, AttributeError, TypeError):
         return False  # an unreadable folder is no run of these settings
 
