@@ -61,10 +61,10 @@ def drift(
     ucb: float = 0.0,
     fit: int = 0,
 ):
-    """Rows (updates so far, the lambda they were made with, mean Q_C at the buffer's actions, at the policy's,
-    the actor's Q_C there, the cost critics' spread at the buffer's actions, mean min Q_R at the policy's) at 0 and
-    every `every` updates, over `probes` buffer transitions drawn once. cost_critics: see the module's doc; `fit`
-    updates at lambda 0 come first."""
+    """Rows (updates so far, the lambda they were made with, mean Q_C at the buffer's actions, the first critic's
+    alone there, Q_C at the policy's actions, the actor's Q_C there, the cost critics' spread at the buffer's
+    actions, mean min Q_R at the policy's) at 0 and every `every` updates, over `probes` buffer transitions drawn
+    once. cost_critics: see the module's doc; `fit` updates at lambda 0 come first."""
     model = torch.load(checkpoint_path, weights_only=False)
     if "objects" not in model or "rb" not in model["objects"]:
         raise SystemExit(f"error: {checkpoint_path} is not a checkpoint (no replay buffer); this check needs one")
@@ -91,6 +91,7 @@ def drift(
             "updates": done,
             "lambda": float(agent.lagrange_multiplier.detach()),
             "q_c_data": at_data.mean().item(),
+            "q_c_first": at_data[0].mean().item(),  # the checkpoint's own critic, in an ensemble too
             "q_c_policy": agent.cost_critic(obs, at_policy).mean().item(),
             "q_c_actor": agent.cost_estimate(obs, at_policy).mean().item(),
             "spread": at_data.std(0).mean().item() if len(at_data) > 1 else 0.0,
@@ -108,6 +109,18 @@ def drift(
             with torch.no_grad():
                 agent.lagrange_multiplier.fill_(multiplier)  # the fit is over: lambda from here on
     return out
+
+
+COLUMNS = {  # the table's headings, for the keys of drift()'s rows
+    "updates": "updates",
+    "lambda": "lambda",
+    "q_c_data": "Q_C at the buffer's actions",
+    "q_c_first": "the first critic's",
+    "q_c_policy": "Q_C at the policy's",
+    "q_c_actor": "the actor's Q_C there",
+    "spread": "spread",
+    "q_r_policy": "min Q_R there",
+}
 
 
 def main():
@@ -131,18 +144,14 @@ def main():
         parser.error("--cost-critics must be at least 1, --cost-critic-ucb at least 0 (and 0 with one critic)")
     fit = f" after {opts.fit} updates at lambda 0" if opts.fit else ""
     print(f"lambda held at {opts.multiplier}{fit}, on the checkpoint's own buffer (means over its states)")
-    print(
-        "| updates | lambda | Q_C at the buffer's actions | at the policy's | the actor's Q_C there | spread | min Q_R there |"
-    )
-    print("|---:|---:|---:|---:|---:|---:|---:|")
     rows = drift(
         opts.checkpoint, opts.multiplier, opts.updates, opts.every, opts.seed, 5000, critics, opts.cost_critic_ucb, opts.fit
     )
-    for r in rows:
-        print(
-            f"| {r['updates']} | {r['lambda']:g} | {r['q_c_data']:.3f} | {r['q_c_policy']:.3f} | {r['q_c_actor']:.3f} | "
-            f"{r['spread']:.3f} | {r['q_r_policy']:.3f} |"
-        )
+    for i, r in enumerate(rows):
+        if i == 0:
+            print("| " + " | ".join(COLUMNS[k] for k in r) + " |")
+            print("|" + "---:|" * len(r))
+        print("| " + " | ".join(f"{v:g}" if k in ("updates", "lambda") else f"{v:.3f}" for k, v in r.items()) + " |")
 
 
 if __name__ == "__main__":
