@@ -457,13 +457,19 @@ def test_the_cost_critic_check_reads_a_forks_saved_model_and_refuses_another_scr
 
 
 # ----------------------------- tools/cost_critic_drift.py -----------------------------
-def test_the_drift_check_holds_the_lambda_it_is_given_on_the_checkpoints_own_buffer(tmp_path):
+def small_sac_lag():
+    """sac_lag.py's module, small Args on Hopper, its agent and env, and a buffer of 200 transitions of cost 1."""
     m = load_script("sac_lag")
     small = dict(batch_size=16, critic_hidden_sizes=(16, 16), actor_hidden_sizes=(16, 16))
     args = m.Args(env_id="Hpr", cuda=False, **small)
     check_args(m, args)
     agent, env = critic_check.make_agent(m, "sac_lag", args)
     rb = filled_buffer(m, n=200, obs_dim=env.observation_space.shape[0], act_dim=env.action_space.shape[0], cost=1.0)
+    return m, args, agent, rb
+
+
+def test_the_drift_check_holds_the_lambda_it_is_given_on_the_checkpoints_own_buffer(tmp_path):
+    m, args, agent, rb = small_sac_lag()
     path = tmp_path / "checkpoint.pt"
     save_checkpoint_copy(path, "sac_lag", args, agent, rb)
     held_at_0 = cost_critic_drift.drift(str(path), 0.0, updates=40, every=20, probes=100)
@@ -478,11 +484,7 @@ def test_the_drift_check_holds_the_lambda_it_is_given_on_the_checkpoints_own_buf
 
 
 def test_the_drift_check_widens_the_checkpoints_cost_critic_into_an_ensemble_and_holds_lambda_after_the_fit(tmp_path):
-    m = load_script("sac_lag")
-    small = dict(batch_size=16, critic_hidden_sizes=(16, 16), actor_hidden_sizes=(16, 16))
-    args = m.Args(env_id="Hpr", cuda=False, **small)
-    check_args(m, args)
-    agent, env = critic_check.make_agent(m, "sac_lag", args)
+    m, args, agent, rb = small_sac_lag()
     agent.log_alpha.data.fill_(-1.5)
     wide = cost_critic_drift.with_cost_critics(m, args, agent, 3, 0.5, seed=0)
     assert wide.cost_critic.n == 3 and wide.args.cost_critic_ucb == 0.5 and args.cost_critics == 1
@@ -492,7 +494,6 @@ def test_the_drift_check_widens_the_checkpoints_cost_critic_into_an_ensemble_and
     assert_same_weights(wide.actor, agent.actor), assert_same_weights(wide.critic, agent.critic)
     assert float(wide.log_alpha.detach()) == -1.5
 
-    rb = filled_buffer(m, n=200, obs_dim=env.observation_space.shape[0], act_dim=env.action_space.shape[0], cost=1.0)
     path = tmp_path / "checkpoint.pt"
     save_checkpoint_copy(path, "sac_lag", args, agent, rb)
     rows = cost_critic_drift.drift(str(path), 5.0, updates=20, every=10, probes=100, cost_critics=3, ucb=0.5, fit=10)
