@@ -825,6 +825,24 @@ def test_the_forks_table_gives_each_forks_cost_against_its_limit_and_the_return_
     assert "Lagrange multiplier" in (tmp_path / "multiplier.caption.md").read_text()
 
 
+@TABLES_ONLY
+def test_a_fork_run_under_an_experiment_name_of_its_own_is_a_fork_of_the_same_script(tmp_path, random_csv):
+    """sac_lag.py --cost-critics 4 --cost-critic-ucb 0.5 --exp-name sac_lag_ucb: rows of its own in forks.csv,
+    after sac_lag's, its return set against sac's as sac_lag's is."""
+    results = load_script("results")
+    root, pg1 = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    make_run(root, pg1, "sac", 0, 10.0, 40.0, lambda s: s / 10)
+    with_multiplier(make_run(root, pg1, "sac_lag", 0, 8.0, 30.0, lambda s: s / 100, cost_limit=25.0), [0.1] * 12)
+    switched = dict(cost_limit=25.0, cost_critics=4, cost_critic_ucb=0.5)
+    with_multiplier(
+        make_run(root, pg1, "sac_lag_ucb", 0, 6.0, 20.0, lambda s: s / 100, script="sac_lag", **switched), [0.2] * 12
+    )
+    table = read(run_report(results, [root], tmp_path, "--random", random_csv), "forks.csv")
+    assert list(table["fork"]) == ["sac_lag", "sac_lag_ucb"]
+    assert list(table["given_up"]) == [2.0, 4.0] and list(table["under_limit"]) == [False, True]
+    assert list(table["lambda_final"]) == [0.1, 0.2]
+
+
 def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):
     """results/reference/random_policy.py plays sac.py's test episode with uniform actions: on Hopper (short
     episodes) it remakes the committed row of results/reference/random_policy.csv exactly."""

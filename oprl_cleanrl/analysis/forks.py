@@ -34,12 +34,20 @@ def under_limit_steps(evals: pd.DataFrame, limit: float) -> tuple:
     return first, int(row["global_step"]), float(row["train_cost_total"])
 
 
+def forks_of(group: dict) -> list:
+    """The experiments of one env ({label: runs}) that a constrained fork ran, each with the script it forks:
+    the fork's own name first (sac_lag), then any other experiment of it (sac_lag_ucb: a fork with a switch on)."""
+    labels = [label for label, runs in group.items() if runs[0].script in FORKS]
+    labels.sort(key=lambda label: (list(FORKS).index(group[label][0].script), label != group[label][0].script, label))
+    return [(label, FORKS[group[label][0].script]) for label in labels]
+
+
 def forks_table(plain: dict) -> pd.DataFrame:
     """plain: {env_id: {algo: [runs]}}. One row per fork run, in env, fork, seed order."""
     rows = []
     for env in sorted(plain, key=ENV_RANK.get):
-        for fork in (f for f in FORKS if f in plain[env]):
-            base_runs = plain[env].get(FORKS[fork], [])
+        for fork, base in forks_of(plain[env]):
+            base_runs = plain[env].get(base, [])
             for run in sorted(plain[env][fork], key=lambda r: r.seed):
                 limit = float(run.config.get("args", {}).get("cost_limit", np.nan))
                 window = run.window()
@@ -110,11 +118,11 @@ def forks_text(table: pd.DataFrame) -> str:
 
 def plot_multiplier(plain: dict, path: str) -> int:
     """λ against steps, one panel per env, one line per fork and seed."""
-    envs = sorted((e for e in plain if any(f in plain[e] for f in FORKS)), key=ENV_RANK.get)
+    envs = sorted((e for e in plain if forks_of(plain[e])), key=ENV_RANK.get)
     fig, axes = grid(len(envs))
     runs = []
     for ax, env in zip(axes, envs):
-        for fork in (f for f in FORKS if f in plain[env]):
+        for fork, _ in forks_of(plain[env]):
             for i, run in enumerate(sorted(plain[env][fork], key=lambda r: r.seed)):
                 if "lagrange_multiplier" in run.evals:
                     runs.append(run)
