@@ -32,7 +32,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path[:0] = [os.path.join(ROOT, "oprl_cleanrl"), os.path.join(ROOT, "tools")]
 from check_cost_critic import load_agent, make_agent  # noqa: E402
 
-from benchmark.catalog import SCRIPTS_DIR, load_script  # noqa: E402
 from benchmark.checkpoint import load_state, state_of  # noqa: E402
 
 
@@ -71,14 +70,13 @@ def drift(
     name, args, agent, env = load_agent(checkpoint_path, model)
     if name != "sac_lag":
         raise SystemExit(f"error: {checkpoint_path} was written by {name}.py; this check is for sac_lag.py's")
+    script = sys.modules[type(agent).__module__]  # sac_lag.py as load_agent imported it, not imported again
     saved = model["objects"]["rb"]
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
-    buffer = load_script(os.path.join(SCRIPTS_DIR, "sac_lag.py")).ReplayBuffer(
-        saved["size"], obs_dim, act_dim, torch.device("cpu"), seed
-    )
+    buffer = script.ReplayBuffer(saved["size"], obs_dim, act_dim, torch.device("cpu"), seed)
     buffer.load_state_dict({**saved, "rng": np.random.default_rng(seed).bit_generator.state})  # our own minibatches
     if cost_critics is not None:
-        agent = with_cost_critics(load_script(os.path.join(SCRIPTS_DIR, "sac_lag.py")), args, agent, cost_critics, ucb, seed)
+        agent = with_cost_critics(script, args, agent, cost_critics, ucb, seed)
     rows = saved["rows"][torch.randint(saved["size"], (probes,), generator=torch.Generator().manual_seed(seed))]
     obs, actions = rows[:, :obs_dim], rows[:, obs_dim : obs_dim + act_dim]
     torch.manual_seed(seed)  # the policy's samples, in the probes and in the updates
