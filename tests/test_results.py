@@ -590,7 +590,6 @@ def test_benchmark_sh_counts_a_run_made_before_a_field_as_the_same_run_at_its_de
 def test_each_field_a_script_gained_later_keeps_its_default_and_no_committed_run_lacks_another():
     """runfolder.ADDED_LATER says how an older run ran; it must be the script's default, and a field that a
     committed run's config.json lacks must be named there (else results.py would split its group)."""
-    import dataclasses
     import glob
 
     from analysis.report import script_defaults
@@ -604,8 +603,7 @@ def test_each_field_a_script_gained_later_keeps_its_default_and_no_committed_run
         with open(path) as f:
             config = json.load(f)
         script = os.path.splitext(config["script"])[0]
-        declared = {f.name for f in dataclasses.fields(load_script(script).Args)}
-        lacking = declared - set(config["args"]) - NOT_SETTINGS - set(ADDED_LATER.get(script, {}))
+        lacking = set(script_defaults(script)) - set(config["args"]) - NOT_SETTINGS - set(ADDED_LATER.get(script, {}))
         assert not lacking, (path, lacking)
 
 
