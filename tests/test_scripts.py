@@ -475,3 +475,34 @@ def test_a_script_forked_from_the_test_server_runs_as_python_runs_it(tmp_path):
         folders.append(single_run_dir(runs))
     assert len(non_timing_columns(folders[0])) == 2
     assert non_timing_columns(folders[0]) == non_timing_columns(folders[1])
+
+
+def field_docstrings(path: str) -> dict:
+    """{field: docstring} of the command-line dataclasses a file defines, read from its source as tyro reads them."""
+    import ast
+
+    docs = {}
+    for node in ast.walk(ast.parse(open(path).read())):
+        if isinstance(node, ast.ClassDef) and node.name in ("Args", "CommonArgs"):
+            for field, doc in zip(node.body, node.body[1:]):
+                if isinstance(field, ast.AnnAssign) and isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant):
+                    docs[field.target.id] = doc.value.value
+    return docs
+
+
+def test_help_reads_a_multi_line_docstring_as_one_paragraph():
+    """--help gives a field's docstring as one paragraph, as the source reads, not broken at its source lines
+    (tyro keeps a line break before a line that starts with its indentation: benchmark/cli.py's
+    join_docstring_lines). A terminal wide enough shows each paragraph on one line."""
+    docs = {**field_docstrings(os.path.join(SCRIPTS_DIR, "benchmark", "args.py"))}
+    docs.update(field_docstrings(os.path.join(SCRIPTS_DIR, "sac_lag.py")))
+    # tyro keeps a break before a line that starts with something other than a letter ("0: their mean", a list)
+    prose = {f: d for f, d in docs.items() if "\n" in d and all(line.strip()[:1].isalpha() for line in d.split("\n")[1:])}
+    assert {"cost_critics", "fast_env"} <= set(prose), sorted(prose)
+    cmd = [sys.executable, os.path.join(SCRIPTS_DIR, "sac_lag.py"), "--help"]
+    result = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "COLUMNS": "2000"}, timeout=120)
+    assert result.returncode == 0, result.stderr
+    lines = [" ".join(line.strip("│ ").split()) for line in result.stdout.splitlines()]
+    for field, doc in prose.items():
+        paragraph = " ".join(doc.split())
+        assert any(paragraph in line for line in lines), (field, paragraph)

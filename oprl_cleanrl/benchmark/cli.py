@@ -16,6 +16,24 @@ from benchmark.saved_model import evaluate_saved_model, script_file
 from benchmark.video import find_gl_backend
 
 
+def join_docstring_lines() -> None:
+    """Let --help read a field's multi-line docstring as one paragraph. tyro keeps a docstring's line break where
+    the next line starts with something other than a letter (a list, say), and the continuation lines of a
+    docstring in a class body start with its indentation, so every source line break showed in --help. Dedenting
+    them first leaves tyro's rule to the text itself. tyro's helper is private: where a version lacks it, --help
+    keeps the breaks and nothing else changes."""
+    strings = getattr(tyro, "_strings", None)
+    join = getattr(strings, "remove_single_line_breaks", None)
+    if join is None or getattr(join, "dedents_first", False):
+        return
+
+    def dedent_then_join(text: str) -> str:
+        return join("\n".join(line.strip() for line in text.split("\n")))
+
+    dedent_then_join.dedents_first = True
+    strings.remove_single_line_breaks = dedent_then_join
+
+
 def main(args_class, train, check_algorithm_args, actor_class: type, play_episode, resolve_defaults=None) -> None:
     """A script's command line: parse `args_class`, fill in what the values stand for (resolve_args, with the
     script's `resolve_defaults`), check every value (`check_algorithm_args` checks the algorithm's own), then
@@ -27,6 +45,7 @@ def main(args_class, train, check_algorithm_args, actor_class: type, play_episod
     signal.signal(signal.SIGINT, on_stop_signal)
     signal.signal(signal.SIGTERM, on_stop_signal)
     threading.excepthook = quiet_thread_oserror
+    join_docstring_lines()
     args = tyro.cli(args_class)
     try:
         resolve_args(args, resolve_defaults)
