@@ -110,9 +110,11 @@ def forks_summary(table: pd.DataFrame) -> pd.DataFrame:
 def forks_text(table: pd.DataFrame) -> str:
     summary = forks_summary(table)
     shown = table.astype(object).where(table.notna(), "-")
+    # lambda in 3 significant digits: SAC-Lag's ends near 0.07-0.1, where two decimals cannot tell the seeds apart
+    run_formats = [".3g" if column == "lambda_final" else ".2f" for column in shown.columns]
     return (
         f"{FORK_RULE}.\n\n## Per task and fork (over seeds)\n\n{summary.to_markdown(index=False, floatfmt='.2f')}\n\n"
-        f"## Per run\n\n{shown.to_markdown(index=False, floatfmt='.2f')}\n"
+        f"## Per run\n\n{shown.to_markdown(index=False, floatfmt=run_formats)}\n"
     )
 
 
