@@ -477,12 +477,12 @@ def test_a_script_forked_from_the_test_server_runs_as_python_runs_it(tmp_path):
     assert non_timing_columns(folders[0]) == non_timing_columns(folders[1])
 
 
-def field_docstrings(path: str) -> dict:
-    """{field: docstring} of the command-line dataclasses a file defines, read from its source as tyro reads them."""
+def field_docstrings(source: str) -> dict:
+    """{field: docstring} of the command-line dataclasses a source defines, read from it as tyro reads them."""
     import ast
 
     docs = {}
-    for node in ast.walk(ast.parse(open(path).read())):
+    for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.ClassDef) and node.name in ("Args", "CommonArgs"):
             for field, doc in zip(node.body, node.body[1:]):
                 if isinstance(field, ast.AnnAssign) and isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant):
@@ -494,8 +494,8 @@ def test_help_reads_a_multi_line_docstring_as_one_paragraph():
     """--help gives a field's docstring as one paragraph, as the source reads, not broken at its source lines
     (tyro keeps a line break before a line that starts with its indentation: benchmark/cli.py's
     join_docstring_lines). A terminal wide enough shows each paragraph on one line."""
-    docs = {**field_docstrings(os.path.join(SCRIPTS_DIR, "benchmark", "args.py"))}
-    docs.update(field_docstrings(os.path.join(SCRIPTS_DIR, "sac_lag.py")))
+    docs = field_docstrings(source_of("benchmark/args"))
+    docs.update(field_docstrings(source_of("sac_lag")))  # sac_lag.py's own docstring of a field wins, as in --help
     # tyro keeps a break before a line that starts with something other than a letter ("0: their mean", a list)
     prose = {f: d for f, d in docs.items() if "\n" in d and all(line.strip()[:1].isalpha() for line in d.split("\n")[1:])}
     assert {"cost_critics", "fast_env"} <= set(prose), sorted(prose)

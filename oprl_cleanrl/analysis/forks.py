@@ -37,9 +37,9 @@ def under_limit_steps(evals: pd.DataFrame, limit: float) -> tuple:
 def forks_of(group: dict) -> list:
     """The experiments of one env ({label: runs}) that a constrained fork ran, each with the script it forks:
     the fork's own name first (sac_lag), then any other experiment of it (sac_lag_ucb: a fork with a switch on)."""
-    labels = [label for label, runs in group.items() if runs[0].script in FORKS]
-    labels.sort(key=lambda label: (list(FORKS).index(group[label][0].script), label != group[label][0].script, label))
-    return [(label, FORKS[group[label][0].script]) for label in labels]
+    script = {label: runs[0].script for label, runs in group.items() if runs[0].script in FORKS}
+    labels = sorted(script, key=lambda label: (list(FORKS).index(script[label]), label != script[label], label))
+    return [(label, FORKS[script[label]]) for label in labels]
 
 
 def forks_table(plain: dict) -> pd.DataFrame:

@@ -21,17 +21,19 @@ def join_docstring_lines() -> None:
     the next line starts with something other than a letter (a list, say), and the continuation lines of a
     docstring in a class body start with its indentation, so every source line break showed in --help. Dedenting
     them first leaves tyro's rule to the text itself. tyro's helper is private: where a version lacks it, --help
-    keeps the breaks and nothing else changes."""
+    keeps the breaks and nothing else changes. Called once, as this module is imported."""
     strings = getattr(tyro, "_strings", None)
     join = getattr(strings, "remove_single_line_breaks", None)
-    if join is None or getattr(join, "dedents_first", False):
+    if join is None:
         return
 
     def dedent_then_join(text: str) -> str:
         return join("\n".join(line.strip() for line in text.split("\n")))
 
-    dedent_then_join.dedents_first = True
     strings.remove_single_line_breaks = dedent_then_join
+
+
+join_docstring_lines()
 
 
 def main(args_class, train, check_algorithm_args, actor_class: type, play_episode, resolve_defaults=None) -> None:
@@ -45,7 +47,6 @@ def main(args_class, train, check_algorithm_args, actor_class: type, play_episod
     signal.signal(signal.SIGINT, on_stop_signal)
     signal.signal(signal.SIGTERM, on_stop_signal)
     threading.excepthook = quiet_thread_oserror
-    join_docstring_lines()
     args = tyro.cli(args_class)
     try:
         resolve_args(args, resolve_defaults)
