@@ -33,9 +33,10 @@ Presets:
             x 1M steps, cost limit 25 (the forks' default; another limit: --algos sac_lag,ppo_lag -- --cost-limit X).
             sac and sac_lag get SB3 2.3's SAC defaults as in onoff (--batch-size 256 --learning-starts 100),
             so that each fork differs from its parent by the constraint alone.
-  slice     The on/off claim at a scale that can check it (results/slice): sac ppo trpo x SafetyPoint{Goal,Circle}1
-            x 3 seeds x 300k steps, 5 test episodes every 5000 steps; sac with onoff's SB3 settings.
-            About 17 hours of runs on a 2-core AMD EPYC, SAC 14 of them (1 h 40 min a run with a core to itself).
+  slice     The on/off claim at a scale that can check it (results/slice): sac ppo trpo x onoff's four tasks
+            SafetyPoint{Goal,Button,Push,Circle}1 x 3 seeds x 300k steps, 5 test episodes every 5000 steps; sac
+            with onoff's SB3 settings. About 37 hours of runs on a 2-core AMD EPYC, SAC 30 of them (1 h 40 min
+            to 3 h a run).
   mini      A laptop-sized slice of paper and onoff (under 40 minutes on 2 CPU cores): sac td3 ppo trpo
             on SafetyHopperVelocity-v1 and SafetyPointGoal1-v0, 2 seeds, 30k steps, 5 test episodes
             every 3000 steps. Not the paper's scale.
@@ -144,7 +145,7 @@ PRESET_ARGS=()  # arguments every run of the preset gets (before per-variant one
 case "$PRESET" in
   paper|paper-code) ALGOS=(ddpg td3 sac tqc redq droq); ENVS=("${ENV_ORDER[@]}") ;;
   onoff) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
-  slice) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointCircle1-v0); SEEDS=(0 1 2)
+  slice) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0); SEEDS=(0 1 2)
          PRESET_ARGS=(--eval-freq 5000 --eval-episodes 5) ;;
   lag) ALGOS=(sac sac_lag ppo ppo_lag); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
   ablation) ALGOS=(td3 sac tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2 3) ;;

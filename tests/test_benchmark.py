@@ -98,7 +98,7 @@ def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
     [
         ("paper", 6 * 30 * 10),
         ("onoff", 3 * 4 * 10),
-        ("slice", 3 * 2 * 3),
+        ("slice", 3 * 4 * 3),
         ("lag", 4 * 4 * 10),
         ("ablation", 3 * 12 * 4),
         ("mini", 4 * 2 * 2),
@@ -139,9 +139,9 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
         assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "ppo", "trpo"}
         for line in lines:  # section 4.1 ran SAC with SB3 2.3's defaults
             assert ("--batch-size 256 --learning-starts 100" in line) == ("/sac.py" in line)
-    if preset == "slice":  # results/slice: onoff's settings on two tasks, 3 seeds, 300k steps, a stated coarser protocol
+    if preset == "slice":  # results/slice: onoff's settings on its four tasks, 3 seeds, 300k steps, a coarser protocol
         envs = {re.search(r"--env-id (\S+)", line).group(1) for line in lines}
-        assert envs == {"SafetyPointGoal1-v0", "SafetyPointCircle1-v0"}
+        assert envs == {f"SafetyPoint{task}1-v0" for task in ("Goal", "Button", "Push", "Circle")}
         assert all("--total-timesteps 300000 " in line and "--eval-freq 5000 --eval-episodes 5" in line for line in lines)
         for line in lines:
             assert ("--batch-size 256 --learning-starts 100" in line) == ("/sac.py" in line)
