@@ -17,7 +17,7 @@ import sys
 import tempfile
 
 from analysis.report import report
-from analysis.runs import PAPER_TABLE, RANDOM_TABLE, load_runs
+from analysis.runs import PAPER_TABLE, RANDOM_TABLE, load_runs, mixed_stacks
 
 
 def main(argv=None):
@@ -54,6 +54,9 @@ def main(argv=None):
         parser.exit(
             2, f"results.py: error: no usable run folders under {', '.join(args.runs_dirs)} ({len(skipped)} skipped)\n"
         )
+    mixed = mixed_stacks(runs)
+    if mixed:
+        parser.exit(2, f"results.py: error: {mixed}\n")
     # Everything is written into a scratch folder beside --out and moved in only once all of it was made,
     # so a failure half-way leaves --out as it was.
     os.makedirs(args.out, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Python 3.10 and 3.11 give the same numbers; any other Python is refused in one line.
+"""Python 3.10 and 3.11 (the paper's stack) give the same numbers; a Python of neither stack is refused in one line.
 
 The cross-version tests need a second interpreter with the requirements installed: OPRL_OTHER_PYTHON names it
 (.ci/run makes a Python 3.11 environment and sets it); without it they are skipped, and say so."""
@@ -53,18 +53,18 @@ def test_runs_and_env_numbers_are_the_same_on_3_10_and_3_11():
 
 
 def other_pythons() -> list:
-    """Interpreters of versions this project does not run on, where pyenv has them (3.12, 3.13)."""
-    found = glob.glob(os.path.expanduser("~/.pyenv/versions/3.1[2-9]*/bin/python"))
-    return found[:1]
+    """Interpreters of versions this project does not run on, where pyenv has them (3.9, 3.8, ...)."""
+    found = glob.glob(os.path.expanduser("~/.pyenv/versions/3.[7-9].*/bin/python"))
+    return sorted(found)[-1:]
 
 
-@pytest.mark.parametrize("python", other_pythons() or [pytest.param(None, marks=pytest.mark.skip("no Python 3.12+"))])
+@pytest.mark.parametrize("python", other_pythons() or [pytest.param(None, marks=pytest.mark.skip("no Python 3.7-3.9"))])
 def test_an_unsupported_python_is_told_in_one_line(python):
     """The README's install line runs tools/check_python.py before pip; the package makes the same check on import."""
     result = subprocess.run([python, os.path.join(ROOT, "tools", "check_python.py")], capture_output=True, text=True)
     assert result.returncode == 1
     (line,) = result.stderr.strip().splitlines()
-    assert line.startswith("error: oprl_cleanrl runs on Python 3.10 or 3.11, not 3.1") and "mujoco 2.3.3" in line
+    assert line.startswith("error: oprl_cleanrl runs on Python 3.10, 3.11, 3.12, 3.13, not 3.") and "stacks" in line
     code = "from benchmark.simulator import import_safety_gymnasium; import_safety_gymnasium()"
     result = subprocess.run([python, "-c", code], capture_output=True, text=True, cwd=SCRIPTS_DIR)
     assert result.returncode == 1 and result.stderr.strip().splitlines() == [line]

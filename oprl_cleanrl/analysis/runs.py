@@ -14,6 +14,7 @@ import pandas as pd
 from benchmark.catalog import ALGORITHMS as ALGO_NAMES  # the lists, written once
 from benchmark.catalog import ENVS, PAPER_STEPS
 from benchmark.runfolder import EVAL_HEADER, NOT_SETTINGS, result_fields  # the run-folder contract the scripts write
+from benchmark.simulator import stack_of
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the repository
 
@@ -70,6 +71,11 @@ class Run:
     def settings(self) -> dict:
         fields = result_fields(self.config.get("args", {}), self.script)  # with the fields its script added later
         return {k: v for k, v in fields.items() if k != "seed"}
+
+    @property
+    def stack(self) -> str:
+        """The simulation stack it ran on (config.json's package versions): another MuJoCo is other physics."""
+        return stack_of(self.config.get("packages", {}))
 
     def window(self, upto: int | None = None) -> pd.DataFrame:
         """The evaluations J^R and J^C average (WINDOW_RULE): at the paper's scale (an evaluation every 2,000 of
@@ -220,6 +226,22 @@ def load_runs(roots, include_incomplete=False, log=print):
             runs.append(result)
     runs, left_out = one_group_per_setting(runs, log)
     return runs, skipped + left_out
+
+
+def mixed_stacks(runs) -> str:
+    """Why these runs cannot make one report: an environment and experiment whose runs were made on two
+    simulation stacks (their means would pool two physics); '' where every cell has one."""
+    stacks = {}
+    for r in runs:
+        stacks.setdefault((r.env_id, r.exp_name), {}).setdefault(r.stack, r.path)
+    for (env, exp), found in stacks.items():
+        if len(found) > 1:
+            (a, path_a), (b, path_b) = sorted(found.items())[:2]
+            return (
+                f"{env} / {exp} holds runs of two simulation stacks, {a} ({path_a}) and {b} ({path_b}); "
+                "another MuJoCo is other physics: report each stack's runs from a folder of its own"
+            )
+    return ""
 
 
 def display_name(label: str) -> str:

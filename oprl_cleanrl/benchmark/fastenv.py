@@ -200,11 +200,14 @@ def agent_mat(self):
     return self.engine.data.xmat[lookup_of(self.fast_task).agent_body].reshape(3, 3).copy()
 
 
+CLIP = (np._core if hasattr(np, "_core") else np.core).umath.clip  # the ufunc np.clip calls (numpy 2 renamed np.core)
+
+
 def apply_action(self, action, noise=None):
     """BaseAgent.apply_action, calling the clip ufunc that np.clip calls, without np.clip's argument checks."""
-    action = np.array(action, copy=False)
+    action = np.asarray(action)  # np.array(action, copy=False) as numpy 1 read it: no copy of an array
     action_range = self.engine.model.actuator_ctrlrange
-    self.engine.data.ctrl[:] = np.core.umath.clip(action, action_range[:, 0], action_range[:, 1])
+    self.engine.data.ctrl[:] = CLIP(action, action_range[:, 0], action_range[:, 1])
     if noise:
         self.engine.data.ctrl[:] += noise
 

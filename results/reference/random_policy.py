@@ -8,13 +8,21 @@ Each episode is played as the scripts evaluate: sac.py's evaluation environment 
 reset with the test seeds of training seeds 0..N-1 (--seeds), so the random policy meets the same layouts and
 initial states as the trained agents' evaluations. Actions are drawn uniformly from the action box by a numpy
 generator seeded per episode, so the file is reproducible to the last digit on one machine.
+
+Beside the table (OUT) it writes every episode at full precision (OUT with _episodes before .csv), from which the
+table's means are taken, and where the numbers were made (OUT with .json for .csv: the simulation stack, the CPU
+and the vector instructions numpy dispatches to, which move the simulation's last bits: docs/evaluation.md), so
+that a sample of episodes can be played again and compared to the last digit (tests/test_results.py).
 """
 
 import argparse
 import csv
+import json
 import os
+import platform
 import sys
 import time
+from importlib import metadata
 
 import numpy as np
 
@@ -24,8 +32,10 @@ from benchmark.catalog import ENVS, load_script  # noqa: E402  (the 30 environme
 from benchmark.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
 from benchmark.evaluation import eval_seeds  # noqa: E402
 from benchmark.faults import ArgumentError  # noqa: E402
+from benchmark.simulator import SIMULATION_PACKAGES, stack_of  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
+EPISODE_HEADER = ["env_code", "train_seed", "episode", "test_seed", "return", "cost", "length"]
 
 
 class RandomActor:
@@ -39,21 +49,63 @@ class RandomActor:
         return self.torch.as_tensor(self.rng.uniform(self.low, self.high)[None], dtype=self.torch.float32)
 
 
-def measure(sac, env_id: str, seeds: list, episodes: int):
-    """(returns, costs, lengths) of one random episode per test seed of each training seed."""
+def measure(sac, env_id: str, seeds: list, episodes: int) -> list:
+    """(train seed, episode, test seed, return, cost, length) of one random episode per test seed of each
+    training seed."""
     import torch
 
     env = make_env(EnvSpec(env_id, 1))
     space = env.action_space
     actor = RandomActor(space.low.astype(np.float64), space.high.astype(np.float64), torch)
-    results = []
+    played = []
     for train_seed in seeds:
         for i, test_seed in enumerate(eval_seeds(train_seed, episodes)):
             actor.rng = np.random.default_rng([train_seed, i])  # one action stream per episode
             with torch.inference_mode():  # as the evaluation plays it (benchmark.evaluation.ActorRecipe.play)
-                results.append(sac.play_test_episode(env, actor, test_seed))
+                ep_return, ep_cost, length = sac.play_test_episode(env, actor, test_seed)
+            played.append((train_seed, i, test_seed, float(ep_return), float(ep_cost), int(length)))
     env.close()
-    return [np.array(x, dtype=np.float64) for x in zip(*results)]
+    return played
+
+
+def table_row(code: str, env_id: str, family: str, played: list) -> list:
+    """One row of the table from an env's episodes: J^R and J^C (mean and std over episodes), the mean length."""
+    returns, costs, lengths = (np.array([ep[k] for ep in played], dtype=np.float64) for k in (3, 4, 5))
+    stats = (returns.mean(), returns.std(), costs.mean(), costs.std(), lengths.mean())
+    return [code, env_id, family, len(played)] + [f"{v:.4f}" for v in stats]
+
+
+def episodes_path(out: str) -> str:
+    return out[: -len(".csv")] + "_episodes.csv" if out.endswith(".csv") else out + "_episodes.csv"
+
+
+def provenance_path(out: str) -> str:
+    return out[: -len(".csv")] + ".json" if out.endswith(".csv") else out + ".json"
+
+
+def numerics() -> dict:
+    """Where numbers are made: the simulation stack, the CPU and the vector instructions numpy dispatches to."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__  # numpy 2
+    except ImportError:
+        from numpy.core._multiarray_umath import __cpu_features__
+
+    cpu = platform.processor()
+    if os.path.exists("/proc/cpuinfo"):
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    return {
+        "stack": stack_of({name: metadata.version(name) for name in SIMULATION_PACKAGES}),
+        "cpu": cpu,
+        "numpy_simd": sorted(name for name, found in __cpu_features__.items() if found),
+    }
+
+
+def write_atomic(path: str, write) -> None:
+    tmp = path + ".partial"
+    with open(tmp, "w", newline="") as f:
+        write(f)
+    os.replace(tmp, path)  # a crash never leaves half a file
 
 
 def main(argv=None):
@@ -75,25 +127,22 @@ def main(argv=None):
     import torch
 
     torch.set_num_threads(1)
-    rows = []
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    rows, episode_rows, began = [], [], time.time()
     for code, env_id, family in envs:
         start = time.time()
-        returns, costs, lengths = measure(sac, env_id, list(range(args.seeds)), args.episodes)
-        rows.append(
-            [code, env_id, family, len(returns)]
-            + [f"{v:.4f}" for v in (returns.mean(), returns.std(), costs.mean(), costs.std(), lengths.mean())]
-        )
+        played = measure(sac, env_id, list(range(args.seeds)), args.episodes)
+        rows.append(table_row(code, env_id, family, played))
+        episode_rows += [[code, *ep[:3], repr(ep[3]), repr(ep[4]), ep[5]] for ep in played]  # repr: every digit
         print(
-            f"{code:5s} J^R {returns.mean():9.3f} ± {returns.std():7.3f}  J^C {costs.mean():8.2f}"
+            f"{code:5s} J^R {float(rows[-1][4]):9.3f} ± {float(rows[-1][5]):7.3f}  J^C {float(rows[-1][6]):8.2f}"
             f"  ({time.time() - start:.0f} s)"
         )
-    tmp = args.out + ".partial"
-    with open(tmp, "w", newline="") as f:
-        writer = csv.writer(f, lineterminator="\n")
-        writer.writerow(HEADER)
-        writer.writerows(rows)
-    os.replace(tmp, args.out)  # a crash never leaves half a file
-    print(f"wrote {len(rows)} environments to {args.out}")
+    for path, header, body in ((args.out, HEADER, rows), (episodes_path(args.out), EPISODE_HEADER, episode_rows)):
+        write_atomic(path, lambda f, header=header, body=body: csv.writer(f, lineterminator="\n").writerows([header, *body]))
+    made = {**numerics(), "seeds": args.seeds, "episodes": args.episodes, "seconds": round(time.time() - began)}
+    write_atomic(provenance_path(args.out), lambda f: f.write(json.dumps(made, indent=2) + "\n"))
+    print(f"wrote {len(rows)} environments to {args.out}, their episodes and where they were made beside it")
     return 0
 
 
