@@ -2,6 +2,7 @@
 
 import csv
 import glob
+import importlib.metadata
 import json
 import os
 import subprocess
@@ -28,6 +29,12 @@ ALL_SCRIPTS = [s for s in OFF_POLICY + ON_POLICY + list(FORKS) if os.path.exists
 def is_off_policy(script: str) -> bool:
     return FORKS.get(script, script) in OFF_POLICY
 
+
+# A test of numbers made on the paper's stack (committed runs, golden values, the random-policy reference): another
+# MuJoCo is other physics, so on the current stack (Python 3.12 and later) it is skipped, and says so.
+paper_stack = pytest.mark.skipif(
+    importlib.metadata.version("mujoco") != "2.3.3", reason="compares with numbers made on the paper's stack (mujoco 2.3.3)"
+)
 
 TIMING_COLUMNS = {"sps", "wall_time_s"}
 EVAL_HEADER = (

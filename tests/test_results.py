@@ -14,7 +14,7 @@ import pytest
 from analysis.figures import style_of
 from analysis.runs import load_runs
 from analysis.table1 import std_text, table1, table1_caption, table1_text
-from conftest import EVAL_HEADER, ROOT, load_script
+from conftest import EVAL_HEADER, ROOT, load_script, paper_stack
 from PIL import Image
 
 STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the later half of them (7000..12000)
@@ -841,19 +841,52 @@ def test_a_fork_run_under_an_experiment_name_of_its_own_is_a_fork_of_the_same_sc
     assert list(table["lambda_final"]) == [0.1, 0.2]
 
 
-def test_the_random_policy_reference_remakes_its_committed_rows(tmp_path):
-    """results/reference/random_policy.py plays sac.py's test episode with uniform actions: on Hopper (short
-    episodes) it remakes the committed row of results/reference/random_policy.csv exactly."""
-    import sys
+REFERENCE = os.path.join(ROOT, "results", "reference")
+SAMPLE = {"Hpr": "SafetyHopperVelocity-v1", "PG1": "SafetyPointGoal1-v0"}  # a velocity and a navigation task
 
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    out = tmp_path / "random.csv"
-    script = os.path.join(root, "results", "reference", "random_policy.py")
-    result = subprocess.run([sys.executable, script, "--envs", "Hpr", "--out", str(out)], capture_output=True, text=True)
+
+def test_the_random_policy_table_is_the_mean_of_its_committed_episodes():
+    """random_policy.csv's every row is what its episodes file gives (any machine, any stack: no physics)."""
+    sys.path.insert(0, REFERENCE)
+    from random_policy import table_row
+
+    table = pd.read_csv(os.path.join(REFERENCE, "random_policy.csv"), dtype=str)
+    episodes = pd.read_csv(os.path.join(REFERENCE, "random_policy_episodes.csv"))
+    for _, row in table.iterrows():
+        played = episodes[episodes["env_code"] == row["env_code"]]
+        played = [tuple(ep) for ep in played[["train_seed", "episode", "test_seed", "return", "cost", "length"]].values]
+        assert table_row(row["env_code"], row["env_id"], row["family"], played) == [
+            row[c] if c not in ("episodes",) else int(row[c]) for c in table.columns
+        ]
+    assert len(table) == 30 and len(episodes) == 30 * 20
+
+
+@paper_stack
+def test_a_sample_of_the_random_policy_reference_replays_to_the_last_digit(tmp_path):
+    """`random_policy.py` on two envs, the first three test episodes of training seed 0, gives the committed
+    episodes digit for digit: a change that moves the reference fails here. Navigation layouts take sines and
+    cosines from numpy, whose last bits depend on the vector instructions it dispatches to (docs/evaluation.md):
+    on a CPU unlike the one that made the file (random_policy.json) only the velocity task is compared."""
+    sys.path.insert(0, REFERENCE)
+    from random_policy import episodes_path, numerics
+
+    out = str(tmp_path / "random.csv")
+    script = os.path.join(REFERENCE, "random_policy.py")
+    args = [sys.executable, script, "--envs", ",".join(SAMPLE), "--seeds", "1", "--episodes", "3", "--out", out]
+    result = subprocess.run(args, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr[-2000:]
-    committed = pd.read_csv(os.path.join(root, "results", "reference", "random_policy.csv")).set_index("env_code")
-    made = pd.read_csv(out).set_index("env_code")
-    assert made.loc["Hpr"].equals(committed.loc["Hpr"])
+    with open(os.path.join(REFERENCE, "random_policy.json")) as f:
+        made_on = json.load(f)
+    same_cpu = numerics()["numpy_simd"] == made_on["numpy_simd"]
+    committed = pd.read_csv(os.path.join(REFERENCE, "random_policy_episodes.csv"), dtype=str)
+    replayed = pd.read_csv(episodes_path(out), dtype=str)
+    compared = [code for code in SAMPLE if same_cpu or code == "Hpr"]
+    for code in compared:
+        mine = replayed[replayed["env_code"] == code].reset_index(drop=True)
+        theirs = committed[(committed["env_code"] == code) & (committed["train_seed"] == "0")].head(3).reset_index(drop=True)
+        assert len(mine) == 3 and mine.equals(theirs), (code, mine, theirs)
+    if not same_cpu:
+        pytest.skip(f"PG1 not compared: made on a CPU with {made_on['numpy_simd']}, here {numerics()['numpy_simd']}")
 
 
 # each committed example and the run folders its command reads (lag sets the forks beside slice's unconstrained runs)

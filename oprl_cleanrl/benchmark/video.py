@@ -6,6 +6,7 @@ import functools
 import os
 import subprocess
 import sys
+from importlib import metadata
 
 import torch.nn as nn
 
@@ -57,24 +58,30 @@ class FrameWriter:
         return out
 
 
+RENDER_ENVS = {}  # one rendering env per EnvSpec and process, made at its first video and kept for the later ones
+
+
 def record_video(env_spec: EnvSpec, recipe, actor: nn.Module, seed: int, path: str, alive=None) -> None:
     """Plays the script's test episode of `seed` (recipe.play, as the evaluation does) on a rendering env of its
     own, with the skybox (rendering is the point here), and writes it to `path` (mp4, one frame per action). The
     evaluation's own envs never render, so the numbers do not depend on videos. `alive()`, when given, is called
-    every 100 frames."""
+    every 100 frames. The rendering env is made once per process and reused (each episode starts at its seed's
+    reset): MuJoCo 3 frees a closed env's render context under whichever OpenGL context is current then, and the
+    next env's first render segfaults."""
     import imageio
 
     os.makedirs(os.path.dirname(path), exist_ok=True)
     partial = f"{path[: -len('.mp4')]}.partial.mp4"  # renamed when complete: a video is whole or absent
-    MujocoWithoutSkybox.keep_skybox = True  # a navigation env compiles its world when made and at every reset
-    env = None
+    # a navigation env compiles its world when made and at every reset; MuJoCo 3's offscreen renderer segfaults on
+    # the skybox's six star-field textures, so there its videos have the plain background
+    MujocoWithoutSkybox.keep_skybox = int(metadata.version("mujoco").split(".")[0]) < 3  # (mujoco not imported here)
     try:
-        env = make_env(env_spec, render_mode="rgb_array")
+        if env_spec not in RENDER_ENVS:
+            RENDER_ENVS[env_spec] = make_env(env_spec, render_mode="rgb_array")
+        env = RENDER_ENVS[env_spec]
         fps = env.env.metadata.get("render_fps", 30) / env_spec.action_repeat
         with imageio.get_writer(partial, fps=fps) as video:
             recipe.play(FrameWriter(env, video, alive), actor, [seed])
     finally:
         MujocoWithoutSkybox.keep_skybox = False
-        if env is not None:
-            env.close()
     os.replace(partial, path)
