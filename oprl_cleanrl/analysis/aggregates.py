@@ -168,9 +168,9 @@ def aggregate(scores: Scores, reps: int = 2000, seed: int = 0):
             {
                 "algo_x": k.split(",")[0],
                 "algo_y": k.split(",")[1],
-                "p_x_beats_y": float(p_point[k]),
-                "ci_low": float(p_ci[k][0]),
-                "ci_high": float(p_ci[k][1]),
+                "p_x_beats_y": np.asarray(p_point[k]).item(),  # a (1,) array: numpy 2.5 refuses float() of it
+                "ci_low": np.asarray(p_ci[k][0]).item(),
+                "ci_high": np.asarray(p_ci[k][1]).item(),
             }
             for k in pairs
         ]
