@@ -2,7 +2,6 @@
 
 import csv
 import glob
-import importlib.metadata
 import json
 import os
 import subprocess
@@ -17,7 +16,7 @@ if SCRIPTS_DIR not in sys.path:  # the package of machinery, as the scripts find
     sys.path.insert(0, SCRIPTS_DIR)
 import script_process  # noqa: E402
 
-from benchmark import catalog  # noqa: E402  (the lists, written once)
+from benchmark import catalog, simulator  # noqa: E402  (the lists, written once; the two stacks)
 from benchmark.evaluation import ActorRecipe  # noqa: E402
 
 OFF_POLICY = ["sac", *(s for s in catalog.OFF_POLICY if s != "sac")]  # sac first: the suite's reference script
@@ -33,7 +32,7 @@ def is_off_policy(script: str) -> bool:
 # A test of numbers made on the paper's stack (committed runs, golden values, the random-policy reference): another
 # MuJoCo is other physics, so on the current stack (Python 3.12 and later) it is skipped, and says so.
 paper_stack = pytest.mark.skipif(
-    importlib.metadata.version("mujoco") != "2.3.3", reason="compares with numbers made on the paper's stack (mujoco 2.3.3)"
+    not simulator.on_paper_stack(), reason="compares with numbers made on the paper's stack (mujoco 2.3.3)"
 )
 
 TIMING_COLUMNS = {"sps", "wall_time_s"}

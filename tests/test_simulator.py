@@ -12,7 +12,7 @@ from conftest import ROOT
 
 from benchmark import simulator
 
-MUJOCO_3 = int(mujoco.__version__.split(".")[0]) >= 3
+MUJOCO_3 = simulator.on_mujoco_3()
 paper_stack_only = pytest.mark.skipif(MUJOCO_3, reason="reads the original models, which only MuJoCo 2.3.3 loads")
 current_stack_only = pytest.mark.skipif(not MUJOCO_3, reason="the converted models are loaded on MuJoCo 3 only")
 

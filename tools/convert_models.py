@@ -24,7 +24,7 @@ import xml.etree.ElementTree as ET
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
-from benchmark.simulator import CONVERTED_MODELS, CONVERTED_MODELS_DIR  # noqa: E402  (stdlib only at import)
+from benchmark.simulator import CONVERTED_MODELS, CONVERTED_MODELS_DIR, on_mujoco_3  # noqa: E402  (stdlib only at import)
 
 # element -> (model array prefix, attributes set from the compiled model at full precision)
 FULL_PRECISION = {
@@ -82,9 +82,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--check", action="store_true", help="compare with the committed files; write nothing")
     args = parser.parse_args(argv)
-    import mujoco
+    if on_mujoco_3():
+        import mujoco
 
-    if int(mujoco.__version__.split(".")[0]) >= 3:
         parser.exit(2, f"convert_models.py: error: needs MuJoCo 2.3.3 (the paper's stack), not {mujoco.__version__}\n")
     stale = []
     for name in CONVERTED_MODELS:

@@ -62,6 +62,13 @@ def on_paper_stack() -> bool:
     return metadata.version("mujoco") == "2.3.3"
 
 
+def on_mujoco_3() -> bool:
+    """Is the installed MuJoCo 3 or later? Read from its metadata: mujoco reads MUJOCO_GL once, as it is imported."""
+    from importlib import metadata
+
+    return int(metadata.version("mujoco").split(".")[0]) >= 3
+
+
 @contextlib.contextmanager
 def array_defaults_as_factories():
     """While active, a dataclass field whose default is a numpy array gets a default_factory copying it instead."""
@@ -142,9 +149,7 @@ def import_safety_gymnasium():
     if "safety_gymnasium" not in sys.modules:
         with array_defaults_as_factories() if sys.version_info >= (3, 11) else contextlib.nullcontext():
             importlib.import_module("safety_gymnasium")
-    import mujoco
-
-    if int(mujoco.__version__.split(".")[0]) >= 3:
+    if on_mujoco_3():
         load_converted_models()
         warnings_as_python_warnings()
         take_one_element_arrays()

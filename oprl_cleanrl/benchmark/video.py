@@ -6,12 +6,12 @@ import functools
 import os
 import subprocess
 import sys
-from importlib import metadata
 
 import torch.nn as nn
 
 from benchmark.envs import EnvSpec, MujocoWithoutSkybox, make_env
 from benchmark.faults import ArgumentError
+from benchmark.simulator import on_mujoco_3
 
 
 @functools.cache  # one probe per process (benchmark/resume.py checks many commands)
@@ -74,7 +74,7 @@ def record_video(env_spec: EnvSpec, recipe, actor: nn.Module, seed: int, path: s
     partial = f"{path[: -len('.mp4')]}.partial.mp4"  # renamed when complete: a video is whole or absent
     # a navigation env compiles its world when made and at every reset; MuJoCo 3's offscreen renderer segfaults on
     # the skybox's six star-field textures, so there its videos have the plain background
-    MujocoWithoutSkybox.keep_skybox = int(metadata.version("mujoco").split(".")[0]) < 3  # (mujoco not imported here)
+    MujocoWithoutSkybox.keep_skybox = not on_mujoco_3()
     try:
         if env_spec not in RENDER_ENVS:
             RENDER_ENVS[env_spec] = make_env(env_spec, render_mode="rgb_array")

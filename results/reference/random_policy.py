@@ -17,7 +17,6 @@ that a sample of episodes can be played again and compared to the last digit (te
 
 import argparse
 import csv
-import json
 import os
 import platform
 import sys
@@ -32,6 +31,7 @@ from benchmark.catalog import ENVS, load_script  # noqa: E402  (the 30 environme
 from benchmark.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
 from benchmark.evaluation import eval_seeds  # noqa: E402
 from benchmark.faults import ArgumentError  # noqa: E402
+from benchmark.runfolder import write_json_atomic  # noqa: E402
 from benchmark.simulator import SIMULATION_PACKAGES, stack_of  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
@@ -141,7 +141,7 @@ def main(argv=None):
     for path, header, body in ((args.out, HEADER, rows), (episodes_path(args.out), EPISODE_HEADER, episode_rows)):
         write_atomic(path, lambda f, header=header, body=body: csv.writer(f, lineterminator="\n").writerows([header, *body]))
     made = {**numerics(), "seeds": args.seeds, "episodes": args.episodes, "seconds": round(time.time() - began)}
-    write_atomic(provenance_path(args.out), lambda f: f.write(json.dumps(made, indent=2) + "\n"))
+    write_json_atomic(provenance_path(args.out), made)
     print(f"wrote {len(rows)} environments to {args.out}, their episodes and where they were made beside it")
     return 0
 
