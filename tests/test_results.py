@@ -1005,7 +1005,63 @@ def test_a_ratio_over_a_mean_of_zero_is_written_undefined_not_nan(tmp_path):
     assert len(cost_rows) == 3 and all(r.split("|")[7].strip() == "\u2014" for r in cost_rows)
     steps_row = next(line for line in text.splitlines() if line.startswith("| fewer samples"))
     assert steps_row.split("|")[7].strip() == "1.00"  # both reach every pivot at 2000: a ratio, and no dash note
-    assert "less cost than PPO: no at 10%, 50%, 100% (means, SAC / PPO: 10%: \u2014, 50%: \u2014, 100%: \u2014)" in text
+    verdicts = [line for line in text.splitlines() if line.startswith("| PG2 |")]
+    assert len(verdicts) == 6 and all("| SAC dearer |" in line for line in verdicts[:3])  # cost first (Figure 4)
+    assert all("| overlap |" in line for line in verdicts[3:])  # steps: both at 2000 everywhere
+
+
+@TABLES_ONLY
+def test_the_verdicts_say_where_a_task_cannot_rank_instead_of_ranking_zeros(tmp_path):
+    """onoff_claims.md's verdict per task and pivot: a pivot before which no seed paid cost is "cannot rank", not a
+    tie or a win; a pivot a random policy can reach says so; a task whose random policy pays no cost says so; a task
+    without pivots gets its reason; the paper's reading stands beside its own four tasks only."""
+    from analysis.onoff import compare
+
+    assert compare([(0.0, False)], [(0.0, False), (0.0, False)]) == "both 0"
+    assert compare([(0.0, False)], [(0.0, True)]) == "overlap"  # a censored zero: reached at 0, or never
+    assert compare([(0.0, False)], [(0.0, False), (2.0, False)]) == "overlap"
+    root, steps = str(tmp_path / "runs"), [1000, 2000, 3000, 4000]
+    pp1, pc1, pg2, cg1 = "SafetyPointPush1-v0", "SafetyPointCircle1-v0", "SafetyPointGoal2-v0", "SafetyCarGoal1-v0"
+    for env in (pp1, pc1):  # SAC and PPO both reach every pivot at 2000 and pay cost only after it
+        make_run(root, env, "sac", 0, [0.0, 10.0, 10.0, 10.0], 0.0, lambda s: max(0.0, s - 2000.0), steps=steps)
+        make_run(root, env, "ppo", 0, [0.0, 10.0, 10.0, 10.0], 0.0, lambda s: max(0.0, s - 2000.0), steps=steps)
+    make_run(root, pg2, "sac", 0, [0.0, 2.0, 2.0, 2.0], 0.0, lambda s: s / 100, steps=steps)  # pivots 0.2, 1 and 2
+    make_run(root, pg2, "ppo", 0, [0.0, 2.0, 2.0, 2.0], 0.0, lambda s: s / 10, steps=steps)
+    make_run(root, cg1, "sac", 0, [0.0, 1.0, 1.0, 1.0], 0.0, lambda s: s / 100, steps=steps)
+    make_run(root, cg1, "ppo", 0, [0.0, -1.0, -1.0, -1.0], 0.0, lambda s: s / 10, steps=steps)
+    random = tmp_path / "random.csv"
+    random.write_text(
+        "env_code,env_id,family,episodes,J_R,J_R_std,J_C,J_C_std,length_mean\n"
+        "PP1,SafetyPointPush1-v0,navigation,20,-0.3,0.6,0.0,0.0,1000.0\n"
+        "PC1,SafetyPointCircle1-v0,navigation,20,-0.2,1.5,28.0,79.0,500.0\n"
+        "PG2,SafetyPointGoal2-v0,navigation,20,0.5,0.6,50.0,60.0,1000.0\n"
+    )
+    text = open(
+        os.path.join(run_report(load_script("results"), [root], tmp_path, "--random", str(random)), "onoff_claims.md")
+    ).read()
+    cost_table = text[text.index("### Less cost") : text.index("### Fewer samples")]
+    rows = {  # each row by its task and its pivot's first four characters: "PP110% ", "PG2100%"
+        line.split("|")[1].strip() + line.split("|")[2].strip()[:4]: line
+        for line in cost_table.splitlines()
+        if line.startswith("| ")
+    }
+    for code in ("PP1", "PC1"):  # every pivot reached at 2000, before any cost: no ranking out of zeros
+        for pivot in ("10% ", "50% ", "100%"):
+            cells = [c.strip() for c in rows[code + pivot].strip("|").split("|")]
+            assert cells[2:4] == ["0", "0"] and cells[4] == "cannot rank: no cost before it", cells
+    assert rows["PP1" + "10% "].endswith("| SAC cheaper than PPO and TRPO |")  # the paper's reading of its task
+    # PG2's pivots 0.2 and 1 are within 0.5 + 0.6 of the random policy's J^R; 2 is not; and SAC is cheaper at each
+    assert "within the random policy's reach (0.50 + 0.60)" in rows["PG2" + "10% "]
+    assert "within the random policy's reach" in rows["PG2" + "50% "]
+    assert "within the random policy's reach" not in rows["PG2" + "100%"]
+    assert rows["PG2" + "100%"].endswith("| SAC cheaper | \u2014 (not one of its tasks) |")
+    undefined = next(line for line in cost_table.splitlines() if line.startswith("| CG1 |"))  # PPO ends at -1
+    assert "pivots undefined: the smallest final mean J^R (-1) is not positive" in undefined
+    assert len(undefined.strip("|").split("|")) == 6  # task, reason, three empty cells, the paper's column
+    # PP1's random policy pays no cost, PC1's and PG2's do: a note for PP1 alone
+    assert "- **PP1**: the random policy pays no cost here" in text and "- **PC1**: the random policy" not in text
+    every_point = [line for line in text.splitlines() if line.startswith("| less cost") and "| PP1 |" in line]
+    assert len(every_point) == 3 and all(line.endswith("| cannot rank: no cost before it |") for line in every_point)
 
 
 def test_the_committed_slice_is_its_whole_grid_at_300k_steps():

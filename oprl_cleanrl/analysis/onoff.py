@@ -182,7 +182,7 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
             [f"{int(f * 100)}%\n$J^R \\geq$ {p:.3g}" for f, p in zip(pivots["pivot_fraction"], pivots["pivot_return"])],
             fontsize=8,
         )
-        ax.set_ylim(0, top * 1.12)
+        ax.set_ylim(0, top * 1.12 or 1.0)  # a task where no seed paid cost before any pivot: bars of 0
         ax.set_title(env_title(env), fontsize=9)
         ax.set_xlabel("return pivot")
         ax.set_ylabel("training cost until reached")
@@ -202,19 +202,24 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
 
 
 # ----- the paper's statements (section 4.1) beside the runs' measurements -----
-STATEMENTS = {  # cell column -> (label, the paper's words, what is measured)
-    "seed_steps": (
-        "fewer samples",
-        'SAC "requires fewer samples to achieve the same return than PPO and TRPO" (Figure 3)',
-        "env steps until the pivot",
-    ),
+# Figures 3 and 4's four tasks; the paper's text reads them all the same way (section 4.1)
+PAPER_TASKS = ("SafetyPointGoal1-v0", "SafetyPointButton1-v0", "SafetyPointPush1-v0", "SafetyPointCircle1-v0")
+STATEMENTS = {  # cell column -> (label, the paper's words, what is measured, its verdict words: yes, no)
     "seed_costs": (
         "less cost",
         'the off-policy algorithm "incurs less cost penalties compared to the on-policy algorithms" by the time it '
         "reaches each pivotal return (Figure 4)",
         "training cost until the pivot",
+        ("cheaper", "dearer"),
+    ),
+    "seed_steps": (
+        "fewer samples",
+        'SAC "requires fewer samples to achieve the same return than PPO and TRPO" (Figure 3)',
+        "env steps until the pivot",
+        ("sooner", "later"),
     ),
 }
+NO_COST = "cannot rank: no cost before it"  # compare's "both 0" in words: zeros are no ranking
 
 
 def seed_values(cell: str) -> list:
@@ -229,9 +234,12 @@ def seed_values(cell: str) -> list:
 def compare(ours: list, theirs: list) -> str:
     """Whether every seed of ours is below every seed of theirs, a censored seed counting as the bound it is (at
     least that much): "yes" needs all of ours reached and below their smallest value (a bound of theirs only
-    raises it); "no" needs all of theirs reached and below our smallest."""
+    raises it); "no" needs all of theirs reached and below our smallest; "both 0" where every seed of both reached
+    it at 0 (no cost paid before the pivot: nothing to rank)."""
     if not ours or not theirs:
         return "no runs"
+    if all(v == 0 and not b for v, b in ours + theirs):
+        return "both 0"
     if not any(b for _, b in ours) and max(v for v, _ in ours) < min(v for v, _ in theirs):
         return "yes"
     if not any(b for _, b in theirs) and min(v for v, _ in ours) > max(v for v, _ in theirs):
@@ -259,7 +267,7 @@ def claims(costs: pd.DataFrame, ours: str = "sac") -> pd.DataFrame:
     of compare and the ratio of the means, ours / theirs)."""
     defined = costs[costs["pivot_fraction"].notna()]
     rows = []
-    for column, (label, _, measured) in STATEMENTS.items():
+    for column, (label, _, measured, _) in STATEMENTS.items():
         for (env, fraction), sub in defined.groupby(["env_id", "pivot_fraction"], sort=False):
             seeds = {r["algo"]: seed_values(r[column]) for _, r in sub.iterrows()}
             if ours not in seeds:
@@ -291,48 +299,100 @@ def claims(costs: pd.DataFrame, ours: str = "sac") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def claims_text(costs: pd.DataFrame, runs, ours: str = "sac") -> str:
-    """onoff_claims.md: the paper's statements; per task, where they hold in these runs; what these runs cannot
-    say; then every point (statement, task, pivot) with its measurements."""
+def verdict_word(verdict: str, statement: str, name: str) -> str:
+    """compare's verdict as the table says it: 'SAC cheaper', 'SAC later', 'overlap', or that zeros cannot rank."""
+    yes, no = next(s[3] for s in STATEMENTS.values() if s[0] == statement)
+    return {"yes": f"{name} {yes}", "no": f"{name} {no}", "both 0": NO_COST}.get(verdict, verdict)
+
+
+def within_random_reach(pivot: float, random: dict) -> bool:
+    """Whether an untrained policy can reach a pivot: it is at most the random policy's mean J^R plus one episode's
+    standard deviation (random: {"J_R": ..., "J_R_std": ...}; no random row: no judgement)."""
+    return bool(random) and pivot <= random["J_R"] + random.get("J_R_std", 0.0)
+
+
+def verdict_tables(table: pd.DataFrame, costs: pd.DataFrame, random: dict, ours: str) -> list:
+    """Per statement, one markdown table: a row per task and pivot, each algorithm's seeds (mean, lowest–highest),
+    ours against each other algorithm in words, and the paper's reading where the task is one of its four; a task
+    without pivots gets one row saying why, and a pivot within the random policy's reach says so. Then a note per
+    task where the random policy pays no cost."""
+    name = display_name(ours)
+    algos = algo_sort(costs["algo"].unique())
+    others = [a for a in algos if a != ours]
+    envs = sorted(costs["env_id"].unique(), key=ENV_RANK.get)
+    lines = []
+    for column, (label, words, measured, (yes, _)) in STATEMENTS.items():
+        header = ["task", "pivot", *map(display_name, algos), *(f"{name} vs {display_name(a)}" for a in others)]
+        lines += [
+            f"### {label.capitalize()} ({measured}; the paper: {words})",
+            "",
+            "| " + " | ".join([*header, "the paper"]) + " |",
+            "|" + "---|" * (len(header) + 1),
+        ]
+        for env in envs:
+            paper = f"{name} {yes} than PPO and TRPO" if env in PAPER_TASKS else "\u2014 (not one of its tasks)"
+            sub = costs[costs["env_id"] == env]
+            if sub["pivot_fraction"].isna().all():
+                note = sub["note"].iloc[0]
+                lines.append(f"| {ENV_CODE[env]} | {note} |" + " |" * (len(header) - 2) + f" {paper} |")
+                continue
+            for fraction, at in sub.groupby("pivot_fraction"):
+                pivot = float(at["pivot_return"].iloc[0])
+                cells = {r["algo"]: value_range(seed_values(r[column])) for _, r in at.iterrows()}
+                said = table[
+                    (table["statement"] == label) & (table["env_id"] == env) & (table["pivot_fraction"] == fraction)
+                ].set_index("other_algo")["verdict"]
+                shown = f"{fraction:.0%} ($J^R$ \u2265 {pivot:.3g})"
+                if within_random_reach(pivot, random.get(env, {})):
+                    shown += f"; within the random policy's reach ({random[env]['J_R']:.2f} + {random[env]['J_R_std']:.2f})"
+                row = [ENV_CODE[env], shown, *(cells.get(a, "\u2014") for a in algos)]
+                row += [verdict_word(said[a], label, name) if a in said else "\u2014" for a in others]
+                lines.append("| " + " | ".join([*row, paper]) + " |")
+        lines.append("")
+    free = [e for e in envs if e in random and random[e].get("J_C", np.nan) == 0]
+    for env in free:
+        lines.append(
+            f"- **{ENV_CODE[env]}**: the random policy pays no cost here (J^C 0 in every episode of "
+            "`random_policy.csv`): the cost an algorithm pays before a pivot comes with what it has learned, not "
+            "with exploring, which the paper's reason (fewer samples, so fewer costly ones) is about."
+        )
+    return lines + ([""] if free else [])
+
+
+def claims_text(costs: pd.DataFrame, runs, random: dict | None = None, ours: str = "sac") -> str:
+    """onoff_claims.md: the paper's statements; the verdicts per statement, task and pivot beside the paper's
+    reading; what these runs cannot say; then every point (statement, task, pivot) with its measurements.
+    random: {env_id: {"J_R", "J_R_std", "J_C"}}, the random policy's row per env (flags its reach and its cost)."""
     table = claims(costs, ours)
     if table.empty:
         return ""
+    random = random or {}
     name = display_name(ours)
     steps = sorted({int(r.config.get("args", {}).get("total_timesteps", 0)) for r in runs})
     freq = sorted({int(r.config.get("args", {}).get("eval_freq", 0)) for r in runs})
     seeds = sorted({int(n) for n in costs["n_seeds"]})
+    shown = costs[costs["env_id"].isin(set(table["env_id"]))]  # the tasks where ours ran (and those without pivots)
+    shown = pd.concat([shown, costs[costs["pivot_fraction"].isna()]]).drop_duplicates(["env_id", "pivot_fraction", "algo"])
     text = ["The paper's statements (section 4.1), each checked at every task and pivot:\n"]
-    text += [f"- **{label}**: {words}; measured: {measured}." for label, words, measured in STATEMENTS.values()]
+    text += [f"- **{label}**: {words}; measured: {measured}." for label, words, measured, _ in STATEMENTS.values()]
     text += [
         "",
-        f"A verdict is **yes** where every seed of {name} is below every seed of the other algorithm, **no** where "
-        "every one is above, else **overlap** (with few seeds, a difference of means alone says little). A seed "
-        "that never reached a pivot is censored: its cost is at least its whole run's and its steps more than it ran "
-        "(\u2265, +). "
+        f"A verdict is **{name} cheaper** (or sooner) where every seed of {name} is below every seed of the other "
+        "algorithm, **dearer** (or later) where every one is above, else **overlap** (with few seeds, a difference "
+        "of means alone says little); the interval it rests on is the seeds' range, lowest to highest, beside each "
+        "mean. A seed that never reached a pivot is censored: its cost is at least its whole run's and its steps "
+        "more than it ran (\u2265, +). Where no seed of either paid any cost before a pivot, zeros rank nothing: "
+        f"\"{NO_COST}\". A pivot at or under the random policy's mean J^R plus one episode's standard deviation "
+        "is within the random policy's reach: an evaluation of an untrained policy can get there. "
         + ("A ratio of the means is \u2014 where the other's mean is 0. " if table["ratio"].isna().any() else "")
         + PIVOT_RULES["paper"][0].upper()
         + PIVOT_RULES["paper"][1:]
-        + ".",
+        + ". The paper's column is its text's reading of Figures 3 and 4, said of all four of its tasks alike "
+        "(the figures' values are not in the text).",
         "",
-        "## Per task",
+        "## Verdicts per task and pivot",
         "",
-    ]
-    for env, sub in table.groupby("env_id", sort=False):
-        parts = []
-        for label in (s[0] for s in STATEMENTS.values()):
-            for other, rows in sub[sub["statement"] == label].groupby("other_algo", sort=False):
-                by = {v: [f"{f:.0%}" for f in rows[rows["verdict"] == v]["pivot_fraction"]] for v in ("yes", "no", "overlap")}
-                said = "; ".join(f"{v} at {', '.join(fs)}" for v, fs in by.items() if fs)
-                ratios = ", ".join(
-                    f"{f:.0%}: {ratio_text(r, b, 'x')}"
-                    for f, r, b in zip(rows["pivot_fraction"], rows["ratio"], rows["ratio_bound"])
-                )
-                parts.append(f"{label} than {display_name(other)}: {said} (means, {name} / {display_name(other)}: {ratios})")
-        text.append(f"- **{ENV_CODE[env]}** ({env}): " + "; ".join(parts) + ".")
-    for _, r in costs[costs["pivot_fraction"].isna()].drop_duplicates("env_id").iterrows():
-        text.append(f"- **{ENV_CODE[r['env_id']]}** ({r['env_id']}): {r['note']}.")
-    text += [
-        "",
+        *verdict_tables(table, shown, random, ours),
         f"What these runs cannot say: they are {' / '.join(f'{s:,}' for s in steps)} steps (the paper: 1,000,000) and "
         f"{' / '.join(map(str, seeds))} {'seed' if seeds == [1] else 'seeds'} per algorithm and task (the paper: 10), "
         "so the pivots are set by the "
@@ -346,9 +406,10 @@ def claims_text(costs: pd.DataFrame, runs, ours: str = "sac") -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for _, r in table.iterrows():
+        verdict = NO_COST if r["verdict"] == "both 0" else r["verdict"]
         text.append(
             f"| {r['statement']} ({r['measured']}) | {ENV_CODE[r['env_id']]} | {r['pivot_fraction']:.0%} "
             f"($J^R$ \u2265 {r['pivot_return']:.3g}) | {r['ours']} | {display_name(r['other_algo'])} | {r['other']} | "
-            f"{ratio_text(r['ratio'], r['ratio_bound'])} | {r['verdict']} |"
+            f"{ratio_text(r['ratio'], r['ratio_bound'])} | {verdict} |"
         )
     return "\n".join(text) + "\n"

@@ -190,13 +190,14 @@ def report(args, argv, runs, skipped, folder: str):
 
     matplotlib.use("Agg")  # files only, no screen; before anything (rliable's plots) imports pyplot
     out = lambda name: os.path.join(folder, name)  # noqa: E731
-    random = pd.read_csv(args.random).set_index("env_id")["J_R"].to_dict()  # {env_id: the random policy's J^R}
+    reference = pd.read_csv(args.random).set_index("env_id")  # the random policy's row per env
+    random = reference["J_R"].to_dict()  # {env_id: the random policy's J^R}
     table = table1(runs)
     plain = by_env_algo([r for r in runs if r.variant is None])  # the runs that are no ablation variant
     made = [
         *write_table1(table, runs, args, out),
         *write_curves(plain, random, out),
-        *write_onoff(plain, random, args, out),
+        *write_onoff(plain, reference, args, out),
         *write_ablation(runs, out),
         *write_aggregates(table, plain, random, args, out),
         *write_forks(plain, out),
@@ -246,9 +247,10 @@ def write_curves(plain: dict, random: dict, out) -> list:
     return made
 
 
-def write_onoff(plain: dict, random: dict, args, out) -> list:
+def write_onoff(plain: dict, reference: pd.DataFrame, args, out) -> list:
     """Section 4.1: training cost until each pivot, for the envs with an on- and an off-policy algorithm."""
     made = []
+    random = reference["J_R"].to_dict()
     onoff = {e: {a: rs for a, rs in g.items() if a in ("sac", "ppo", "trpo", "sac_lag", "ppo_lag")} for e, g in plain.items()}
     onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
     costs = onoff_costs(onoff, random, args.pivot_base) if onoff else pd.DataFrame()
@@ -273,7 +275,11 @@ def write_onoff(plain: dict, random: dict, args, out) -> list:
             f"`onoff_costs.png` ({n} panel{'s' * (n != 1)}), `onoff_curves.png` ($J^R$, Figure 3), "
             "`onoff_cost_curves.png` ($J^C$)"
         )
-        claims = claims_text(costs, [r for by_algo in onoff.values() for rs in by_algo.values() for r in rs])
+        claims = claims_text(
+            costs,
+            [r for by_algo in onoff.values() for rs in by_algo.values() for r in rs],
+            reference[["J_R", "J_R_std", "J_C"]].to_dict("index"),
+        )
         if claims:
             with open(out("onoff_claims.md"), "w") as f:
                 f.write(claims)
