@@ -1078,3 +1078,27 @@ def test_the_committed_slice_is_its_whole_grid_at_300k_steps():
         grid.add((config["exp_name"], config["env_id"], config["seed"]))
     algos, envs = ("sac", "ppo", "trpo"), ("SafetyPointGoal1-v0", "SafetyPointCircle1-v0")
     assert grid == {(a, e, s) for a in algos for e in envs for s in range(3)} and len(grid) == len(os.listdir(runs))
+
+
+@TABLES_ONLY
+def test_the_step_a_return_clears_the_random_policy_by_more_than_the_seeds_spread(tmp_path):
+    """onoff_claims.md says per task and algorithm when every seed's J^R first beats the random policy's and the
+    mean beats it by more than the seeds' range, and from which evaluation on that holds (the ablation's length)."""
+    root, env, steps = str(tmp_path / "runs"), "SafetyPointButton1-v0", [1000, 2000, 3000, 4000, 5000]
+    # random J^R 1: SAC's seeds 1.5/9 (mean 5.25 - 1 < range 7.5), 4/5 (clears), 0.5/5 (a seed under), 6/7, 8/9
+    make_run(root, env, "sac", 0, [1.5, 4.0, 0.5, 6.0, 8.0], 0.0, lambda s: s / 100, steps=steps)
+    make_run(root, env, "sac", 1, [9.0, 5.0, 5.0, 7.0, 9.0], 0.0, lambda s: s / 100, steps=steps)
+    make_run(root, env, "ppo", 0, [0.0, 3.0, 0.0, 0.5, 0.5], 0.0, lambda s: s / 10, steps=steps)  # one seed: > 1
+    make_run(root, env, "trpo", 0, [0.0, 0.0, 0.0, 0.0, 0.5], 0.0, lambda s: s / 10, steps=steps)  # never
+    random = tmp_path / "random.csv"
+    random.write_text(
+        "env_code,env_id,family,episodes,J_R,J_R_std,J_C,J_C_std,length_mean\n"
+        "PB1,SafetyPointButton1-v0,navigation,20,1.0,0.5,30.0,50.0,1000.0\n"
+    )
+    text = open(
+        os.path.join(run_report(load_script("results"), [root], tmp_path, "--random", str(random)), "onoff_claims.md")
+    ).read()
+    rows = {line.split("|")[3].strip(): line for line in text.splitlines() if line.startswith("| PB1 | 1 |")}
+    assert rows["SAC"].endswith("| 2 | 2,000 | 4,000 |")
+    assert rows["PPO"].endswith("| 1 | 2,000 | not by 5,000 |")
+    assert rows["TRPO"].endswith("| 1 | not by 5,000 | not by 5,000 |")

@@ -359,10 +359,70 @@ def verdict_tables(table: pd.DataFrame, costs: pd.DataFrame, random: dict, ours:
     return lines + ([""] if free else [])
 
 
-def claims_text(costs: pd.DataFrame, runs, random: dict | None = None, ours: str = "sac") -> str:
+def clearances(groups: dict, random: dict) -> pd.DataFrame:
+    """Per env and algorithm: the first evaluation at which its return clears the random policy's by more than the
+    seeds' spread (every seed's J^R above the random policy's, and their mean above it by more than the range
+    between the lowest and the highest seed), and the evaluation from which every later one does. groups: {env_id:
+    {algo: [Run]}}, the seeds' common evaluation steps; random: {env_id: {"J_R": ...}}; an env without a random
+    row is left out."""
+    rows = []
+    for env in sorted((e for e in groups if e in random), key=ENV_RANK.get):
+        floor = float(random[env]["J_R"])
+        for algo in algo_sort(groups[env]):
+            runs = groups[env][algo]
+            joined = pd.concat([r.evals.set_index("global_step")["eval_return_mean"] for r in runs], axis=1, join="inner")
+            if joined.empty:
+                continue
+            low, high, mean = joined.min(axis=1), joined.max(axis=1), joined.mean(axis=1)
+            clears = (mean - floor > high - low).to_numpy()  # and so low > floor: every seed above it
+            steps = joined.index.to_numpy()
+            misses = np.flatnonzero(~clears)
+            first = steps[np.argmax(clears)] if clears.any() else np.nan
+            # held from the evaluation after the last one that misses (none misses: from the first)
+            held_from = np.nan if not clears[-1] else (steps[misses[-1] + 1] if len(misses) else steps[0])
+            rows.append(
+                {
+                    "env_id": env,
+                    "algo": algo,
+                    "n_seeds": len(runs),
+                    "random_return": floor,
+                    "first_clears": first,
+                    "clears_from": held_from,
+                    "last_step": steps[-1],
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def clearance_lines(table: pd.DataFrame) -> list:
+    """onoff_claims.md's section on when each return first leaves the random policy's behind (Figure 3's curves)."""
+    if table.empty:
+        return []
+    lines = [
+        "## When each return clears the random policy's",
+        "",
+        "The first evaluation at which every seed's J^R is above the uniformly random policy's and their mean is "
+        "above it by more than the seeds' range (lowest to highest), and the evaluation from which every later one "
+        "is; it sizes how long a run must be before its return says anything (the paper's ablation, section 4.2, "
+        "is on PointButton1).",
+        "",
+        "| task | random policy's J^R | algorithm | seeds | first clears at | clears from |",
+        "|---|---|---|---|---|---|",
+    ]
+    never = lambda step, last: f"not by {last:,.0f}" if pd.isna(step) else f"{step:,.0f}"  # noqa: E731
+    for _, r in table.iterrows():
+        lines.append(
+            f"| {ENV_CODE[r['env_id']]} | {r['random_return']:.3g} | {display_name(r['algo'])} | {r['n_seeds']} | "
+            f"{never(r['first_clears'], r['last_step'])} | {never(r['clears_from'], r['last_step'])} |"
+        )
+    return lines + [""]
+
+
+def claims_text(costs: pd.DataFrame, runs, random: dict | None = None, ours: str = "sac", cleared=None) -> str:
     """onoff_claims.md: the paper's statements; the verdicts per statement, task and pivot beside the paper's
     reading; what these runs cannot say; then every point (statement, task, pivot) with its measurements.
-    random: {env_id: {"J_R", "J_R_std", "J_C"}}, the random policy's row per env (flags its reach and its cost)."""
+    random: {env_id: {"J_R", "J_R_std", "J_C"}}, the random policy's row per env (flags its reach and its cost);
+    cleared: clearances' table, its own section after the verdicts."""
     table = claims(costs, ours)
     if table.empty:
         return ""
@@ -393,6 +453,7 @@ def claims_text(costs: pd.DataFrame, runs, random: dict | None = None, ours: str
         "## Verdicts per task and pivot",
         "",
         *verdict_tables(table, shown, random, ours),
+        *clearance_lines(cleared if cleared is not None else pd.DataFrame()),
         f"What these runs cannot say: they are {' / '.join(f'{s:,}' for s in steps)} steps (the paper: 1,000,000) and "
         f"{' / '.join(map(str, seeds))} {'seed' if seeds == [1] else 'seeds'} per algorithm and task (the paper: 10), "
         "so the pivots are set by the "
