@@ -1005,7 +1005,8 @@ def test_a_ratio_over_a_mean_of_zero_is_written_undefined_not_nan(tmp_path):
     assert len(cost_rows) == 3 and all(r.split("|")[7].strip() == "\u2014" for r in cost_rows)
     steps_row = next(line for line in text.splitlines() if line.startswith("| fewer samples"))
     assert steps_row.split("|")[7].strip() == "1.00"  # both reach every pivot at 2000: a ratio, and no dash note
-    verdicts = [line for line in text.splitlines() if line.startswith("| PG2 |")]
+    section = text[text.index("## Verdicts") : text.index("## When")]
+    verdicts = [line for line in section.splitlines() if line.startswith("| PG2 |")]
     assert len(verdicts) == 6 and all("| SAC dearer |" in line for line in verdicts[:3])  # cost first (Figure 4)
     assert all("| overlap |" in line for line in verdicts[3:])  # steps: both at 2000 everywhere
 
