@@ -439,7 +439,7 @@ def test_no_run_folders_is_a_clear_error(tmp_path, capsys):
         ("curves_navigation_return.png", (1600, 600)),
         ("curves_navigation_cost.png", (1600, 600)),
         ("curves_velocity_return.png", (800, 600)),
-        ("onoff_costs.png", (800, 600)),
+        ("onoff_costs.png", (1600, 600)),  # PG1, and PB1's panel saying why it has no pivots
         ("onoff_curves.png", (1600, 600)),
         ("ablation.png", (1600, 1200)),
     ],

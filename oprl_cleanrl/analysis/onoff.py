@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import textwrap
 
 import numpy as np
 import pandas as pd
@@ -129,12 +130,27 @@ def onoff_costs(groups: dict, random: dict, base_rule: str = "paper") -> pd.Data
 def plot_onoff(costs: pd.DataFrame, path: str) -> int:
     from matplotlib.patches import Rectangle
 
-    costs = costs[costs["pivot_fraction"].notna()]
     envs = list(dict.fromkeys(costs["env_id"]))
-    if not envs:
+    undefined = costs[costs["pivot_fraction"].isna()].drop_duplicates("env_id").set_index("env_id")["note"]
+    costs = costs[costs["pivot_fraction"].notna()]
+    if costs.empty:
         return 0
     fig, axes = grid(len(envs))
     for ax, env in zip(axes, envs):
+        if env in undefined.index:  # its panel says why it has no bars: a task of the figure is not silently gone
+            ax.text(
+                0.5,
+                0.5,
+                textwrap.fill(undefined[env].replace("J^R", "$J^R$"), 40),
+                ha="center",
+                va="center",
+                fontsize=8,
+                wrap=True,
+            )
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_title(env_title(env), fontsize=9)
+            continue
         sub = costs[costs["env_id"] == env]
         algos = algo_sort(sub["algo"].unique())
         width = 0.8 / len(algos)
