@@ -1103,3 +1103,7 @@ def test_the_step_a_return_clears_the_random_policy_by_more_than_the_seeds_sprea
     assert rows["SAC"].endswith("| 2 | 2,000 | 4,000 |")
     assert rows["PPO"].endswith("| 1 | 2,000 | not by 5,000 |")
     assert rows["TRPO"].endswith("| 1 | not by 5,000 | not by 5,000 |")
+    # and what each had reached and paid at its last evaluation, whether or not the task has pivots
+    end = text[text.index("## At the end of the runs") :]
+    assert "| PB1 | SAC | 5,000 | 8.50 (8.00–9.00) | 50 (50–50) |" in end
+    assert "| PB1 | TRPO | 5,000 | 0.50 | 500 |" in end

@@ -263,14 +263,14 @@ def compare(ours: list, theirs: list) -> str:
     return "overlap"
 
 
-def value_range(values: list) -> str:
+def value_range(values: list, digits: int = 0) -> str:
     """'1,234 (1,000–1,500)': the mean over seeds, then its range; a censored seed makes both bounds (\u2265, +)."""
     if not values:
         return "\u2014"
     at_least = "\u2265 " if any(b for _, b in values) else ""
     mean, low, high = np.mean([v for v, _ in values]), min(v for v, _ in values), max(v for v, _ in values)
-    spread = f" ({low:,.0f}\u2013{high:,.0f}{'+' if at_least else ''})" if len(values) > 1 else ""
-    return f"{at_least}{mean:,.0f}{spread}"
+    spread = f" ({low:,.{digits}f}\u2013{high:,.{digits}f}{'+' if at_least else ''})" if len(values) > 1 else ""
+    return f"{at_least}{mean:,.{digits}f}{spread}"
 
 
 def ratio_text(ratio: float, bound: str, unit: str = "") -> str:
@@ -434,16 +434,47 @@ def clearance_lines(table: pd.DataFrame) -> list:
     return lines + [""]
 
 
-def claims_text(costs: pd.DataFrame, runs, random: dict | None = None, ours: str = "sac", cleared=None) -> str:
+def final_lines(groups: dict) -> list:
+    """onoff_claims.md's last look: per task and algorithm, the final J^R and the training cost paid by then, each
+    as the seeds' mean (lowest–highest); it still compares a task whose pivots are undefined."""
+    rows = []
+    for env in sorted(groups, key=ENV_RANK.get):
+        for algo in algo_sort(groups[env]):
+            last = [r.evals.iloc[-1] for r in groups[env][algo]]
+            returns = [(float(e["eval_return_mean"]), False) for e in last]
+            costs = [(float(e["train_cost_total"]), False) for e in last]
+            steps = sorted({int(e["global_step"]) for e in last})
+            rows.append(
+                f"| {ENV_CODE[env]} | {display_name(algo)} | {' / '.join(f'{s:,}' for s in steps)} | "
+                f"{value_range(returns, 2)} | "
+                f"{value_range(costs)} |"
+            )
+    if not rows:
+        return []
+    return [
+        "## At the end of the runs",
+        "",
+        "Each algorithm's final J^R (its last evaluation) and the training cost it had paid by then, mean over seeds "
+        "(lowest\u2013highest): the same budget of steps, whatever return it bought.",
+        "",
+        "| task | algorithm | step | final $J^R$ | training cost by then |",
+        "|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
+def claims_text(costs: pd.DataFrame, groups: dict, random: dict | None = None, ours: str = "sac") -> str:
     """onoff_claims.md: the paper's statements; the verdicts per statement, task and pivot beside the paper's
     reading; what these runs cannot say; then every point (statement, task, pivot) with its measurements.
-    random: {env_id: {"J_R", "J_R_std", "J_C"}}, the random policy's row per env (flags its reach and its cost);
-    cleared: clearances' table, its own section after the verdicts."""
+    groups: {env_id: {algo: [Run]}}, the runs compared; random: {env_id: {"J_R", "J_R_std", "J_C"}}, the random
+    policy's row per env (flags its reach and its cost, and sets the level the returns must clear)."""
     table = claims(costs, ours)
     if table.empty:
         return ""
     random = random or {}
     name = display_name(ours)
+    runs = [r for by_algo in groups.values() for rs in by_algo.values() for r in rs]
     steps = sorted({int(r.config.get("args", {}).get("total_timesteps", 0)) for r in runs})
     freq = sorted({int(r.config.get("args", {}).get("eval_freq", 0)) for r in runs})
     seeds = sorted({int(n) for n in costs["n_seeds"]})
@@ -469,7 +500,8 @@ def claims_text(costs: pd.DataFrame, runs, random: dict | None = None, ours: str
         "## Verdicts per task and pivot",
         "",
         *verdict_tables(table, shown, random, ours),
-        *clearance_lines(cleared if cleared is not None else pd.DataFrame()),
+        *clearance_lines(clearances(groups, random)),
+        *final_lines(groups),
         f"What these runs cannot say: they are {' / '.join(f'{s:,}' for s in steps)} steps (the paper: 1,000,000) and "
         f"{' / '.join(map(str, seeds))} {'seed' if seeds == [1] else 'seeds'} per algorithm and task (the paper: 10), "
         "so the pivots are set by the "

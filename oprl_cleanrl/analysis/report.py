@@ -27,7 +27,7 @@ from analysis.aggregates import (
 )
 from analysis.figures import by_env_algo, plot_curves
 from analysis.forks import forks_table, forks_text, plot_multiplier
-from analysis.onoff import COST_RULE, PIVOT_RULES, claims_text, clearances, onoff_costs, plot_onoff
+from analysis.onoff import COST_RULE, PIVOT_RULES, claims_text, onoff_costs, plot_onoff
 from analysis.runs import (
     ENV_CODE,
     ENV_FAMILY,
@@ -275,9 +275,7 @@ def write_onoff(plain: dict, reference: pd.DataFrame, args, out) -> list:
             f"`onoff_costs.png` ({n} panel{'s' * (n != 1)}), `onoff_curves.png` ($J^R$, Figure 3), "
             "`onoff_cost_curves.png` ($J^C$)"
         )
-        rows = reference[["J_R", "J_R_std", "J_C"]].to_dict("index")
-        runs = [r for by_algo in onoff.values() for rs in by_algo.values() for r in rs]
-        claims = claims_text(costs, runs, rows, cleared=clearances(onoff, rows))
+        claims = claims_text(costs, onoff, reference[["J_R", "J_R_std", "J_C"]].to_dict("index"))
         if claims:
             with open(out("onoff_claims.md"), "w") as f:
                 f.write(claims)
