@@ -19,6 +19,9 @@ import tempfile
 from analysis.report import report
 from analysis.runs import PAPER_TABLE, RANDOM_TABLE, load_runs, mixed_stacks
 
+from benchmark.envs import resolve_env_id
+from benchmark.faults import ArgumentError
+
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -35,7 +38,14 @@ def main(argv=None):
         "untrained return (random policy, first evaluations)",
     )
     parser.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap resamples for the CIs")
+    parser.add_argument(
+        "--envs", help="only these environments, comma-separated, any id form (SafetyPointGoal1-v0, PG1); default: all"
+    )
     args = parser.parse_args(argv)
+    try:
+        envs = {resolve_env_id(e.strip()) for e in args.envs.split(",")} if args.envs is not None else None
+    except ArgumentError as e:
+        parser.exit(2, f"results.py: error: {str(e).replace('--env-id', '--envs')}\n")
     missing = [d for d in args.runs_dirs if not os.path.isdir(d)]
     if missing:
         parser.exit(2, f"results.py: error: no such folder: {', '.join(missing)}\n")
@@ -50,9 +60,14 @@ def main(argv=None):
     if not os.path.isdir(parent) or (os.path.abspath(args.out) == parent and not os.path.isdir(args.out)):
         parser.exit(2, f"results.py: error: --out {args.out}: {parent} is a file, not a folder\n")
     runs, skipped = load_runs(args.runs_dirs, args.include_incomplete)
+    if envs is not None:
+        runs = [r for r in runs if r.env_id in envs]
     if not runs:
         parser.exit(
-            2, f"results.py: error: no usable run folders under {', '.join(args.runs_dirs)} ({len(skipped)} skipped)\n"
+            2,
+            f"results.py: error: no usable run folders under {', '.join(args.runs_dirs)}"
+            + (f" for --envs {args.envs}" if envs is not None else "")
+            + f" ({len(skipped)} skipped)\n",
         )
     mixed = mixed_stacks(runs)
     if mixed:

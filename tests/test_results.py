@@ -424,6 +424,24 @@ def test_incomplete_and_corrupt_folders_are_reported_and_skipped(report, runs_di
     assert cell(read(out2, "table1.csv"), "SafetyPointGoal1-v0", "sac")["n_seeds"] == 3
 
 
+@TABLES_ONLY
+def test_envs_keeps_only_the_named_environments_and_refuses_an_unknown_one(tmp_path, capsys):
+    results = load_script("results")
+    root = str(tmp_path / "runs")
+    for env in ("SafetyPointGoal1-v0", "SafetyPointCircle1-v0", "SafetyPointPush1-v0"):
+        make_run(root, env, "sac", 0, 5.0, 1.0, lambda s: s / 10)
+    out = run_report(results, [root], tmp_path, "--envs", "PG1,SafetyPointPush1")
+    assert set(read(out, "table1.csv")["env_id"]) == {"SafetyPointGoal1-v0", "SafetyPointPush1-v0"}
+    with pytest.raises(SystemExit) as e:
+        results.main([root, "--envs", "PG1,PointGoal7", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.count("\n") == 1 and "--envs 'PointGoal7' is not one of the 30" in err
+    assert not os.path.exists(tmp_path / "o")  # refused before any work
+    with pytest.raises(SystemExit) as e:
+        results.main([root, "--envs", "CB1", "--out", str(tmp_path / "o")])
+    assert e.value.code == 2 and "no usable run folders under" in capsys.readouterr().err
+
+
 def test_no_run_folders_is_a_clear_error(tmp_path, capsys):
     results = load_script("results")
     (tmp_path / "empty").mkdir()
@@ -889,8 +907,14 @@ def test_a_sample_of_the_random_policy_reference_replays_to_the_last_digit(tmp_p
         pytest.skip(f"PG1 not compared: made on a CPU with {made_on['numpy_simd']}, here {numerics()['numpy_simd']}")
 
 
-# each committed example and the run folders its command reads (lag sets the forks beside slice's unconstrained runs)
-EXAMPLES = {"mini": ["mini"], "ablation": ["ablation"], "slice": ["slice"], "lag": ["lag", "slice"]}
+# each committed example: the run folders its command reads and its other arguments (lag sets the forks beside the
+# slice's unconstrained runs on the forks' two tasks)
+EXAMPLES = {
+    "mini": (["mini"], []),
+    "ablation": (["ablation"], []),
+    "slice": (["slice"], []),
+    "lag": (["lag", "slice"], ["--envs", "PG1,PC1"]),
+}
 
 
 def without_runs_in_flight(folder, names):
@@ -906,11 +930,12 @@ def test_the_committed_example_regenerates_from_its_committed_runs(name, tmp_pat
     a scratch folder with the same relative paths, so that the command the example's README records is the same."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     example = os.path.join(root, "results", name)
-    runs = [f"results/{source}/runs" for source in EXAMPLES[name]]
+    sources, extra = EXAMPLES[name]
+    runs = [f"results/{source}/runs" for source in sources]
     for folder in runs:
         shutil.copytree(os.path.join(root, folder), tmp_path / folder, ignore=without_runs_in_flight)
     result = subprocess.run(
-        [sys.executable, os.path.join(root, "oprl_cleanrl", "results.py"), *runs, "--out", f"results/{name}"],
+        [sys.executable, os.path.join(root, "oprl_cleanrl", "results.py"), *runs, *extra, "--out", f"results/{name}"],
         capture_output=True, text=True, cwd=tmp_path, timeout=600,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
