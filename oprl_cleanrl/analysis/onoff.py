@@ -273,9 +273,9 @@ def value_range(values: list, digits: int = 0) -> str:
     return f"{at_least}{mean:,.{digits}f}{spread}"
 
 
-def ratio_text(ratio: float, bound: str, unit: str = "") -> str:
+def ratio_text(ratio: float, bound: str) -> str:
     """ours / theirs as written: '\u2014' where it is undefined (the other's mean is 0, or a side has no seeds)."""
-    return "\u2014" if np.isnan(ratio) else f"{bound}{ratio:.2f}{unit}"
+    return "\u2014" if np.isnan(ratio) else f"{bound}{ratio:.2f}"
 
 
 def claims(costs: pd.DataFrame, ours: str = "sac") -> pd.DataFrame:
