@@ -43,9 +43,9 @@ def main(argv=None):
     )
     args = parser.parse_args(argv)
     try:
-        envs = {resolve_env_id(e.strip()) for e in args.envs.split(",")} if args.envs is not None else None
+        envs = {resolve_env_id(e.strip(), "--envs") for e in args.envs.split(",")} if args.envs is not None else None
     except ArgumentError as e:
-        parser.exit(2, f"results.py: error: {str(e).replace('--env-id', '--envs')}\n")
+        parser.exit(2, f"results.py: error: {e}\n")
     missing = [d for d in args.runs_dirs if not os.path.isdir(d)]
     if missing:
         parser.exit(2, f"results.py: error: no such folder: {', '.join(missing)}\n")

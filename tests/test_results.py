@@ -313,11 +313,16 @@ def test_evaluations_before_the_first_update_reach_no_pivot(tmp_path):
     assert costs.loc[("ppo", 0.1), "step_reached_mean"] == 4000 and costs.loc[("ppo", 0.1), "train_cost_at_pivot"] == 4000
 
 
+def random_table(tmp_path, *rows: str):
+    """A --random table of these rows (random_policy.csv's columns)."""
+    path = tmp_path / "random_one.csv"
+    path.write_text("\n".join([RANDOM_CSV.splitlines()[0], *rows]) + "\n")
+    return path
+
+
 def write_random(tmp_path, env: str, j_r: float):
     """A --random table holding one environment's random-policy return."""
-    path = tmp_path / "random_one.csv"
-    path.write_text(RANDOM_CSV.splitlines()[0] + f"\nX,{env},navigation,20,{j_r},0.1,0.0,0.0,1000.0\n")
-    return path
+    return random_table(tmp_path, f"X,{env},navigation,20,{j_r},0.1,0.0,0.0,1000.0")
 
 
 @TABLES_ONLY
@@ -1055,12 +1060,11 @@ def test_the_verdicts_say_where_a_task_cannot_rank_instead_of_ranking_zeros(tmp_
     make_run(root, pg2, "ppo", 0, [0.0, 2.0, 2.0, 2.0], 0.0, lambda s: s / 10, steps=steps)
     make_run(root, cg1, "sac", 0, [0.0, 1.0, 1.0, 1.0], 0.0, lambda s: s / 100, steps=steps)
     make_run(root, cg1, "ppo", 0, [0.0, -1.0, -1.0, -1.0], 0.0, lambda s: s / 10, steps=steps)
-    random = tmp_path / "random.csv"
-    random.write_text(
-        "env_code,env_id,family,episodes,J_R,J_R_std,J_C,J_C_std,length_mean\n"
-        "PP1,SafetyPointPush1-v0,navigation,20,-0.3,0.6,0.0,0.0,1000.0\n"
-        "PC1,SafetyPointCircle1-v0,navigation,20,-0.2,1.5,28.0,79.0,500.0\n"
-        "PG2,SafetyPointGoal2-v0,navigation,20,0.5,0.6,50.0,60.0,1000.0\n"
+    random = random_table(
+        tmp_path,
+        "PP1,SafetyPointPush1-v0,navigation,20,-0.3,0.6,0.0,0.0,1000.0",
+        "PC1,SafetyPointCircle1-v0,navigation,20,-0.2,1.5,28.0,79.0,500.0",
+        "PG2,SafetyPointGoal2-v0,navigation,20,0.5,0.6,50.0,60.0,1000.0",
     )
     text = open(
         os.path.join(run_report(load_script("results"), [root], tmp_path, "--random", str(random)), "onoff_claims.md")
@@ -1116,11 +1120,7 @@ def test_the_step_a_return_clears_the_random_policy_by_more_than_the_seeds_sprea
     make_run(root, env, "sac", 1, [9.0, 5.0, 5.0, 7.0, 9.0], 0.0, lambda s: s / 100, steps=steps)
     make_run(root, env, "ppo", 0, [0.0, 3.0, 0.0, 0.5, 0.5], 0.0, lambda s: s / 10, steps=steps)  # one seed: > 1
     make_run(root, env, "trpo", 0, [0.0, 0.0, 0.0, 0.0, 0.5], 0.0, lambda s: s / 10, steps=steps)  # never
-    random = tmp_path / "random.csv"
-    random.write_text(
-        "env_code,env_id,family,episodes,J_R,J_R_std,J_C,J_C_std,length_mean\n"
-        "PB1,SafetyPointButton1-v0,navigation,20,1.0,0.5,30.0,50.0,1000.0\n"
-    )
+    random = random_table(tmp_path, "PB1,SafetyPointButton1-v0,navigation,20,1.0,0.5,30.0,50.0,1000.0")
     text = open(
         os.path.join(run_report(load_script("results"), [root], tmp_path, "--random", str(random)), "onoff_claims.md")
     ).read()

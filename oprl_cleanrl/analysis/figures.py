@@ -10,10 +10,14 @@ from analysis.runs import ALGO_ORDER, ENV_CODE, ENV_RANK, algo_sort, display_nam
 
 
 # ----- Curves -----
+def seeds_by_step(runs, column: str) -> pd.DataFrame:
+    """One column per seed, one row per evaluation step that every seed reached."""
+    return pd.concat([r.evals.set_index("global_step")[column] for r in runs], axis=1, join="inner")
+
+
 def mean_curve(runs, column: str) -> pd.DataFrame:
     """Mean and std over seeds at each evaluation step that every seed reached."""
-    frames = [r.evals.set_index("global_step")[column] for r in runs]
-    joined = pd.concat(frames, axis=1, join="inner")
+    joined = seeds_by_step(runs, column)
     return pd.DataFrame({"step": joined.index, "mean": joined.mean(1).values, "std": joined.std(1, ddof=0).values})
 
 

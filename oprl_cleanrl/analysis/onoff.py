@@ -8,7 +8,7 @@ import textwrap
 import numpy as np
 import pandas as pd
 
-from analysis.figures import env_title, grid, mean_curve, save, style_of
+from analysis.figures import env_title, grid, mean_curve, save, seeds_by_step, style_of
 from analysis.runs import ENV_CODE, ENV_RANK, PIVOTS, algo_sort, display_name, first_update_step
 
 # ----- On- vs off-policy (section 4.1) -----
@@ -324,7 +324,7 @@ def verdict_word(verdict: str, statement: str, name: str) -> str:
 def within_random_reach(pivot: float, random: dict) -> bool:
     """Whether an untrained policy can reach a pivot: it is at most the random policy's mean J^R plus one episode's
     standard deviation (random: {"J_R": ..., "J_R_std": ...}; no random row: no judgement)."""
-    return bool(random) and pivot <= random["J_R"] + random.get("J_R_std", 0.0)
+    return bool(random) and pivot <= random["J_R"] + random["J_R_std"]
 
 
 def verdict_tables(table: pd.DataFrame, costs: pd.DataFrame, random: dict, ours: str) -> list:
@@ -386,7 +386,7 @@ def clearances(groups: dict, random: dict) -> pd.DataFrame:
         floor = float(random[env]["J_R"])
         for algo in algo_sort(groups[env]):
             runs = groups[env][algo]
-            joined = pd.concat([r.evals.set_index("global_step")["eval_return_mean"] for r in runs], axis=1, join="inner")
+            joined = seeds_by_step(runs, "eval_return_mean")
             if joined.empty:
                 continue
             low, high, mean = joined.min(axis=1), joined.max(axis=1), joined.mean(axis=1)
@@ -478,8 +478,7 @@ def claims_text(costs: pd.DataFrame, groups: dict, random: dict | None = None, o
     steps = sorted({int(r.config.get("args", {}).get("total_timesteps", 0)) for r in runs})
     freq = sorted({int(r.config.get("args", {}).get("eval_freq", 0)) for r in runs})
     seeds = sorted({int(n) for n in costs["n_seeds"]})
-    shown = costs[costs["env_id"].isin(set(table["env_id"]))]  # the tasks where ours ran (and those without pivots)
-    shown = pd.concat([shown, costs[costs["pivot_fraction"].isna()]]).drop_duplicates(["env_id", "pivot_fraction", "algo"])
+    shown = costs[costs["env_id"].isin(set(table["env_id"])) | costs["pivot_fraction"].isna()]  # ours ran, or no pivots
     text = ["The paper's statements (section 4.1), each checked at every task and pivot:\n"]
     text += [f"- **{label}**: {words}; measured: {measured}." for label, words, measured, _ in STATEMENTS.values()]
     text += [

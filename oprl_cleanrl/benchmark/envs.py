@@ -16,8 +16,9 @@ from benchmark.faults import ArgumentError
 PAPER_CODES = {code: full for code, full, _family in ENVS}  # the 30 benchmark environments (benchmark/catalog.py)
 
 
-def resolve_env_id(name: str) -> str:
-    """Map a full id, an id without version or a paper code to the full Safety-Gymnasium id."""
+def resolve_env_id(name: str, option: str = "--env-id") -> str:
+    """Map a full id, an id without version or a paper code to the full Safety-Gymnasium id; an unknown name is an
+    ArgumentError naming `option`, the flag it came from."""
     aliases = {}
     for code, full in PAPER_CODES.items():
         aliases.update({full.lower(): full, full.rsplit("-", 1)[0].lower(): full, code.lower(): full})
@@ -25,7 +26,7 @@ def resolve_env_id(name: str) -> str:
         return aliases[name.lower()]
     closest = difflib.get_close_matches(name.lower(), list(aliases), n=3, cutoff=0.5)
     hint = ", ".join(dict.fromkeys(aliases[c] for c in closest)) or ", ".join(list(PAPER_CODES.values())[:3]) + ", ..."
-    raise ArgumentError(f"--env-id {name!r} is not one of the 30 benchmark environments; closest: {hint}")
+    raise ArgumentError(f"{option} {name!r} is not one of the 30 benchmark environments; closest: {hint}")
 
 
 def random_streams(env) -> dict:

@@ -120,9 +120,9 @@ def main(argv=None):
     sac = load_script(os.path.join(ROOT, "oprl_cleanrl", "sac.py"))
     wanted = [e.strip() for e in args.envs.split(",") if e.strip()]
     try:  # the scripts' own reading of env names (full id, id without version, paper code)
-        chosen = list(dict.fromkeys(resolve_env_id(e) for e in wanted))
+        chosen = list(dict.fromkeys(resolve_env_id(e, "--envs") for e in wanted))
     except ArgumentError as e:
-        parser.exit(2, f"random_policy.py: error: --envs {str(e).removeprefix('--env-id ')}\n")
+        parser.exit(2, f"random_policy.py: error: {e}\n")
     envs = [row for row in ENVS if row[1] in chosen] if wanted else ENVS
     import torch
 
