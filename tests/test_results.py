@@ -1086,7 +1086,7 @@ def test_the_verdicts_say_where_a_task_cannot_rank_instead_of_ranking_zeros(tmp_
     assert "within the random policy's reach" not in rows["PG2" + "100%"]
     assert rows["PG2" + "100%"].endswith("| SAC cheaper | \u2014 (not one of its tasks) |")
     undefined = next(line for line in cost_table.splitlines() if line.startswith("| CG1 |"))  # PPO ends at -1
-    assert "pivots undefined: the smallest final mean J^R (-1) is not positive" in undefined
+    assert "pivots undefined: the smallest final mean J^R (PPO's, -1) is not positive" in undefined
     assert len(undefined.strip("|").split("|")) == 6  # task, reason, three empty cells, the paper's column
     # PP1's random policy pays no cost, PC1's and PG2's do: a note for PP1 alone
     assert "- **PP1**: the random policy pays no cost here" in text and "- **PC1**: the random policy" not in text

@@ -48,7 +48,8 @@ def onoff_costs(groups: dict, random: dict, base_rule: str = "paper") -> pd.Data
                 file=sys.stderr,
             )
             continue
-        smallest_final = min(float(c["mean"].iloc[-1]) for c in curves.values())
+        lowest = min(algos, key=lambda a: float(curves[a]["mean"].iloc[-1]))
+        smallest_final = float(curves[lowest]["mean"].iloc[-1])
         base, note = 0.0, ""
         if base_rule == "untrained":
             starts = {f"{display_name(a)}'s first evaluation": float(c["mean"].iloc[0]) for a, c in curves.items()}
@@ -62,8 +63,8 @@ def onoff_costs(groups: dict, random: dict, base_rule: str = "paper") -> pd.Data
                 )
         elif not smallest_final > 0:
             note = (
-                f"pivots undefined: the smallest final mean J^R ({smallest_final:g}) is not positive, so 10%, 50% "
-                "and 100% of it are no rising returns"
+                f"pivots undefined: the smallest final mean J^R ({display_name(lowest)}'s, {smallest_final:.3g}) is not "
+                "positive, so 10%, 50% and 100% of it are no rising returns"
             )
         if note:
             print(f"results.py: {env}: {note}", file=sys.stderr)
