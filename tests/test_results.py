@@ -1095,8 +1095,9 @@ def test_the_verdicts_say_where_a_task_cannot_rank_instead_of_ranking_zeros(tmp_
 
 
 def test_the_committed_slice_is_its_whole_grid_at_300k_steps():
-    """results/slice/runs holds the slice preset's grid, complete: SAC, PPO and TRPO on SafetyPointGoal1-v0 and
-    SafetyPointCircle1-v0, seeds 0-2, one folder each, with its summary and its last evaluation at 300,000 steps."""
+    """results/slice/runs holds the slice preset's grid, complete: SAC, PPO and TRPO on the paper's four on/off-policy
+    tasks (SafetyPoint Goal1, Button1, Push1, Circle1), seeds 0-2, 36 folders, each with its summary and its last
+    evaluation at 300,000 steps."""
     runs = os.path.join(ROOT, "results", "slice", "runs")
     grid = set()
     for folder in sorted(os.listdir(runs)):
@@ -1106,8 +1107,9 @@ def test_the_committed_slice_is_its_whole_grid_at_300k_steps():
         last = pd.read_csv(os.path.join(runs, folder, "eval.csv"))["global_step"].iloc[-1]
         assert last >= config["total_timesteps"] >= 300_000, folder
         grid.add((config["exp_name"], config["env_id"], config["seed"]))
-    algos, envs = ("sac", "ppo", "trpo"), ("SafetyPointGoal1-v0", "SafetyPointCircle1-v0")
-    assert grid == {(a, e, s) for a in algos for e in envs for s in range(3)} and len(grid) == len(os.listdir(runs))
+    algos = ("sac", "ppo", "trpo")
+    envs = ("SafetyPointGoal1-v0", "SafetyPointButton1-v0", "SafetyPointPush1-v0", "SafetyPointCircle1-v0")
+    assert grid == {(a, e, s) for a in algos for e in envs for s in range(3)} and len(grid) == len(os.listdir(runs)) == 36
 
 
 @TABLES_ONLY
