@@ -29,6 +29,12 @@ Presets:
             default configuration runs once (exp name sac__ablation=default) and serves every panel:
             144 runs. The paper names batch 64 and 128, repeat 1 and 2 and the four critic sizes; the
             other values (batch 256, 512; buffers 1e4, 1e5, 1e6; repeat 4, 8) are our choice.
+  ablation-slice  Section 4.2 at a scale that can answer (results/ablation): td3 sac on SafetyPointButton1 x
+            3 seeds x 100k steps, 5 test episodes every 5000 steps, a checkpoint every 10000, the scripts'
+            defaults otherwise (learning from step 10000); the ablation's factors with buffer sizes that
+            differ at this length: {1e4,3e4,1e6 (holds all 100k transitions, as 1e5 would)}: 12
+            configurations, 72 runs. --algos tqc adds TQC's 36 (not run by default: about 2.7 h a run
+            on a 2-core AMD EPYC, for a cluster: --algos tqc --slurm).
   lag       The on/off question under a cost limit: sac sac_lag ppo ppo_lag x the onoff tasks x 10 seeds
             x 1M steps, cost limit 25 (the forks' default; another limit: --algos sac_lag,ppo_lag -- --cost-limit X).
             sac and sac_lag get SB3 2.3's SAC defaults as in onoff (--batch-size 256 --learning-starts 100),
@@ -47,7 +53,7 @@ Options:
   --envs e1,e2         only these environments (full id, id without version, or the paper's code)
   --seeds N | s1,s2    seeds 0..N-1, or exactly these seeds (integers: 08 is seed 8)
   --steps N            total environment steps of every run (overrides the preset)
-  --factors f1,f2      ablation only: vary only these factors (batch_size, buffer_size, action_repeat,
+  --factors f1,f2      ablation presets only: vary only these factors (batch_size, buffer_size, action_repeat,
                        critic); the default configuration still runs once
   --jobs N             parallel local runs (default: the number of CPUs); each gets its share of
                        the cores: --threads and --eval-workers (or --eval-mode inline) to fit
@@ -106,8 +112,8 @@ resolve_env() {  # any accepted form -> full id, or fail
 [[ $# -ge 1 ]] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 PRESET="$1"; shift
-case "$PRESET" in paper|paper-code|onoff|slice|lag|ablation|mini|smoke) ;;
-  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, slice, lag, ablation, mini, smoke)" ;; esac
+case "$PRESET" in paper|paper-code|onoff|slice|lag|ablation|ablation-slice|mini|smoke) ;;
+  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, slice, lag, ablation, ablation-slice, mini, smoke)" ;; esac
 
 ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" FACTORS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
 RUNS_DIR="runs" DRY_RUN=0 SLURM=0 PARTITION="" TIME_LIMIT="2-00:00:00" CPUS_PER_TASK=3 GPUS_PER_TASK=0 MAX_CONCURRENT=""
@@ -142,6 +148,7 @@ done
 # ---- the preset's grid ----
 SEEDS=(0 1 2 3 4 5 6 7 8 9)
 PRESET_ARGS=()  # arguments every run of the preset gets (before per-variant ones)
+OPTIONAL_ALGOS=()  # algorithms of the preset that run only when --algos names them
 case "$PRESET" in
   paper|paper-code) ALGOS=(ddpg td3 sac tqc redq droq); ENVS=("${ENV_ORDER[@]}") ;;
   onoff) ALGOS=(sac ppo trpo); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
@@ -149,6 +156,8 @@ case "$PRESET" in
          PRESET_ARGS=(--eval-freq 5000 --eval-episodes 5) ;;
   lag) ALGOS=(sac sac_lag ppo ppo_lag); ENVS=(SafetyPointGoal1-v0 SafetyPointButton1-v0 SafetyPointPush1-v0 SafetyPointCircle1-v0) ;;
   ablation) ALGOS=(td3 sac tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2 3) ;;
+  ablation-slice) ALGOS=(td3 sac); OPTIONAL_ALGOS=(tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2)
+                  PRESET_ARGS=(--eval-freq 5000 --eval-episodes 5 --checkpoint-every 10000) ;;
   mini) ALGOS=(sac td3 ppo trpo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0 1)
         PRESET_ARGS=(--eval-freq 3000 --eval-episodes 5) ;;
   smoke) ALGOS=(sac ppo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0)
@@ -160,7 +169,8 @@ if [[ -n "$ALGOS_OPT" ]]; then
   IFS=',' read -r -a wanted <<<"$ALGOS_OPT"
   for a in "${wanted[@]}"; do
     [[ " ${ALL_ALGOS[*]} " == *" $a "* ]] || die "unknown algorithm '$a' (${ALL_ALGOS[*]})"
-    [[ "$PRESET" == smoke || " ${ALGOS[*]} " == *" $a "* ]] || die "algorithm '$a' is not part of preset '$PRESET' (${ALGOS[*]})"
+    [[ "$PRESET" == smoke || " ${ALGOS[*]} ${OPTIONAL_ALGOS[*]} " == *" $a "* ]] ||
+      die "algorithm '$a' is not part of preset '$PRESET' (${ALGOS[*]}${OPTIONAL_ALGOS[*]:+ ${OPTIONAL_ALGOS[*]}})"
     [[ " ${chosen[*]} " == *" $a "* ]] || chosen+=("$a")
   done
   ALGOS=("${chosen[@]}")
@@ -192,7 +202,7 @@ fi
 ABLATION_FACTORS=(batch_size buffer_size action_repeat critic)
 FACTORS=("${ABLATION_FACTORS[@]}")
 if [[ -n "$FACTORS_OPT" ]]; then
-  [[ "$PRESET" == ablation ]] || die "--factors applies to the ablation preset only"
+  [[ "$PRESET" == ablation* ]] || die "--factors applies to the ablation presets only"
   FACTORS=()
   IFS=',' read -r -a wanted <<<"$FACTORS_OPT"
   for f in "${wanted[@]}"; do
@@ -208,6 +218,7 @@ steps_of() {  # the preset's total steps for one algorithm
     paper:redq|paper:droq|paper-code:redq|paper-code:droq) echo 100000 ;;
     paper:*|paper-code:*|onoff:*|lag:*|ablation:*) echo 1000000 ;;
     slice:*) echo 300000 ;;
+    ablation-slice:*) echo 100000 ;;
     mini:*) echo 30000 ;;
     smoke:*) echo 300 ;;
   esac
@@ -235,14 +246,17 @@ algo_args() {  # per-algorithm arguments of a preset (fields differ between off-
 variants_of() {  # "exp_name|args" lines: one per variant (the ablation's factors), else the plain algorithm
   local a="$1"
   if [[ "$PRESET" == paper-code ]]; then echo "${a}_oprl|"; return; fi
-  if [[ "$PRESET" != ablation ]]; then echo "$a|"; return; fi
+  if [[ "$PRESET" != ablation* ]]; then echo "$a|"; return; fi
   # the default configuration once, then each factor's other values (the scripts' defaults: batch 128,
   # buffer 1e6, repeat 1, critic 2x256 for td3 and sac, 3x512 for tqc)
   local v default_critic="2x256"
   if [[ "$a" == tqc ]]; then default_critic="3x512"; fi
   echo "${a}__ablation=default|"
   if varies batch_size; then for v in 64 256 512; do echo "${a}__batch_size=$v|--batch-size $v"; done; fi
-  if varies buffer_size; then for v in 10000 100000; do echo "${a}__buffer_size=$v|--buffer-size $v"; done; fi
+  # at 100k steps a buffer of 1e5 holds every transition, as the default 1e6 does: the slice's levels differ
+  local buffers=(10000 100000)
+  if [[ "$PRESET" == ablation-slice ]]; then buffers=(10000 30000); fi
+  if varies buffer_size; then for v in "${buffers[@]}"; do echo "${a}__buffer_size=$v|--buffer-size $v"; done; fi
   if varies action_repeat; then for v in 2 4 8; do echo "${a}__action_repeat=$v|--action-repeat $v"; done; fi
   if varies critic; then
     for v in "1x256:256" "2x256:256 256" "2x512:512 512" "3x512:512 512 512"; do

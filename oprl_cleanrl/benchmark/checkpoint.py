@@ -15,6 +15,7 @@ while the last evaluations are played loses nothing; it is deleted once summary.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import random
 import subprocess
@@ -39,6 +40,7 @@ from benchmark.runfolder import (
     write_json_atomic,
 )
 from benchmark.saved_model import script_file
+from benchmark.simulator import running_stack, stack_of
 
 FORMAT = 2  # the layout of the checkpoint's dict; a checkpoint of another format is refused
 
@@ -122,6 +124,15 @@ def find_run_to_continue(args, script: str) -> str | None:
 LOADED = {}  # run folder -> its checkpoint, loaded once by the checks and handed to the run
 
 
+def stack_of_folder(folder: str) -> str | None:
+    """The simulation stack a run folder's config.json records (None where it cannot be read)."""
+    try:
+        with open(os.path.join(folder, "config.json")) as f:
+            return stack_of(json.load(f)["packages"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def check_checkpoint(args, script_path: str) -> None:
     """--resume (the default) / --resume-from: find the run folder to continue and load its checkpoint, refusing
     in one line, before any work, a checkpoint that cannot be read or that another script, other code or other
@@ -149,6 +160,12 @@ def check_checkpoint(args, script_path: str) -> None:
         ) from None
     if saved["script"] != script:
         raise ArgumentError(f"checkpoint {path} was written by {saved['script']}, not {script}")
+    written_on, running_on = stack_of_folder(folder), running_stack()
+    if written_on is not None and written_on != running_on:
+        raise ArgumentError(
+            f"checkpoint {path} was written on the stack {written_on}, this Python runs {running_on}: other physics; "
+            "continue it on its own stack, or --no-resume for a fresh run folder"
+        )
     if saved["format"] != FORMAT:
         raise ArgumentError(
             f"checkpoint {path} has layout {saved['format']}, this code reads layout {FORMAT}: continue it with the code "

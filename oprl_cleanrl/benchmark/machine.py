@@ -66,6 +66,22 @@ def setup_torch(args) -> torch.device:
     return torch.device("cuda" if args.cuda and torch.cuda.is_available() else "cpu")
 
 
+def cpu_and_simd() -> dict:
+    """The CPU's model name and the vector instructions numpy dispatches to on it. Both can move numbers: numpy's
+    vectorised float64 loops differ in the last digit between instruction sets, and a navigation world's layout is
+    written from them (docs/evaluation.md), so two CPUs of one stack may make other, equally valid episodes."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__  # numpy 2
+    except ImportError:
+        from numpy.core._multiarray_umath import __cpu_features__
+
+    cpu = platform.processor()
+    if os.path.exists("/proc/cpuinfo"):
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    return {"cpu": cpu, "numpy_simd": sorted(name for name, found in __cpu_features__.items() if found)}
+
+
 def machine(args) -> dict:
     """What the run really ran on, for config.json: --cuda falls back to the CPU where no GPU is visible."""
     gpu = args.cuda and torch.cuda.is_available()
@@ -74,4 +90,5 @@ def machine(args) -> dict:
         "torch_threads": torch.get_num_threads(),
         "cpus": len(os.sched_getaffinity(0)),
         "platform": platform.platform(),
+        **cpu_and_simd(),
     }

@@ -5,6 +5,7 @@ tells it; train() keeps the clock, its evaluator and its own windows."""
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import sys
@@ -132,6 +133,17 @@ class Recorder:
         self.csv = csv.writer(self.csv_file, lineterminator="\n")
         self.writer = SummaryWriter(self.dir, purge_step=self.global_step + 1)
         self.bar.update(self.global_step)
+        self.record_continued()
+
+    def record_continued(self):
+        """config.json keeps where the run began; each continued segment adds from which step, on which Python
+        and machine it ran (a run may be continued on another CPU of its stack: equally valid, pooled)."""
+        path = os.path.join(self.dir, "config.json")
+        with open(path) as f:
+            config = json.load(f)
+        segment = {"from_step": self.global_step, "python": sys.version.split()[0], "machine": machine(self.args)}
+        config["continued"] = [*config.get("continued", []), segment]
+        write_json_atomic(path, config)
 
     def say(self, line: str):
         self.bar.write(line)

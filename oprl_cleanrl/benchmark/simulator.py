@@ -55,6 +55,13 @@ def stack_of(packages: dict) -> str:
     return ", ".join(f"{name} {packages.get(name, '?')}" for name in SIMULATION_PACKAGES)
 
 
+def running_stack() -> str:
+    """The simulation stack this process runs, in stack_of's words."""
+    from importlib import metadata
+
+    return stack_of({name: metadata.version(name) for name in SIMULATION_PACKAGES})
+
+
 def on_paper_stack() -> bool:
     """Is this process on the paper's stack (MuJoCo 2.3.3), where the committed runs and golden numbers were made?"""
     from importlib import metadata

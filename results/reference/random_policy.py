@@ -18,10 +18,8 @@ that a sample of episodes can be played again and compared to the last digit (te
 import argparse
 import csv
 import os
-import platform
 import sys
 import time
-from importlib import metadata
 
 import numpy as np
 
@@ -31,8 +29,9 @@ from benchmark.catalog import ENVS, load_script  # noqa: E402  (the 30 environme
 from benchmark.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
 from benchmark.evaluation import eval_seeds  # noqa: E402
 from benchmark.faults import ArgumentError  # noqa: E402
+from benchmark.machine import cpu_and_simd  # noqa: E402
 from benchmark.runfolder import write_json_atomic  # noqa: E402
-from benchmark.simulator import SIMULATION_PACKAGES, stack_of  # noqa: E402
+from benchmark.simulator import running_stack  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
 EPISODE_HEADER = ["env_code", "train_seed", "episode", "test_seed", "return", "cost", "length"]
@@ -85,20 +84,7 @@ def provenance_path(out: str) -> str:
 
 def numerics() -> dict:
     """Where numbers are made: the simulation stack, the CPU and the vector instructions numpy dispatches to."""
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__  # numpy 2
-    except ImportError:
-        from numpy.core._multiarray_umath import __cpu_features__
-
-    cpu = platform.processor()
-    if os.path.exists("/proc/cpuinfo"):
-        with open("/proc/cpuinfo") as f:
-            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
-    return {
-        "stack": stack_of({name: metadata.version(name) for name in SIMULATION_PACKAGES}),
-        "cpu": cpu,
-        "numpy_simd": sorted(name for name, found in __cpu_features__.items() if found),
-    }
+    return {"stack": running_stack(), **cpu_and_simd()}
 
 
 def write_atomic(path: str, write) -> None:
