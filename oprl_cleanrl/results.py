@@ -17,7 +17,7 @@ import sys
 import tempfile
 
 from analysis.report import report
-from analysis.runs import PAPER_TABLE, RANDOM_TABLE, load_runs, mixed_stacks
+from analysis.runs import PAPER_TABLE, load_runs, mixed_stacks, random_table_of, stack_of_table
 
 from benchmark.envs import resolve_env_id
 from benchmark.faults import ArgumentError
@@ -29,7 +29,11 @@ def main(argv=None):
     parser.add_argument("--out", required=True, help="output folder, e.g. results/NAME")
     parser.add_argument("--include-incomplete", action="store_true", help="also use runs without summary.json")
     parser.add_argument("--paper", default=PAPER_TABLE, help="the paper's Table 1 as CSV")
-    parser.add_argument("--random", default=RANDOM_TABLE, help="the random policy's J^R per environment as CSV")
+    parser.add_argument(
+        "--random",
+        help="the random policy's J^R per environment as CSV; default: the committed table made on the runs' simulation "
+        "stack (results/reference/, each table's .json names its stack); another stack's table only when named here",
+    )
     parser.add_argument(
         "--pivot-base",
         choices=("paper", "untrained"),
@@ -52,7 +56,7 @@ def main(argv=None):
     if args.bootstrap_reps < 1:
         parser.exit(2, f"results.py: error: --bootstrap-reps must be >= 1, got {args.bootstrap_reps}\n")
     for option, path in (("--paper", args.paper), ("--random", args.random)):
-        if not os.path.isfile(path):
+        if path is not None and not os.path.isfile(path):
             parser.exit(2, f"results.py: error: {option} {path}: no such file\n")
     parent = os.path.abspath(args.out)
     while not os.path.exists(parent):
@@ -72,6 +76,16 @@ def main(argv=None):
     mixed = mixed_stacks(runs)
     if mixed:
         parser.exit(2, f"results.py: error: {mixed}\n")
+    if args.random is None:  # each stack's runs are normalised by the random policy of the same physics
+        args.random = random_table_of(runs[0].stack)
+        if args.random is None:
+            parser.exit(
+                2,
+                f"results.py: error: no committed random-policy table was made on the runs' stack ({runs[0].stack}): "
+                "make one with results/reference/random_policy.py on that stack, or name a table with --random\n",
+            )
+    elif stack_of_table(args.random) not in (None, runs[0].stack):
+        print(f"results.py: --random {args.random} was made on another stack ({stack_of_table(args.random)})", file=sys.stderr)
     # Everything is written into a scratch folder beside --out and moved in only once all of it was made,
     # so a failure half-way leaves --out as it was.
     os.makedirs(args.out, exist_ok=True)

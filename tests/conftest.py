@@ -16,7 +16,7 @@ if SCRIPTS_DIR not in sys.path:  # the package of machinery, as the scripts find
     sys.path.insert(0, SCRIPTS_DIR)
 import script_process  # noqa: E402
 
-from benchmark import catalog, simulator  # noqa: E402  (the lists, written once; the two stacks)
+from benchmark import catalog, stacks  # noqa: E402  (the lists, written once; the two stacks)
 from benchmark.evaluation import ActorRecipe  # noqa: E402
 
 OFF_POLICY = ["sac", *(s for s in catalog.OFF_POLICY if s != "sac")]  # sac first: the suite's reference script
@@ -32,7 +32,7 @@ def is_off_policy(script: str) -> bool:
 # A test of numbers made on the paper's stack (committed runs, golden values, the random-policy reference): another
 # MuJoCo is other physics, so on the current stack (Python 3.12 and later) it is skipped, and says so.
 paper_stack = pytest.mark.skipif(
-    not simulator.on_paper_stack(), reason="compares with numbers made on the paper's stack (mujoco 2.3.3)"
+    not stacks.on_paper_stack(), reason="compares with numbers made on the paper's stack (mujoco 2.3.3)"
 )
 
 TIMING_COLUMNS = {"sps", "wall_time_s"}

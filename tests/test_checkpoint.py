@@ -14,6 +14,8 @@ import pytest
 import torch
 from conftest import ALL_SCRIPTS, is_off_policy, non_timing_columns, read_json, run_script, start_script
 
+from benchmark.stacks import stack_of
+
 TIMING = {"wall_time_s", "sps"}
 # One script of each family on navigation (episodes of 1,000 steps, so a checkpoint at step 1,000 falls at an
 # episode's end, and the env has a fast path, so --no-fast-env changes the env code a resume rebuilds); the others on
@@ -336,3 +338,41 @@ def test_a_checkpoint_of_other_settings_or_other_code_is_refused(stopped_run, tm
         f"error: checkpoint {path} has layout 1, this code reads layout 2: continue it with the code that wrote it "
         "(commit abc1234, e.g. git worktree add), or --no-resume for a fresh run folder"
     )
+
+
+def test_a_checkpoint_begun_on_another_simulation_stack_is_refused(stopped_run, tmp_path):
+    """A run's physics is its stack's: a checkpoint whose run folder records another MuJoCo and NumPy is not
+    continued here (one line naming both stacks, nothing changed)."""
+    args, run_dir = stopped_run
+    config_path = os.path.join(run_dir, "config.json")
+    config = read_json(run_dir, "config.json")
+    here = stack_of(config["packages"])
+    config["packages"].update(mujoco="3.17.0", numpy="2.5.5", gymnasium="0.29.1")
+    with open(config_path, "w") as f:
+        json.dump(config, f)
+    before = folder_bytes(run_dir)
+    result = run_script("sac", *args)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"error: checkpoint {run_dir}/checkpoint.pt was written on the stack mujoco 3.17.0, numpy 2.5.5, gymnasium "
+        f"0.29.1, safety-gymnasium 1.0.0, this Python runs {here}: other physics; continue it on its own stack, or "
+        "--no-resume for a fresh run folder"
+    ]
+    assert folder_bytes(run_dir) == before and glob.glob(os.path.join(str(tmp_path), "*")) == [run_dir]
+
+
+def test_config_json_names_the_cpu_and_each_continued_segments_machine(stopped_run):
+    """Where a run was made: config.json's machine names the CPU and numpy's SIMD set; each continue adds its step,
+    Python and machine, and keeps the first segment's record as it was."""
+    args, run_dir = stopped_run
+    first = read_json(run_dir, "config.json")
+    assert first["machine"]["cpu"] and "SSE2" in first["machine"]["numpy_simd"] and "continued" not in first
+    step = checkpoint_step(os.path.dirname(run_dir))
+    resumed = run_script("sac", *args)
+    assert resumed.returncode == 0, resumed.stderr
+    config = read_json(run_dir, "config.json")
+    assert {k: v for k, v in config.items() if k != "continued"} == first
+    (segment,) = config["continued"]
+    assert segment["from_step"] == step and segment["python"] == sys.version.split()[0]
+    assert segment["machine"]["cpu"] == first["machine"]["cpu"]
+    assert segment["machine"]["numpy_simd"] == first["machine"]["numpy_simd"]

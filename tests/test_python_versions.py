@@ -33,7 +33,7 @@ def test_safety_gymnasium_needs_the_packages_import_on_3_11_and_imports_with_it(
     python_311 = OTHER if version_of(OTHER) == (3, 11) else sys.executable
     plain = subprocess.run([python_311, "-c", "import safety_gymnasium"], capture_output=True, text=True)
     assert plain.returncode != 0 and "mutable default" in plain.stderr  # Python 3.11's dataclass rule
-    code = "from benchmark.simulator import import_safety_gymnasium; import_safety_gymnasium(); import safety_gymnasium"
+    code = "from benchmark.mends import import_safety_gymnasium; import_safety_gymnasium(); import safety_gymnasium"
     patched = subprocess.run([python_311, "-c", code], capture_output=True, text=True, cwd=SCRIPTS_DIR)
     assert patched.returncode == 0, patched.stderr
 
@@ -65,6 +65,6 @@ def test_an_unsupported_python_is_told_in_one_line(python):
     assert result.returncode == 1
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith("error: oprl_cleanrl runs on Python 3.10, 3.11, 3.12, 3.13, not 3.") and "stacks" in line
-    code = "from benchmark.simulator import import_safety_gymnasium; import_safety_gymnasium()"
+    code = "from benchmark.mends import import_safety_gymnasium; import_safety_gymnasium()"
     result = subprocess.run([python, "-c", code], capture_output=True, text=True, cwd=SCRIPTS_DIR)
     assert result.returncode == 1 and result.stderr.strip().splitlines() == [line]

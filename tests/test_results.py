@@ -17,14 +17,21 @@ from analysis.table1 import std_text, table1, table1_caption, table1_text
 from conftest import EVAL_HEADER, ROOT, load_script, paper_stack
 from PIL import Image
 
+from benchmark.stacks import PAPER_STACK
+
 STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the later half of them (7000..12000)
 
 
+PAPER_PACKAGES = {"torch": "2.x", **PAPER_STACK}
+CURRENT_PACKAGES = {**PAPER_PACKAGES, "mujoco": "3.17.0", "numpy": "2.5.5", "gymnasium": "0.29.1"}
+
+
 def make_run(
-    root, env, exp, seed, returns, costs, train_cost, complete=True, script=None, stamp=1700000000, steps=STEPS, **settings
-):
-    """A run folder as the scripts write it. returns/costs: one value per evaluation or a constant;
-    train_cost(step) gives the training cost accumulated by that step."""
+    root, env, exp, seed, returns, costs, train_cost, complete=True, script=None, stamp=1700000000, steps=STEPS,
+    packages=PAPER_PACKAGES, machine=None, **settings
+):  # fmt: skip
+    """A run folder as the scripts write it, on the paper's stack unless `packages` says otherwise. returns/costs:
+    one value per evaluation or a constant; train_cost(step) gives the training cost accumulated by that step."""
     path = os.path.join(root, f"{env}__{exp}__{seed}__{stamp}")
     os.makedirs(path)
     returns = returns if isinstance(returns, list) else [returns] * len(steps)
@@ -32,8 +39,12 @@ def make_run(
     args = {"exp_name": exp, "seed": seed, "env_id": env, "batch_size": 128, "gamma": 0.99, **settings}
     with open(os.path.join(path, "config.json"), "w") as f:
         json.dump(
-            {"args": args, "env_id": env, "script": f"{script or exp.split('__')[0]}.py", "packages": {"torch": "2.x"}}, f
-        )
+            {
+                "args": args, "env_id": env, "script": f"{script or exp.split('__')[0]}.py", "packages": packages,
+                **({"machine": machine} if machine else {}),
+            },
+            f,
+        )  # fmt: skip
     with open(os.path.join(path, "eval.csv"), "w") as f:
         f.write(EVAL_HEADER + "\n")
         for i, step in enumerate(steps):
@@ -1134,3 +1145,110 @@ def test_the_step_a_return_clears_the_random_policy_by_more_than_the_seeds_sprea
     end = text[text.index("## At the end of the runs") :]
     assert "| PB1 | SAC | 5,000 | 8.50 (8.00–9.00) | 50 (50–50) |" in end
     assert "| PB1 | TRPO | 5,000 | 0.50 | 500 |" in end
+
+
+# ----------------------------- one physics per report -----------------------------
+def test_a_report_over_runs_of_two_stacks_is_refused_in_one_line_before_any_work(tmp_path, capsys):
+    """SAC's runs from the paper's stack beside PPO's from the current one would be compared in the on/off claims,
+    the aggregates and P(improvement): refused in one line naming one run of each, and --out is not made."""
+    results = load_script("results")
+    root, env = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    paper = make_run(root, env, "sac", 0, 10.0, 1.0, lambda s: 0.0)
+    make_run(root, env, "sac", 1, 12.0, 1.0, lambda s: 0.0)
+    current = make_run(root, env, "ppo", 0, 8.0, 1.0, lambda s: 0.0, packages=CURRENT_PACKAGES)
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as stop:
+        results.main([root, "--out", str(out)])
+    assert stop.value.code == 2 and not out.exists()
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line == (
+        f"results.py: error: runs of two simulation stacks: {paper} (mujoco 2.3.3, numpy 1.23.5, gymnasium 0.28.1, "
+        f"safety-gymnasium 1.0.0) and {current} (mujoco 3.17.0, numpy 2.5.5, gymnasium 0.29.1, safety-gymnasium "
+        "1.0.0); another MuJoCo or NumPy is other physics: report each stack's runs from a folder of its own"
+    )
+
+
+def normalised_iqm(out) -> float:
+    table = read(out, "aggregate_normalized_return.csv")
+    return float(table[(table["algo"] == "sac") & (table["statistic"] == "IQM")]["value"].iloc[0])
+
+
+@TABLES_ONLY
+def test_each_stack_is_normalised_by_its_own_random_table_and_the_report_names_it(tmp_path):
+    """PointButton1's random policy returns 0.0993 on the paper's stack and -0.0137 on the current one: a current
+    stack's runs are scored against the current table, which the README's scale section names with the CPUs; another
+    stack's table is used only when --random names it, and the README says so."""
+    results = load_script("results")
+    root, env = str(tmp_path / "runs"), "SafetyPointButton1-v0"
+    epyc = {"cpu": "AMD EPYC", "numpy_simd": ["AVX2", "SSE2"]}
+    for seed in (0, 1):
+        make_run(root, env, "sac", seed, 10.0, 1.0, lambda s: 0.0, packages=CURRENT_PACKAGES, machine=epyc)
+    reference = os.path.join(ROOT, "results", "reference")
+    paper_best = pd.read_csv(os.path.join(reference, "paper_table1.csv")).query("env_id == @env")["J_R"].max()
+
+    def expected(table):
+        r = pd.read_csv(table).set_index("env_id")["J_R"][env]
+        return (10.0 - r) / (paper_best - r)
+
+    current_table = os.path.join(reference, "current_stack", "random_policy.csv")
+    paper_table = os.path.join(reference, "random_policy.csv")
+    assert expected(current_table) != pytest.approx(expected(paper_table))
+    out = run_report(results, [root], tmp_path)
+    assert normalised_iqm(out) == pytest.approx(expected(current_table), abs=1e-12)
+    readme = open(os.path.join(out, "README.md")).read()
+    assert (
+        "Simulation stack of every run: mujoco 3.17.0, numpy 2.5.5, gymnasium 0.29.1, safety-gymnasium 1.0.0. "
+        "Random-policy table: `results/reference/current_stack/random_policy.csv` (made on the runs' stack)."
+    ) in readme
+    assert "CPUs: AMD EPYC (without AVX-512) (2 runs)." in readme
+    shutil.rmtree(out)
+    out = run_report(results, [root], tmp_path, "--random", paper_table)
+    assert normalised_iqm(out) == pytest.approx(expected(paper_table), abs=1e-12)
+    assert (
+        "`results/reference/random_policy.csv` (made on mujoco 2.3.3, numpy 1.23.5, gymnasium 0.28.1, safety-gymnasium "
+        "1.0.0, not the runs' stack: given with --random)"
+    ) in open(os.path.join(out, "README.md")).read()
+
+
+@TABLES_ONLY
+def test_the_scale_section_lists_each_runs_cpus_in_order(tmp_path):
+    results = load_script("results")
+    root, env = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
+    xeon = {"cpu": "Intel Xeon", "numpy_simd": ["AVX512F", "AVX2"]}
+    epyc = {"cpu": "AMD EPYC", "numpy_simd": ["AVX2"]}
+    continued = make_run(root, env, "sac", 0, 10.0, 1.0, lambda s: 0.0, machine=xeon)
+    config = json.load(open(os.path.join(continued, "config.json")))
+    config["continued"] = [{"from_step": 5000, "python": "3.10.13", "machine": epyc}]
+    json.dump(config, open(os.path.join(continued, "config.json"), "w"))
+    make_run(root, env, "sac", 1, 10.0, 1.0, lambda s: 0.0, machine=epyc)
+    make_run(root, env, "sac", 2, 10.0, 1.0, lambda s: 0.0)  # made before config.json named the CPU
+    readme = open(os.path.join(run_report(results, [root], tmp_path), "README.md")).read()
+    assert (
+        "CPUs: AMD EPYC (without AVX-512) (1 run); Intel Xeon (with AVX-512), then AMD EPYC (without AVX-512) (1 run); "
+        "not recorded (1 run)."
+    ) in readme
+    assert "(made on the runs' stack)" in readme and "`results/reference/random_policy.csv`" in readme
+
+
+def test_the_random_policy_tool_never_writes_over_another_stacks_table(tmp_path):
+    """Run on one stack, random_policy.py refuses (before any episode) a table whose .json names another, and by
+    default writes the running stack's own table."""
+    sys.path.insert(0, REFERENCE)
+    from random_policy import default_out
+
+    from benchmark.stacks import on_paper_stack, running_stack
+
+    table = tmp_path / "random.csv"
+    table.write_text(RANDOM_CSV)
+    other = "mujoco 9.0.0, numpy 1.23.5, gymnasium 0.28.1, safety-gymnasium 1.0.0"
+    (tmp_path / "random.json").write_text(json.dumps({"stack": other}))
+    script = os.path.join(REFERENCE, "random_policy.py")
+    result = subprocess.run([sys.executable, script, "--envs", "Hpr", "--out", str(table)], capture_output=True, text=True)
+    assert result.returncode == 2 and table.read_text() == RANDOM_CSV
+    assert result.stderr.strip().splitlines() == [
+        f"random_policy.py: error: {table} was made on another stack ({other}); this Python runs {running_stack()}: "
+        "write this stack's table elsewhere (--out)"
+    ]
+    own = os.path.join(REFERENCE, *([] if on_paper_stack() else ["current_stack"]), "random_policy.csv")
+    assert default_out() == own
+    assert json.load(open(own[: -len(".csv")] + ".json"))["stack"] == running_stack()

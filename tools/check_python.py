@@ -5,6 +5,6 @@ import os
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "oprl_cleanrl"))
-from benchmark.simulator import require_supported_python  # noqa: E402  (stdlib only at import)
+from benchmark.stacks import require_supported_python  # noqa: E402  (stdlib only at import)
 
 require_supported_python()

@@ -11,7 +11,7 @@ file is then set to the compiled model's value in full precision (the i-th <body
 <camera> of the file are the model's i-th). Swimmer's "predefined" collisions with no <pair> mean no contact at all:
 the converted file says so with `<flag contact="disable"/>`. The converted models compile in MuJoCo 2.3.3 to the
 originals' numbers to within a few units in the last place (tests/test_simulator.py), and only the current stack
-(Python 3.12 and later, MuJoCo 3) loads them (benchmark/simulator.py).
+(Python 3.12 and later, MuJoCo 3) loads them (benchmark/mends.py).
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ import xml.etree.ElementTree as ET
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "oprl_cleanrl"))
-from benchmark.simulator import CONVERTED_MODELS, CONVERTED_MODELS_DIR, on_mujoco_3  # noqa: E402  (stdlib only at import)
+from benchmark.mends import CONVERTED_MODELS, CONVERTED_MODELS_DIR  # noqa: E402
+from benchmark.stacks import on_mujoco_3  # noqa: E402
 
 # element -> (model array prefix, attributes set from the compiled model at full precision)
 FULL_PRECISION = {

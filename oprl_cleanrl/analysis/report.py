@@ -40,6 +40,7 @@ from analysis.runs import (
     algo_sort,
     display_name,
     paper_steps,
+    stack_of_table,
 )
 from analysis.table1 import agreement, comparison_text, paper_comparison, scale_caveat, table1, table1_text
 
@@ -202,7 +203,7 @@ def report(args, argv, runs, skipped, folder: str):
         *write_aggregates(table, plain, random, args, out),
         *write_forks(plain, out),
     ]
-    write_readme(runs, skipped, made, argv, out)
+    write_readme(runs, skipped, made, argv, out, provenance_text(runs, args))
 
 
 def write_table1(table, runs, args, out) -> list:
@@ -375,7 +376,43 @@ def write_forks(plain: dict, out) -> list:
     ]
 
 
-def write_readme(runs, skipped, made: list, argv, out):
+def cpu_name(machine: dict) -> str:
+    """A recorded machine's CPU as a report names it: 'AMD EPYC (without AVX-512)'."""
+    if not isinstance(machine, dict) or "cpu" not in machine:
+        return "not recorded"
+    avx512 = any(flag.startswith("AVX512") for flag in machine.get("numpy_simd", []))
+    return f"{machine['cpu']} ({'with' if avx512 else 'without'} AVX-512)"
+
+
+def provenance_text(runs, args) -> str:
+    """Where the numbers were made: the runs' one simulation stack, the random-policy table used and its stack,
+    the CPUs of the runs (a continued run's segments in order)."""
+    stack = runs[0].stack
+    table_stack = stack_of_table(args.random)
+    if table_stack == stack:
+        table_note = "made on the runs' stack"
+    elif table_stack is None:
+        table_note = "its stack not recorded: given with --random"
+    else:
+        table_note = f"made on {table_stack}, not the runs' stack: given with --random"
+    cpus = {}
+    for r in runs:
+        segments = [r.config.get("machine"), *(c.get("machine") for c in r.config.get("continued", []))]
+        names = []
+        for name in map(cpu_name, segments):
+            if not names or names[-1] != name:
+                names.append(name)
+        key = ", then ".join(names)
+        cpus[key] = cpus.get(key, 0) + 1
+    listed = "; ".join(f"{key} ({n} run{'s' * (n != 1)})" for key, n in sorted(cpus.items()))
+    return (
+        f"\nSimulation stack of every run: {stack}. Random-policy table: `{shown_path(args.random)}` ({table_note}).\n"
+        f"\nCPUs: {listed}. The CPU's vector instructions can move a navigation world's last digits "
+        "(docs/evaluation.md); runs of one stack on different CPUs are equally valid and pooled.\n"
+    )
+
+
+def write_readme(runs, skipped, made: list, argv, out, provenance: str = ""):
     """README.md: the command, what was made, the scale, the runs used, the skipped folders, the hyperparameters."""
     counts = pd.DataFrame(
         [(r.env_id, r.exp_name, r.seed, int(r.evals["global_step"].iloc[-1]), r.complete) for r in runs],
@@ -395,7 +432,7 @@ def write_readme(runs, skipped, made: list, argv, out):
     with open(out("README.md"), "w") as f:
         f.write(f"# Results from {len(runs)} runs\n\nMade by:\n\n```bash\n{command}\n```\n\n## Outputs\n\n")
         f.write("".join(f"- {m}\n" for m in made))
-        f.write("\n## Scale\n\n" + scale_text(runs))
+        f.write("\n## Scale\n\n" + scale_text(runs) + provenance)
         f.write("\n## Runs used (per environment x experiment)\n\n" + summary.to_markdown(index=False) + "\n")
         if skipped:
             f.write("\n## Skipped folders\n\n" + "".join(f"- `{p}`: {why}\n" for p, why in skipped))

@@ -14,7 +14,7 @@ import pandas as pd
 from benchmark.catalog import ALGORITHMS as ALGO_NAMES  # the lists, written once
 from benchmark.catalog import ENVS, PAPER_STEPS
 from benchmark.runfolder import EVAL_HEADER, NOT_SETTINGS, result_fields  # the run-folder contract the scripts write
-from benchmark.simulator import stack_of
+from benchmark.stacks import stack_of
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the repository
 
@@ -229,19 +229,43 @@ def load_runs(roots, include_incomplete=False, log=print):
 
 
 def mixed_stacks(runs) -> str:
-    """Why these runs cannot make one report: an environment and experiment whose runs were made on two
-    simulation stacks (their means would pool two physics); '' where every cell has one."""
-    stacks = {}
+    """Why these runs cannot make one report: two of them were made on different simulation stacks (a report's
+    cells, aggregates and comparisons would set two physics side by side); '' where all share one."""
+    first = {}
     for r in runs:
-        stacks.setdefault((r.env_id, r.exp_name), {}).setdefault(r.stack, r.path)
-    for (env, exp), found in stacks.items():
-        if len(found) > 1:
-            (a, path_a), (b, path_b) = sorted(found.items())[:2]
-            return (
-                f"{env} / {exp} holds runs of two simulation stacks, {a} ({path_a}) and {b} ({path_b}); "
-                "another MuJoCo is other physics: report each stack's runs from a folder of its own"
-            )
+        first.setdefault(r.stack, r.path)
+    if len(first) > 1:
+        (a, path_a), (b, path_b) = sorted(first.items())[:2]
+        return (
+            f"runs of two simulation stacks: {path_a} ({a}) and {path_b} ({b}); another MuJoCo or NumPy is other "
+            "physics: report each stack's runs from a folder of its own"
+        )
     return ""
+
+
+def provenance_path(table: str) -> str:
+    """Where a random-policy table records how it was made (its stack, CPU and SIMD set): beside it, .json."""
+    return table[: -len(".csv")] + ".json" if table.endswith(".csv") else table + ".json"
+
+
+def stack_of_table(table: str) -> str | None:
+    """The simulation stack a random-policy table was made on, from its .json (None where it records none)."""
+    try:
+        with open(provenance_path(table)) as f:
+            return json.load(f).get("stack")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def random_table_of(stack: str) -> str | None:
+    """The committed random-policy table made on `stack` (results/reference/, one per stack), or None."""
+    reference = os.path.dirname(RANDOM_TABLE)
+    candidates = [RANDOM_TABLE] + sorted(
+        os.path.join(reference, d, "random_policy.csv")
+        for d in os.listdir(reference)
+        if os.path.isfile(os.path.join(reference, d, "random_policy.csv"))
+    )
+    return next((t for t in candidates if stack_of_table(t) == stack), None)
 
 
 def display_name(label: str) -> str:

@@ -40,7 +40,7 @@ from benchmark.runfolder import (
     write_json_atomic,
 )
 from benchmark.saved_model import script_file
-from benchmark.simulator import running_stack, stack_of
+from benchmark.stacks import running_stack, stack_of
 
 FORMAT = 2  # the layout of the checkpoint's dict; a checkpoint of another format is refused
 

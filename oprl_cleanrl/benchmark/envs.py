@@ -183,7 +183,7 @@ class EnvSpec:
 def make_env(spec: EnvSpec, render_mode: str | None = None) -> ActionRepeat:
     """The benchmark's env: Safety-Gymnasium's, compiled without the skybox, with the fast Python path around
     its physics (benchmark/fastenv.py: the same numbers) unless `spec.fast` is False, and each action repeated."""
-    from benchmark.simulator import import_safety_gymnasium
+    from benchmark.mends import import_safety_gymnasium
 
     import_safety_gymnasium()  # here, so that `import sac` stays light for tests
     import safety_gymnasium

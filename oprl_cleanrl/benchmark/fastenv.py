@@ -25,9 +25,9 @@ import os
 import mujoco
 import numpy as np
 
-from benchmark.simulator import import_safety_gymnasium
+from benchmark.mends import LIBM, import_safety_gymnasium
 
-import_safety_gymnasium()  # before any of its modules: on Python 3.11 it needs a hand (benchmark/simulator.py)
+import_safety_gymnasium()  # before any of its modules: on Python 3.11 it needs a hand (benchmark/mends.py)
 import safety_gymnasium.world  # noqa: E402
 from safety_gymnasium.assets.free_geoms import PushBox, Vases  # noqa: E402
 from safety_gymnasium.assets.geoms import Apples, Buttons, Goal, Hazards, Oranges, Pillars  # noqa: E402
@@ -281,7 +281,7 @@ def gremlins_move(self):
     """Gremlins.move."""
     task = self.fast_task
     phase = float(task.data.time)
-    place_gremlins(lookup_of(task), task.data, np.array([np.sin(phase), np.cos(phase)]) * self.travel)
+    place_gremlins(lookup_of(task), task.data, np.array([LIBM.sin(phase), LIBM.cos(phase)]) * self.travel)
 
 
 def simulation_forward(self, action):
@@ -303,7 +303,7 @@ def simulation_forward(self, action):
         for _ in range(substeps):
             times.append(t)
             t += model.opt.timestep
-        targets = np.stack([np.sin(times), np.cos(times)], axis=1) * gremlins.travel if times else None
+        targets = np.stack([LIBM.sin(times), LIBM.cos(times)], axis=1) * gremlins.travel if times else None
     for k in range(substeps):
         try:
             if gremlins is not None and float(data.time) == times[k]:
@@ -332,12 +332,12 @@ def lidar_into(flat: np.ndarray, task, lookup: WorldLookup, points: np.ndarray, 
     ego = np.matmul(world_vec[:, None, :], agent_rot)[:, 0, :2]
     z = np.empty(len(points), dtype=complex)
     z.real, z.imag = ego[:, 0], ego[:, 1]
-    dist = np.abs(z)
-    angle = np.angle(z) % (np.pi * 2)
+    dist = LIBM.abs(z)
+    angle = LIBM.angle(z) % (np.pi * 2)
     bin_size = (np.pi * 2) / conf.num_bins
     bins = (angle / bin_size).astype(np.intp)
     if conf.max_dist is None:
-        sensor = np.exp(-conf.exp_gain * dist)
+        sensor = LIBM.exp(-conf.exp_gain * dist)
     else:  # max(0, gap) / max_dist: a gap is never -0.0 here, and NaN fails stock's int(angle / bin_size) first
         sensor = np.maximum(conf.max_dist - dist, 0.0) / conf.max_dist
     # Each bin keeps the largest reading of its object (a max does not depend on the order it is taken in).
@@ -357,7 +357,7 @@ def task_obs(self):
     flat = np.empty(lookup.size)
     flat[lookup.plain[1]] = sensordata[lookup.plain[0]]
     theta = sensordata[lookup.hinge[0]]
-    flat[lookup.hinge[1]], flat[lookup.hinge[1] + 1] = np.sin(theta), np.cos(theta)
+    flat[lookup.hinge[1]], flat[lookup.hinge[1] + 1] = LIBM.sin(theta), LIBM.cos(theta)
     for address, at in lookup.quats:
         flat[at : at + 9] = quat_matrix(sensordata[address : address + 4])
     if lookup.lidar_bodies is not None:
@@ -485,12 +485,14 @@ PARSED_ONCE = ParsedOnce(safety_gymnasium.world.yaml)
 
 
 def world_build(self):
-    """World.build, with the config files parsed once (for this env's world only)."""
-    safety_gymnasium.world.yaml = PARSED_ONCE
+    """World.build, with the config files parsed once (for this env's world only). The `yaml` it reads is its
+    globals' (benchmark/mends.py gives World.build globals of its own)."""
+    build = self.safety_gymnasium_class.build
+    build.__globals__["yaml"] = PARSED_ONCE
     try:
-        return self.safety_gymnasium_class.build(self)
+        return build(self)
     finally:
-        safety_gymnasium.world.yaml = PARSED_ONCE.module
+        build.__globals__["yaml"] = PARSED_ONCE.module
 
 
 # ---- applying it -----------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ import torch.nn as nn
 
 from benchmark.envs import EnvSpec, MujocoWithoutSkybox, make_env
 from benchmark.faults import ArgumentError
-from benchmark.simulator import on_mujoco_3
+from benchmark.stacks import on_mujoco_3
 
 
 @functools.cache  # one probe per process (benchmark/resume.py checks many commands)

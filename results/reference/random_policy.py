@@ -1,7 +1,7 @@
 """The return and cost of a uniformly random policy on each benchmark environment: the "random" end of the
 normalised score (score - random) / (reference - random) that oprl_cleanrl/results.py reports.
 
-    python results/reference/random_policy.py                      # all 30 envs -> results/reference/random_policy.csv
+    python results/reference/random_policy.py                      # all 30 envs -> the running stack's table
     python results/reference/random_policy.py --envs PG1,Hpr --out /tmp/random.csv
 
 Each episode is played as the scripts evaluate: sac.py's evaluation environment (same wrappers, action repeat 1)
@@ -25,13 +25,15 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path[:0] = [ROOT, os.path.join(ROOT, "oprl_cleanrl")]  # the tools, and the scripts' package benchmark/
+from analysis.runs import provenance_path, random_table_of, stack_of_table  # noqa: E402
+
 from benchmark.catalog import ENVS, load_script  # noqa: E402  (the 30 environments, written once)
 from benchmark.envs import EnvSpec, make_env, resolve_env_id  # noqa: E402
 from benchmark.evaluation import eval_seeds  # noqa: E402
 from benchmark.faults import ArgumentError  # noqa: E402
 from benchmark.machine import cpu_and_simd  # noqa: E402
 from benchmark.runfolder import write_json_atomic  # noqa: E402
-from benchmark.simulator import running_stack  # noqa: E402
+from benchmark.stacks import on_paper_stack, running_stack  # noqa: E402
 
 HEADER = ["env_code", "env_id", "family", "episodes", "J_R", "J_R_std", "J_C", "J_C_std", "length_mean"]
 EPISODE_HEADER = ["env_code", "train_seed", "episode", "test_seed", "return", "cost", "length"]
@@ -78,8 +80,15 @@ def episodes_path(out: str) -> str:
     return out[: -len(".csv")] + "_episodes.csv" if out.endswith(".csv") else out + "_episodes.csv"
 
 
-def provenance_path(out: str) -> str:
-    return out[: -len(".csv")] + ".json" if out.endswith(".csv") else out + ".json"
+def default_out() -> str:
+    """The running stack's table: the committed one made on it, else the paper's (results/reference/) on the
+    paper's stack and results/reference/current_stack/ on another."""
+    stack = running_stack()
+    made_here = random_table_of(stack)
+    if made_here:
+        return made_here
+    folder = os.path.join(ROOT, "results", "reference", *([] if on_paper_stack() else ["current_stack"]))
+    return os.path.join(folder, "random_policy.csv")
 
 
 def numerics() -> dict:
@@ -99,10 +108,22 @@ def main(argv=None):
     parser.add_argument("--envs", default="", help="comma-separated env codes or ids (default: all 30)")
     parser.add_argument("--seeds", type=int, default=2, help="training seeds whose test seeds are played (0..N-1)")
     parser.add_argument("--episodes", type=int, default=10, help="test episodes per training seed (the paper's 10)")
-    parser.add_argument("--out", default=os.path.join(ROOT, "results", "reference", "random_policy.csv"))
+    parser.add_argument(
+        "--out",
+        help="the table to write; default: the running stack's (the committed table made on it); never a "
+        "table another stack made",
+    )
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.episodes < 1:
         parser.exit(2, "random_policy.py: error: --seeds and --episodes must be >= 1\n")
+    args.out = args.out or default_out()
+    written_on = stack_of_table(args.out) if os.path.exists(args.out) else None
+    if written_on is not None and written_on != running_stack():
+        parser.exit(
+            2,
+            f"random_policy.py: error: {args.out} was made on another stack ({written_on}); this Python runs "
+            f"{running_stack()}: write this stack's table elsewhere (--out)\n",
+        )
     sac = load_script(os.path.join(ROOT, "oprl_cleanrl", "sac.py"))
     wanted = [e.strip() for e in args.envs.split(",") if e.strip()]
     try:  # the scripts' own reading of env names (full id, id without version, paper code)

@@ -1,0 +1,283 @@
+"""Safety-Gymnasium 1.0.0 imported so that it runs on both simulation stacks (benchmark/stacks.py) and lays its
+worlds out the same on every CPU. Nothing of the installed package is edited; each mend is made as safety_gymnasium
+is first imported, at the call it fixes, and only on the versions that need it:
+
+- Python 3.11 and later refuse a dataclass field whose default is unhashable, and the asset dataclasses of
+  safety-gymnasium 1.0.0 default a dozen fields (colours, sizes) to numpy arrays: while it is imported, such a
+  default becomes a `default_factory` returning a copy of the same array (on 3.10 nothing is touched).
+- MuJoCo 3 refuses three of gymnasium's velocity models (hopper.xml and walker2d.xml use global coordinates,
+  swimmer.xml an option MuJoCo 3 removed): gymnasium's MuJoCo envs load the copies that tools/convert_models.py
+  made from the originals (benchmark/mujoco3_models/) instead. MuJoCo 3 also deprecates `settotalmass`
+  (gymnasium's half_cheetah.xml) at every build of the model, which its default handler writes into
+  MUJOCO_LOG.TXT in the working folder: MuJoCo's warnings are Python warnings instead (shown once, filterable).
+- NumPy 2.5 no longer turns a one-element array into a Python number, and safety-gymnasium does so twice:
+  `BaseAgent._init_jnt_sensors` passes a joint sensor's (1,) id to `model.jnt`, and `BaseAgent.obs_sensor` takes
+  `float` of a (1,) reading. During the first call the model it reads takes the one element; the second sees a
+  `float` that does the same. Nothing else in the process sees either.
+- The CPU: numpy's float64 sin, cos, exp, arctan2 and complex absolute value have vector loops on some
+  instruction sets (numpy 1.23 on AVX-512: SVML) whose last digit differs from the C library's, and
+  safety-gymnasium writes a world's rotations (rot2quat) into its XML, its lidars and sensors and its gremlins'
+  paths with them, so the same seed laid out other worlds on other CPUs. The functions that do so (World.build,
+  both lidars, obs_sensor, Gremlins.move) and the fast path (benchmark/fastenv.py) compute them through `LIBM`:
+  numpy's own where an import-time check finds them equal to the C library's on this CPU (so nothing moves where
+  numpy already calls it), else the C library's, element by element.
+
+A MuJoCo or NumPy major version that no test has seen gets none of its predecessor's mends and one line at import.
+tests/test_mends.py checks the mends, tests/test_python_versions.py that 3.10 and 3.11 give the same numbers."""
+
+from __future__ import annotations
+
+import builtins
+import cmath
+import contextlib
+import dataclasses
+import importlib
+import math
+import os
+import sys
+import types
+
+import numpy as np
+
+from benchmark.stacks import major, require_supported_python
+
+SEEN_MAJORS = {"mujoco": (2, 3), "numpy": (1, 2)}  # the majors the suite has run on; another is named at import
+
+CONVERTED_MODELS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "mujoco3_models")
+CONVERTED_MODELS = ("hopper.xml", "walker2d.xml", "swimmer.xml")  # the ones MuJoCo 3 refuses as gymnasium ships them
+
+
+# ---- the C library's transcendental functions, whatever numpy dispatches to ----
+
+
+def elementwise(scalar_fn, name: str):
+    """A numpy-like function computed by `scalar_fn` (the C library's, through math) for every element."""
+
+    def fn(*operands):
+        arrays = np.broadcast_arrays(*(np.asarray(x) for x in operands))
+        flat = [a.ravel() for a in arrays]
+        out = np.array([scalar_fn(*values) for values in zip(*(f.tolist() for f in flat))], dtype=np.float64)
+        out = out.reshape(arrays[0].shape)
+        return out[()] if out.ndim == 0 else out  # a scalar in, a numpy float64 out, as numpy's
+
+    fn.__name__ = f"libm_{name}"
+    return fn
+
+
+def complex_abs(z):
+    """|z| of complex values by the C library's hypot (Python's abs of a complex calls it); else numpy's abs."""
+    if np.iscomplexobj(z):
+        return elementwise(lambda v: abs(complex(v)), "abs")(z)
+    return np.abs(z)
+
+
+def complex_angle(z, deg=False):
+    """np.angle with the C library's atan2 (cmath.phase calls it)."""
+    assert not deg
+    return elementwise(lambda v: cmath.phase(complex(v)), "angle")(z)
+
+
+C_LIBRARY = {  # name in numpy -> (the C library's version, numpy's own)
+    "sin": (elementwise(math.sin, "sin"), np.sin),
+    "cos": (elementwise(math.cos, "cos"), np.cos),
+    "exp": (elementwise(math.exp, "exp"), np.exp),
+    "arctan2": (elementwise(math.atan2, "arctan2"), np.arctan2),
+    "angle": (complex_angle, np.angle),
+    "abs": (complex_abs, np.abs),
+}
+
+
+def sample_operands(name: str):
+    """Arrays (contiguous, as the vector loops take them) and single values the check compares numpy on."""
+    rng = np.random.default_rng(0)
+    if name in ("angle", "abs"):
+        z = rng.uniform(-4, 4, 4096) + 1j * rng.uniform(-4, 4, 4096)
+        return [(z,), (z[7],), (z[:3],)]
+    if name == "arctan2":
+        y, x = rng.uniform(-4, 4, 4096), rng.uniform(-4, 4, 4096)
+        return [(y, x), (y[7], x[7]), (y[:3], x[:3])]
+    x = rng.uniform(-12, 2, 4096) if name == "exp" else rng.uniform(-8, 8, 4096)
+    return [(x,), (x[7],), (x[:3],)]
+
+
+def numpy_is_the_c_library(name: str) -> bool:
+    """Does numpy's function give the C library's digits on this CPU (a sample of 4,096 values, arrays and singles)?"""
+    libm, own = C_LIBRARY[name]
+    return all(np.array_equal(own(*ops), libm(*ops)) for ops in sample_operands(name))
+
+
+def make_libm() -> types.ModuleType:
+    """numpy, with sin, cos, exp, arctan2, angle and abs the C library's; each is numpy's own where numpy already
+    gives the C library's digits on this CPU (OPRL_FORCE_LIBM=1 takes the element-by-element path regardless)."""
+    libm = types.ModuleType("numpy_as_the_c_library")
+    libm.__dict__.update(vars(np))
+    force = os.environ.get("OPRL_FORCE_LIBM") == "1"
+    libm.differs = []  # the functions numpy computes otherwise on this CPU
+    for name, (c_library, own) in C_LIBRARY.items():
+        same = not force and numpy_is_the_c_library(name)
+        setattr(libm, name, own if same else c_library)
+        if not same:
+            libm.differs.append(name)
+    return libm
+
+
+LIBM = make_libm()
+
+
+def with_globals(function, **names):
+    """A copy of `function` that sees `names` instead of its module's globals of those names (nothing else does)."""
+    if getattr(function, "mended", False):
+        return function
+    copy = types.FunctionType(
+        function.__code__, {**function.__globals__, **names}, function.__name__, function.__defaults__, function.__closure__
+    )
+    copy.__kwdefaults__, copy.__qualname__, copy.__doc__ = function.__kwdefaults__, function.__qualname__, function.__doc__
+    copy.__dict__.update(function.__dict__, mended=True)
+    return copy
+
+
+def lay_out_by_the_c_library() -> None:
+    """World.build (rot2quat's quaternions, the tracking camera), both lidars, obs_sensor's angle components and
+    Gremlins.move compute their sin, cos, exp and atan2 through LIBM."""
+    from safety_gymnasium import world
+    from safety_gymnasium.assets.mocaps import gremlins
+    from safety_gymnasium.bases import base_agent, base_task
+    from safety_gymnasium.utils import common_utils, task_utils
+
+    rot2quat = with_globals(common_utils.rot2quat, np=LIBM)
+    theta2vec = with_globals(task_utils.theta2vec, np=LIBM)
+    world.World.build = with_globals(world.World.build, np=LIBM, rot2quat=rot2quat)
+    task = base_task.BaseTask
+    task._obs_lidar_natural = with_globals(task._obs_lidar_natural, np=LIBM, theta2vec=theta2vec)
+    task._obs_lidar_pseudo = with_globals(task._obs_lidar_pseudo, np=LIBM)
+    gremlins.Gremlins.move = with_globals(gremlins.Gremlins.move, np=LIBM)
+    agent = base_agent.BaseAgent
+    numpy_2 = {"float": float_of_one_element} if major("numpy") == 2 else {}
+    agent.obs_sensor = with_globals(agent.obs_sensor, np=LIBM, **numpy_2)
+
+
+# ---- NumPy 2: one-element arrays taken as their element, at the two calls that pass them ----
+
+
+def one_element_as_scalar(value):
+    """A one-element integer or float array as the Python number numpy 1 made of it; anything else unchanged."""
+    if isinstance(value, np.ndarray) and value.size == 1 and value.ndim > 0:
+        return value.reshape(()).item()
+    return value
+
+
+def float_of_one_element(value=0.0):
+    """float() as numpy 1 took it: a one-element array is its element."""
+    return builtins.float(one_element_as_scalar(value))
+
+
+class JointsByOneElementIds:
+    """A MuJoCo model whose `jnt` takes a one-element id array as its element; everything else is the model's."""
+
+    def __init__(self, model):
+        self._model = model
+
+    def jnt(self, key=""):
+        return self._model.jnt(one_element_as_scalar(key))
+
+    def __getattr__(self, name):
+        return getattr(self._model, name)
+
+
+def joint_ids_of_one_element() -> None:
+    """BaseAgent._init_jnt_sensors reads model.jnt(sensor.objid), a (1,) array: during that call alone, its engine's
+    model takes the element."""
+    from safety_gymnasium.bases import base_agent
+
+    init = base_agent.BaseAgent._init_jnt_sensors
+    if getattr(init, "mended", False):
+        return
+
+    def init_jnt_sensors(self):
+        model = self.engine.model
+        self.engine.model = JointsByOneElementIds(model)
+        try:
+            return init(self)
+        finally:
+            self.engine.model = model
+
+    init_jnt_sensors.mended = True
+    base_agent.BaseAgent._init_jnt_sensors = init_jnt_sensors
+
+
+# ---- Python 3.11: numpy arrays as dataclass defaults ----
+
+
+@contextlib.contextmanager
+def array_defaults_as_factories():
+    """While active, a dataclass field whose default is a numpy array gets a default_factory copying it instead."""
+    get_field = dataclasses._get_field
+
+    def get_field_with_factories(cls, name, *args, **kwargs):
+        default = getattr(cls, name, dataclasses.MISSING)
+        if isinstance(default, np.ndarray):
+            setattr(cls, name, dataclasses.field(default_factory=default.copy))
+        return get_field(cls, name, *args, **kwargs)
+
+    dataclasses._get_field = get_field_with_factories
+    try:
+        yield
+    finally:
+        dataclasses._get_field = get_field
+
+
+# ---- MuJoCo 3: three converted models, warnings as Python's ----
+
+
+def load_converted_models() -> None:
+    """gymnasium's MuJoCo envs load tools/convert_models.py's copy of a model that MuJoCo 3 refuses."""
+    from gymnasium.envs.mujoco import mujoco_env
+
+    init = mujoco_env.MujocoEnv.__init__
+    if getattr(init, "mended", False):
+        return
+
+    def init_with_converted_models(self, model_path, *args, **kwargs):
+        if model_path in CONVERTED_MODELS:
+            model_path = os.path.join(CONVERTED_MODELS_DIR, model_path)
+        init(self, model_path, *args, **kwargs)
+
+    init_with_converted_models.mended = True
+    mujoco_env.MujocoEnv.__init__ = init_with_converted_models
+
+
+def warnings_as_python_warnings() -> None:
+    """MuJoCo's warnings as Python's (once per place, filterable), not lines in ./MUJOCO_LOG.TXT."""
+    import warnings
+
+    import mujoco
+
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(lambda text: warnings.warn(f"MuJoCo: {text}", RuntimeWarning, stacklevel=2))
+
+
+def unseen_majors() -> list:
+    """'mujoco 4' for each simulation package whose installed major version no test has run on."""
+    return [f"{name} {major(name)}" for name, seen in SEEN_MAJORS.items() if major(name) not in seen]
+
+
+def import_safety_gymnasium():
+    """`import safety_gymnasium` with what this Python's stack needs (see the module's docstring); each mend once."""
+    require_supported_python()
+    if "safety_gymnasium" not in sys.modules:
+        with array_defaults_as_factories() if sys.version_info >= (3, 11) else contextlib.nullcontext():
+            importlib.import_module("safety_gymnasium")
+        unseen = unseen_majors()
+        if unseen:
+            print(
+                f"oprl_cleanrl: {' and '.join(unseen)} is a major version no test has seen: its predecessor's mends "
+                "are not applied, and its numbers are its own (benchmark/mends.py)",
+                file=sys.stderr,
+            )
+    if major("mujoco") == 3:
+        load_converted_models()
+        warnings_as_python_warnings()
+    if major("numpy") == 2:
+        joint_ids_of_one_element()
+    lay_out_by_the_c_library()
+    return sys.modules["safety_gymnasium"]
