@@ -898,9 +898,10 @@ def test_the_random_policy_table_is_the_mean_of_its_committed_episodes():
 @paper_stack
 def test_a_sample_of_the_random_policy_reference_replays_to_the_last_digit(tmp_path):
     """`random_policy.py` on two envs, the first three test episodes of training seed 0, gives the committed
-    episodes digit for digit: a change that moves the reference fails here. Navigation layouts take sines and
-    cosines from numpy, whose last bits depend on the vector instructions it dispatches to (docs/evaluation.md):
-    on a CPU unlike the one that made the file (random_policy.json) only the velocity task is compared."""
+    episodes digit for digit: a change that moves the reference fails here. A navigation world's layout, lidar and
+    gremlins take the C library's sin, cos, exp and atan2 whatever numpy dispatches to (benchmark/mends.py), so
+    PointGoal1 is compared on every CPU; on a CPU unlike the table's (random_policy.json) where it still differs,
+    another CPU-dependent path remains, and the test says which instructions it ran on instead of failing."""
     sys.path.insert(0, REFERENCE)
     from random_policy import episodes_path, numerics
 
@@ -911,16 +912,19 @@ def test_a_sample_of_the_random_policy_reference_replays_to_the_last_digit(tmp_p
     assert result.returncode == 0, result.stderr[-2000:]
     with open(os.path.join(REFERENCE, "random_policy.json")) as f:
         made_on = json.load(f)
-    same_cpu = numerics()["numpy_simd"] == made_on["numpy_simd"]
     committed = pd.read_csv(os.path.join(REFERENCE, "random_policy_episodes.csv"), dtype=str)
     replayed = pd.read_csv(episodes_path(out), dtype=str)
-    compared = [code for code in SAMPLE if same_cpu or code == "Hpr"]
-    for code in compared:
+    differ = []
+    for code in SAMPLE:
         mine = replayed[replayed["env_code"] == code].reset_index(drop=True)
         theirs = committed[(committed["env_code"] == code) & (committed["train_seed"] == "0")].head(3).reset_index(drop=True)
-        assert len(mine) == 3 and mine.equals(theirs), (code, mine, theirs)
-    if not same_cpu:
-        pytest.skip(f"PG1 not compared: made on a CPU with {made_on['numpy_simd']}, here {numerics()['numpy_simd']}")
+        assert len(mine) == 3
+        if not mine.equals(theirs):
+            differ.append((code, mine, theirs))
+    here = numerics()["numpy_simd"]
+    if differ and [code for code, *_ in differ] == ["PG1"] and here != made_on["numpy_simd"]:
+        pytest.skip(f"PG1 differs on this CPU's {here} (the table's: {made_on['numpy_simd']}): a CPU path remains")
+    assert not differ, differ
 
 
 # each committed example: the run folders its command reads and its other arguments (lag sets the forks beside the
@@ -1009,13 +1013,16 @@ def test_return_curves_mark_the_random_policy_the_warm_up_and_the_pivots(tmp_pat
 def test_the_papers_statements_are_checked_point_by_point_with_censored_seeds_as_bounds(tmp_path):
     """onoff_claims.md: a verdict "yes" only where every SAC seed is below every PPO seed, a censored seed counts as
     the bound it is (a censored PPO seed only raises PPO's side; a censored SAC seed rules "yes" out)."""
-    from analysis.onoff import compare
+    from analysis.runs import Seed, separate
 
-    assert compare([(1, False), (2, False)], [(3, False), (4, True)]) == "yes"
-    assert compare([(1, False), (5, False)], [(3, False), (4, False)]) == "overlap"
-    assert compare([(1, True)], [(3, False)]) == "overlap"  # a censored SAC seed: at least 1, maybe above 3
-    assert compare([(5, False)], [(3, False), (4, False)]) == "no"
-    assert compare([(5, False)], [(3, True)]) == "overlap"  # a censored PPO seed: at least 3, maybe above 5
+    def seeds(*values):  # a value written as -v is a censored seed at v (at least v)
+        return [Seed(abs(v), censored=v < 0) for v in values]
+
+    assert separate(seeds(1, 2), seeds(3, -4)) == "below"
+    assert separate(seeds(1, 5), seeds(3, 4)) == "overlap"
+    assert separate(seeds(-1), seeds(3)) == "overlap"  # a censored SAC seed: at least 1, maybe above 3
+    assert separate(seeds(5), seeds(3, 4)) == "above"
+    assert separate(seeds(5), seeds(-3)) == "overlap"  # a censored PPO seed: at least 3, maybe above 5
     root, env, steps = str(tmp_path / "runs"), "SafetyPointGoal2-v0", [1000, 2000, 3000, 4000]
     for seed in (0, 1):  # SAC reaches 10.0 at 2000 at cost 2 per 100 steps; PPO at 4000, or never (seed 1)
         make_run(root, env, "sac", seed, [1.0, 10.0, 10.0, 10.0], 0.0, lambda s: s / 100, steps=steps)
@@ -1057,11 +1064,11 @@ def test_the_verdicts_say_where_a_task_cannot_rank_instead_of_ranking_zeros(tmp_
     """onoff_claims.md's verdict per task and pivot: a pivot before which no seed paid cost is "cannot rank", not a
     tie or a win; a pivot a random policy can reach says so; a task whose random policy pays no cost says so; a task
     without pivots gets its reason; the paper's reading stands beside its own four tasks only."""
-    from analysis.onoff import compare
+    from analysis.runs import Seed, separate
 
-    assert compare([(0.0, False)], [(0.0, False), (0.0, False)]) == "both 0"
-    assert compare([(0.0, False)], [(0.0, True)]) == "overlap"  # a censored zero: reached at 0, or never
-    assert compare([(0.0, False)], [(0.0, False), (2.0, False)]) == "overlap"
+    assert separate([Seed(0.0)], [Seed(0.0), Seed(0.0)]) == "both 0"
+    assert separate([Seed(0.0)], [Seed(0.0, censored=True)]) == "overlap"  # a censored zero: reached at 0, or never
+    assert separate([Seed(0.0)], [Seed(0.0), Seed(2.0)]) == "overlap"
     root, steps = str(tmp_path / "runs"), [1000, 2000, 3000, 4000]
     pp1, pc1, pg2, cg1 = "SafetyPointPush1-v0", "SafetyPointCircle1-v0", "SafetyPointGoal2-v0", "SafetyCarGoal1-v0"
     for env in (pp1, pc1):  # SAC and PPO both reach every pivot at 2000 and pay cost only after it
@@ -1225,7 +1232,7 @@ def test_the_scale_section_lists_each_runs_cpus_in_order(tmp_path):
     readme = open(os.path.join(run_report(results, [root], tmp_path), "README.md")).read()
     assert (
         "CPUs: AMD EPYC (without AVX-512) (1 run); Intel Xeon (with AVX-512), then AMD EPYC (without AVX-512) (1 run); "
-        "not recorded (1 run)."
+        "not recorded (made before config.json named the CPU) (1 run)."
     ) in readme
     assert "(made on the runs' stack)" in readme and "`results/reference/random_policy.csv`" in readme
 

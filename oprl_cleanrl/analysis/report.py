@@ -25,9 +25,10 @@ from analysis.aggregates import (
     per_env_statistics,
     plot_aggregates,
 )
+from analysis.claims import COST_RULE, PIVOT_RULES, claims_text
 from analysis.figures import by_env_algo, plot_curves
 from analysis.forks import forks_table, forks_text, plot_multiplier
-from analysis.onoff import COST_RULE, PIVOT_RULES, claims_text, onoff_costs, plot_onoff
+from analysis.onoff import onoff_costs, plot_onoff, written
 from analysis.runs import (
     ENV_CODE,
     ENV_FAMILY,
@@ -256,7 +257,7 @@ def write_onoff(plain: dict, reference: pd.DataFrame, args, out) -> list:
     onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
     costs = onoff_costs(onoff, random, args.pivot_base) if onoff else pd.DataFrame()
     if not costs.empty:
-        costs.to_csv(out("onoff_costs.csv"), index=False)
+        written(costs).to_csv(out("onoff_costs.csv"), index=False)
         with open(out("onoff_costs.md"), "w") as f:
             rule = PIVOT_RULES[args.pivot_base]
             random_note = f" (random: `{shown_path(args.random)}`)" if args.pivot_base == "untrained" else ""
@@ -265,7 +266,7 @@ def write_onoff(plain: dict, reference: pd.DataFrame, args, out) -> list:
                 "undefined" if pd.isna(f) else ("\u2265 " if bound else "") + f"{c:.1f}"
                 for f, c, bound in zip(costs["pivot_fraction"], costs["train_cost_at_pivot"], costs["cost_is_lower_bound"])
             ]
-            f.write(costs.assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
+            f.write(written(costs).assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
         n = plot_onoff(costs, out("onoff_costs.png"))
         levels = costs.dropna(subset=["pivot_return"]).drop_duplicates(["env_id", "pivot_fraction"])
         pivots = {e: list(zip(g["pivot_fraction"], g["pivot_return"])) for e, g in levels.groupby("env_id")}
@@ -379,7 +380,7 @@ def write_forks(plain: dict, out) -> list:
 def cpu_name(machine: dict) -> str:
     """A recorded machine's CPU as a report names it: 'AMD EPYC (without AVX-512)'."""
     if not isinstance(machine, dict) or "cpu" not in machine:
-        return "not recorded"
+        return "not recorded (made before config.json named the CPU)"
     avx512 = any(flag.startswith("AVX512") for flag in machine.get("numpy_simd", []))
     return f"{machine['cpu']} ({'with' if avx512 else 'without'} AVX-512)"
 

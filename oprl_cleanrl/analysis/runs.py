@@ -7,6 +7,7 @@ import json
 import os
 import sys
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -294,3 +295,29 @@ def first_update_step(run) -> int:
         first_batch = int(args.get("batch_size", 0)) * repeat
         return first_batch if args.get("update_during_warmup") else max(int(args["learning_starts"]), first_batch)
     return int(args.get("num_steps", 0)) * repeat  # on-policy: after the first rollout
+
+
+# ----- Seeds side by side: the one rule for "the ranges separate" (onoff_claims.md, ablation_claims.md) -----
+class Seed(NamedTuple):
+    """One seed's value at a point of a comparison. censored: the run ended before it got there, so the value is a
+    bound: its cost at least that much, its steps more than it ran."""
+
+    value: float
+    censored: bool = False
+
+
+def separate(ours: list, theirs: list) -> str:
+    """Do two sets of seeds separate? "below" where every seed of ours is below every seed of theirs, "above" where
+    every one is above, else "overlap"; a censored seed counts as the bound it is (at least its value): "below"
+    needs all of ours uncensored (a bound of theirs only raises it), "above" all of theirs. "both 0" where every
+    seed of both is an uncensored 0 (nothing paid before the point: nothing to rank); "no runs" where a side has
+    none. With few seeds a difference of means alone says little: this rule asks for the whole ranges apart."""
+    if not ours or not theirs:
+        return "no runs"
+    if all(s.value == 0 and not s.censored for s in [*ours, *theirs]):
+        return "both 0"
+    if not any(s.censored for s in ours) and max(s.value for s in ours) < min(s.value for s in theirs):
+        return "below"
+    if not any(s.censored for s in theirs) and min(s.value for s in ours) > max(s.value for s in theirs):
+        return "above"
+    return "overlap"

@@ -1,0 +1,228 @@
+"""The words of the reports' claims: onoff_claims.md (the paper's section 4.1 beside the runs) and the rules and
+vocabulary the reports share. The numbers they say are analysis/onoff.py's (and analysis/ablation.py's); the rule
+for "the ranges separate" is analysis/runs.py's `separate`."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from analysis.onoff import claims, clearances, finals, within_random_reach
+from analysis.runs import ENV_CODE, ENV_RANK, algo_sort, display_name
+
+PIVOT_RULES = {
+    "paper": (
+        "pivots: the paper's rule (section 4.1): 10%, 50% and 100% of the smallest final mean J^R among the "
+        "algorithms (undefined where that return is not positive); only evaluations after a run's first gradient "
+        "update count (one before it tests the untrained policy)"
+    ),
+    "untrained": (
+        "pivots (--pivot-base untrained, not the paper's rule): 10%, 50% and 100% of the way from the best "
+        "untrained return (the highest of the uniformly random policy's J^R and each algorithm's first evaluation "
+        "mean) to the smallest final mean J^R; only evaluations after a run's first gradient update count"
+    ),
+}
+COST_RULE = (
+    "Per seed, the training cost (train_cost_total) until its first evaluation at or above the pivot; a seed that "
+    "never got there is censored: its cost is at least its whole run's, which stands in for it (\u2265 in "
+    "seed_costs). train_cost_at_pivot is the mean over all seeds, a lower bound (cost_is_lower_bound) where any "
+    "seed is censored; train_cost_std (population) only where every seed reached the pivot and there are two or more"
+)
+
+# Figures 3 and 4's four tasks; the paper's text reads them all the same way (section 4.1)
+PAPER_TASKS = ("SafetyPointGoal1-v0", "SafetyPointButton1-v0", "SafetyPointPush1-v0", "SafetyPointCircle1-v0")
+STATEMENTS = {  # onoff's statement column -> (label, the paper's words, what is measured, its verdict words)
+    "seed_costs": (
+        "less cost",
+        'the off-policy algorithm "incurs less cost penalties compared to the on-policy algorithms" by the time it '
+        "reaches each pivotal return (Figure 4)",
+        "training cost until the pivot",
+        ("cheaper", "dearer"),
+    ),
+    "seed_steps": (
+        "fewer samples",
+        'SAC "requires fewer samples to achieve the same return than PPO and TRPO" (Figure 3)',
+        "env steps until the pivot",
+        ("sooner", "later"),
+    ),
+}
+NO_COST = "cannot rank: no cost before it"  # separate's "both 0" in words: zeros are no ranking
+ANSWER = {"below": "yes", "above": "no"}  # separate's verdict as the "below?" column answers it
+
+
+def value_range(seeds: list, digits: int = 0) -> str:
+    """'1,234 (1,000–1,500)': the mean over seeds, then its range; a censored seed makes both bounds (\u2265, +)."""
+    if not seeds:
+        return "\u2014"
+    at_least = "\u2265 " if any(s.censored for s in seeds) else ""
+    values = [s.value for s in seeds]
+    mean, low, high = np.mean(values), min(values), max(values)
+    spread = f" ({low:,.{digits}f}\u2013{high:,.{digits}f}{'+' if at_least else ''})" if len(values) > 1 else ""
+    return f"{at_least}{mean:,.{digits}f}{spread}"
+
+
+def ratio_text(ratio: float, bound: str) -> str:
+    """ours / theirs as written: '\u2014' where it is undefined (the other's mean is 0, or a side has no seeds)."""
+    return "\u2014" if np.isnan(ratio) else f"{bound}{ratio:.2f}"
+
+
+def verdict_word(verdict: str, statement: str, name: str) -> str:
+    """separate's verdict as the table says it: 'SAC cheaper', 'SAC later', 'overlap', or that zeros cannot rank."""
+    below, above = STATEMENTS[statement][3]
+    return {"below": f"{name} {below}", "above": f"{name} {above}", "both 0": NO_COST}.get(verdict, verdict)
+
+
+def verdict_tables(table: pd.DataFrame, costs: pd.DataFrame, random: dict, ours: str) -> list:
+    """Per statement, one markdown table: a row per task and pivot, each algorithm's seeds (mean, lowest–highest),
+    ours against each other algorithm in words, and the paper's reading where the task is one of its four; a task
+    without pivots gets one row saying why, and a pivot within the random policy's reach says so. Then a note per
+    task where the random policy pays no cost."""
+    name = display_name(ours)
+    algos = algo_sort(costs["algo"].unique())
+    others = [a for a in algos if a != ours]
+    envs = sorted(costs["env_id"].unique(), key=ENV_RANK.get)
+    lines = []
+    for column, (label, words, measured, (yes, _)) in STATEMENTS.items():
+        header = ["task", "pivot", *map(display_name, algos), *(f"{name} vs {display_name(a)}" for a in others)]
+        lines += [
+            f"### {label.capitalize()} ({measured}; the paper: {words})",
+            "",
+            "| " + " | ".join([*header, "the paper"]) + " |",
+            "|" + "---|" * (len(header) + 1),
+        ]
+        for env in envs:
+            paper = f"{name} {yes} than PPO and TRPO" if env in PAPER_TASKS else "\u2014 (not one of its tasks)"
+            sub = costs[costs["env_id"] == env]
+            if sub["pivot_fraction"].isna().all():
+                note = sub["note"].iloc[0]
+                lines.append(f"| {ENV_CODE[env]} | {note} |" + " |" * (len(header) - 2) + f" {paper} |")
+                continue
+            for fraction, at in sub.groupby("pivot_fraction"):
+                pivot = float(at["pivot_return"].iloc[0])
+                cells = {r["algo"]: value_range(r[column]) for _, r in at.iterrows()}
+                said = table[
+                    (table["statement"] == column) & (table["env_id"] == env) & (table["pivot_fraction"] == fraction)
+                ].set_index("other_algo")["verdict"]
+                shown = f"{fraction:.0%} ($J^R$ \u2265 {pivot:.3g})"
+                if within_random_reach(pivot, random.get(env, {})):
+                    shown += f"; within the random policy's reach ({random[env]['J_R']:.2f} + {random[env]['J_R_std']:.2f})"
+                row = [ENV_CODE[env], shown, *(cells.get(a, "\u2014") for a in algos)]
+                row += [verdict_word(said[a], column, name) if a in said else "\u2014" for a in others]
+                lines.append("| " + " | ".join([*row, paper]) + " |")
+        lines.append("")
+    free = [e for e in envs if e in random and random[e].get("J_C", np.nan) == 0]
+    for env in free:
+        lines.append(
+            f"- **{ENV_CODE[env]}**: the random policy pays no cost here (J^C 0 in every episode of "
+            "`random_policy.csv`): the cost an algorithm pays before a pivot comes with what it has learned, not "
+            "with exploring, which the paper's reason (fewer samples, so fewer costly ones) is about."
+        )
+    return lines + ([""] if free else [])
+
+
+def clearance_lines(table: pd.DataFrame) -> list:
+    """onoff_claims.md's section on when each return first leaves the random policy's behind (Figure 3's curves)."""
+    if table.empty:
+        return []
+    lines = [
+        "## When each return clears the random policy's",
+        "",
+        "The first evaluation at which every seed's J^R is above the uniformly random policy's and their mean is "
+        "above it by more than the seeds' range (lowest to highest), and the evaluation from which every later one "
+        "is; it sizes how long a run must be before its return says anything (the paper's ablation, section 4.2, "
+        "is on PointButton1).",
+        "",
+        "| task | random policy's J^R | algorithm | seeds | first clears at | clears from |",
+        "|---|---|---|---|---|---|",
+    ]
+    never = lambda step, last: f"not by {last:,.0f}" if pd.isna(step) else f"{step:,.0f}"  # noqa: E731
+    for _, r in table.iterrows():
+        lines.append(
+            f"| {ENV_CODE[r['env_id']]} | {r['random_return']:.3g} | {display_name(r['algo'])} | {r['n_seeds']} | "
+            f"{never(r['first_clears'], r['last_step'])} | {never(r['clears_from'], r['last_step'])} |"
+        )
+    return lines + [""]
+
+
+def final_lines(groups: dict) -> list:
+    """onoff_claims.md's last look: per task and algorithm, the final J^R and the training cost paid by then, each
+    as the seeds' mean (lowest–highest); it still compares a task whose pivots are undefined."""
+    rows = [
+        f"| {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | {' / '.join(f'{s:,}' for s in r['steps'])} | "
+        f"{value_range(r['returns'], 2)} | "
+        f"{value_range(r['costs'])} |"
+        for _, r in finals(groups).iterrows()
+    ]
+    if not rows:
+        return []
+    return [
+        "## At the end of the runs",
+        "",
+        "Each algorithm's final J^R (its last evaluation) and the training cost it had paid by then, mean over seeds "
+        "(lowest\u2013highest): the same budget of steps, whatever return it bought.",
+        "",
+        "| task | algorithm | step | final $J^R$ | training cost by then |",
+        "|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
+def claims_text(costs: pd.DataFrame, groups: dict, random: dict | None = None, ours: str = "sac") -> str:
+    """onoff_claims.md: the paper's statements; the verdicts per statement, task and pivot beside the paper's
+    reading; what these runs cannot say; then every point (statement, task, pivot) with its measurements.
+    groups: {env_id: {algo: [Run]}}, the runs compared; random: {env_id: {"J_R", "J_R_std", "J_C"}}, the random
+    policy's row per env (flags its reach and its cost, and sets the level the returns must clear)."""
+    table = claims(costs, ours)
+    if table.empty:
+        return ""
+    random = random or {}
+    name = display_name(ours)
+    runs = [r for by_algo in groups.values() for rs in by_algo.values() for r in rs]
+    steps = sorted({int(r.config.get("args", {}).get("total_timesteps", 0)) for r in runs})
+    freq = sorted({int(r.config.get("args", {}).get("eval_freq", 0)) for r in runs})
+    seeds = sorted({int(n) for n in costs["n_seeds"]})
+    shown = costs[costs["env_id"].isin(set(table["env_id"])) | costs["pivot_fraction"].isna()]  # ours ran, or no pivots
+    text = ["The paper's statements (section 4.1), each checked at every task and pivot:\n"]
+    text += [f"- **{label}**: {words}; measured: {measured}." for label, words, measured, _ in STATEMENTS.values()]
+    text += [
+        "",
+        f"A verdict is **{name} cheaper** (or sooner) where every seed of {name} is below every seed of the other "
+        "algorithm, **dearer** (or later) where every one is above, else **overlap** (with few seeds, a difference "
+        "of means alone says little); the interval it rests on is the seeds' range, lowest to highest, beside each "
+        "mean. A seed that never reached a pivot is censored: its cost is at least its whole run's and its steps "
+        "more than it ran (\u2265, +). Where no seed of either paid any cost before a pivot, zeros rank nothing: "
+        f"\"{NO_COST}\". A pivot at or under the random policy's mean J^R plus one episode's standard deviation "
+        "is within the random policy's reach: an evaluation of an untrained policy can get there. "
+        + ("A ratio of the means is \u2014 where the other's mean is 0. " if table["ratio"].isna().any() else "")
+        + PIVOT_RULES["paper"][0].upper()
+        + PIVOT_RULES["paper"][1:]
+        + ". The paper's column is its text's reading of Figures 3 and 4, said of all four of its tasks alike "
+        "(the figures' values are not in the text).",
+        "",
+        "## Verdicts per task and pivot",
+        "",
+        *verdict_tables(table, shown, random, ours),
+        *clearance_lines(clearances(groups, random)),
+        *final_lines(groups),
+        f"What these runs cannot say: they are {' / '.join(f'{s:,}' for s in steps)} steps (the paper: 1,000,000) and "
+        f"{' / '.join(map(str, seeds))} {'seed' if seeds == [1] else 'seeds'} per algorithm and task (the paper: 10), "
+        "so the pivots are set by the "
+        "returns reached by then, not the paper's, and a range over so few seeds is no confidence interval; an "
+        f"evaluation every {' / '.join(f'{f:,}' for f in freq)} steps places a pivot's step (and its cost) only to "
+        "within that many steps.",
+        "",
+        "## Every point",
+        "",
+        f"| statement | task | pivot | {name} | other | other's | {name} / other (means) | {name} below? |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for _, r in table.iterrows():
+        verdict = NO_COST if r["verdict"] == "both 0" else ANSWER.get(r["verdict"], r["verdict"])
+        label, _, measured, _ = STATEMENTS[r["statement"]]
+        text.append(
+            f"| {label} ({measured}) | {ENV_CODE[r['env_id']]} | {r['pivot_fraction']:.0%} "
+            f"($J^R$ \u2265 {r['pivot_return']:.3g}) | {value_range(r['ours'])} | {display_name(r['other_algo'])} | "
+            f"{value_range(r['other'])} | {ratio_text(r['ratio'], r['ratio_bound'])} | {verdict} |"
+        )
+    return "\n".join(text) + "\n"
