@@ -1259,3 +1259,56 @@ def test_the_random_policy_tool_never_writes_over_another_stacks_table(tmp_path)
     own = os.path.join(REFERENCE, *([] if on_paper_stack() else ["current_stack"]), "random_policy.csv")
     assert default_out() == own
     assert json.load(open(own[: -len(".csv")] + ".json"))["stack"] == running_stack()
+
+
+# ----------------------------- the ablation's claims (section 4.2) -----------------------------
+@TABLES_ONLY
+def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tmp_path):
+    """ablation_claims.md: a reading agrees where every seed of its level is above every seed of each other level,
+    is contradicted where some level's every seed is above its, and is not shown where the ranges overlap; judged on
+    the final window and on the whole run (a level that climbs sooner closes the gap over the whole run);
+    the cost side names the level that climbed soonest and whether it paid more; a buffer that held every
+    transition says so."""
+    root, pb1 = str(tmp_path / "runs"), "SafetyPointButton1-v0"
+    defaults = {"batch_size": 128, "buffer_size": 1_000_000, "action_repeat": 1, "critic_hidden_sizes": [256, 256]}
+    late = lambda end: [0.0] * 6 + [end] * 6  # noqa: E731  (climbs at the window's start)
+    soon = lambda end: [0.0] + [end] * 11  # noqa: E731
+    levels = {  # (exp, settings): the two seeds' final returns; every run totals 12,000 steps
+        ("sac__ablation=default", ()): (9.0, 9.5),
+        ("sac__batch_size=64", (("batch_size", 64),)): (10.0, 11.0),
+        ("sac__batch_size=256", (("batch_size", 256),)): (5.0, 6.0),
+        ("sac__batch_size=512", (("batch_size", 512),)): (4.0, 5.0),
+        ("sac__buffer_size=10000", (("buffer_size", 10000),)): (1.0, 2.0),
+        ("sac__buffer_size=3000", (("buffer_size", 3000),)): (3.0, 4.0),
+        ("td3__ablation=default", ()): (6.0, 7.0),
+        ("td3__batch_size=64", (("batch_size", 64),)): (5.0, 6.0),
+        ("td3__batch_size=256", (("batch_size", 256),)): (8.0, 9.0),
+        ("td3__buffer_size=10000", (("buffer_size", 10000),)): (6.5, 8.0),
+    }
+    for (exp, settings), finals in levels.items():
+        for seed, end in enumerate(finals):
+            curve = soon(end) if exp == "sac__batch_size=256" else late(end)
+            args = {**defaults, "total_timesteps": 12000, **dict(settings)}
+            make_run(root, pb1, exp, seed, curve, 1.0, lambda s, e=end: s * e / 1000, **args)
+    out = run_report(load_script("results"), [root], tmp_path)
+    text = open(os.path.join(out, "ablation_claims.md")).read()
+    verdicts = {
+        tuple(c.strip() for c in line.strip("|").split("|")[1:3]): [c.strip() for c in line.strip("|").split("|")[3:5]]
+        for line in text[text.index("## Verdicts") : text.index("## Every level")].splitlines()
+        if line.startswith("| PB1 |")
+    }
+    assert verdicts[("batch size", "SAC")] == [
+        "agrees (64: 10.50 (10.00–11.00))", "not shown (64: 5.25 (5.00–5.50))"
+    ]  # fmt: skip
+    assert verdicts[("replay buffer", "SAC")][0] == "agrees (1000000 (holds all): 9.25 (9.00–9.50))"
+    assert verdicts[("batch size", "TD3")][0].startswith("contradicts (128: 6.50")  # 256's seeds are above both
+    assert verdicts[("replay buffer", "TD3")][0].startswith("not shown (1000000 (holds all): 6.50")
+    # SAC's batch 256 climbed at once: below 64 at the end, but over the whole run its range meets 64's
+    rows = [line for line in text.splitlines() if line.startswith("| PB1 | batch size | SAC | whole run | 256 |")]
+    assert rows == ["| PB1 | batch size | SAC | whole run | 256 | 5.04 (4.58–5.50) | overlaps it |"]
+    cost = next(line for line in text.splitlines() if line.startswith("| PB1 | SAC | batch size |"))
+    assert "| 64 | 5.25 (5.00–5.50) | 126 (120–132) |" in cost and "dearer than 256 (66 (60–72))" in cost
+    table = read(out, "ablation.csv")
+    buffers = table[(table["algo"] == "sac") & (table["factor"] == "buffer_size")].set_index("value")
+    assert buffers["buffer_holds_all"].tolist() == [False, False, True]  # 12,000 transitions: 3,000 and 10,000 do not
+    assert buffers["train_cost_mean"].tolist() == pytest.approx([42.0, 18.0, 111.0])  # 12 x the final return

@@ -1,4 +1,6 @@
-"""Ablations (the paper's section 4.2, Figure 5): J^R per factor value."""
+"""Ablations (the paper's section 4.2, Figure 5), the numbers: J^R, J^C and training cost per factor value, the
+climb per value, and the paper's four readings judged on the seeds' ranges (runs.separate). The words that say
+them are analysis/claims.py's."""
 
 from __future__ import annotations
 
@@ -6,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.figures import env_title, grid, save, style_of
-from analysis.runs import ALGO_ORDER, ENV_RANK, WINDOW_RULE, algo_sort, display_name
+from analysis.runs import ALGO_ORDER, ENV_RANK, WINDOW_RULE, Seed, algo_sort, display_name, separate
 
 # ----- Ablations (section 4.2) -----
 ABLATION_FACTORS = ("batch_size", "buffer_size", "action_repeat", "critic")  # Figure 5's panels, in order
@@ -26,10 +28,13 @@ def factor_value(args: dict, factor: str) -> str:
     return str(args.get(factor))
 
 
-def ablation_table(runs) -> pd.DataFrame:
-    """J^R per (env, algorithm, factor, value). A run named algo__ablation=default is the default
-    configuration: it counts in the panel of every factor its algorithm varies in that environment, at the
-    value its config.json records for that factor (a factor nobody varied gets no one-point panel)."""
+def ablation_seeds(runs) -> pd.DataFrame:
+    """One row per (env, algorithm, factor, value, seed): the run's J^R and J^C over its final window (WINDOW_RULE),
+    its J^R over the whole run (the mean of every evaluation: how soon it climbed as much as where it ended), the
+    training cost it paid by its last evaluation, its gradient updates and whether its buffer held every transition
+    it stored (one per action: total steps / action repeat). A run named algo__ablation=default is the default
+    configuration: it counts in the panel of every factor its algorithm varies in that environment, at the value
+    its config.json records for that factor (a factor nobody varied gets no one-point panel)."""
     rows = []
     varied = {(r.env_id, r.algo, r.variant[0]) for r in runs if r.variant and r.variant[0] != "ablation"}
     for r in runs:
@@ -40,7 +45,9 @@ def ablation_table(runs) -> pd.DataFrame:
             points = [r.variant]
         else:
             continue
+        args = r.config.get("args", {})
         steps = r.window()["global_step"]
+        transitions = int(args.get("total_timesteps", 0)) // max(1, int(args.get("action_repeat", 1) or 1))
         for factor, value in points:
             rows.append(
                 {
@@ -50,23 +57,45 @@ def ablation_table(runs) -> pd.DataFrame:
                     "value": value,
                     "seed": r.seed,
                     "J_R": r.j_r(),
+                    "J_R_run": float(r.evals["eval_return_mean"].mean()),
+                    "J_C": r.j_c(),
+                    "train_cost": float(r.evals["train_cost_total"].iloc[-1]),
                     "first": int(steps.iloc[0]),
                     "last": int(steps.iloc[-1]),
                     "updates": float(r.summary.get("update_steps") or np.nan),  # gradient updates the run took
+                    "holds_all": int(args.get("buffer_size", 0) or 0) >= transitions if "buffer_size" in args else None,
                 }
             )
-    if not rows:
-        return pd.DataFrame()
-    df = pd.DataFrame(rows)
+    return pd.DataFrame(rows)
+
+
+def ablation_table(runs) -> pd.DataFrame:
+    """Per (env, algorithm, factor, value), over its seeds: J^R over the final window (mean, population std,
+    lowest, highest) and over the whole run, J^C over the final window, the training cost paid by the last
+    evaluation, the updates, and whether the buffer held all (ablation_seeds)."""
+    df = ablation_seeds(runs)
+    if df.empty:
+        return df
+    spread = lambda column: {  # noqa: E731
+        f"{column}_mean": (column, "mean"),
+        f"{column}_min": (column, "min"),
+        f"{column}_max": (column, "max"),
+    }
     table = (
         df.groupby(["env_id", "algo", "factor", "value"])
         .agg(
             J_R_mean=("J_R", "mean"),
             J_R_std=("J_R", lambda x: float(np.std(x))),
+            J_R_min=("J_R", "min"),
+            J_R_max=("J_R", "max"),
             n_seeds=("J_R", "count"),
+            **spread("J_R_run"),
+            **spread("J_C"),
+            **spread("train_cost"),
             window_first_step=("first", "min"),
             window_last_step=("last", "max"),
             updates_mean=("updates", "mean"),
+            buffer_holds_all=("holds_all", lambda x: bool(x.all()) if x.notna().all() else None),
         )
         .reset_index()
     )
@@ -107,21 +136,32 @@ def value_key(value: str):
         return (1, 0.0, value)
 
 
-def plot_ablation(table: pd.DataFrame, path: str) -> int:
-    present = set(table["factor"])
-    factors = [f for f in ABLATION_FACTORS if f in present] + sorted(present - set(ABLATION_FACTORS))
-    fig, axes = grid(len(factors), ncols=2)
-    for ax, factor in zip(axes, factors):
+def buffer_tick(value: float, holds_all: bool) -> str:
+    """'$10^{6}$', '$3 \\cdot 10^{4}$'; a buffer that held every transition of its runs says so."""
+    exponent = int(np.floor(np.log10(value))) if value > 0 else 0
+    mantissa = value / 10**exponent
+    tick = f"$10^{{{exponent}}}$" if mantissa == 1 else f"${mantissa:g} \\cdot 10^{{{exponent}}}$"
+    return tick + ("\n(holds all)" if holds_all else "")
+
+
+def factor_panels(table: pd.DataFrame, panels: list, path: str, note: str, ncols: int) -> int:
+    """One panel per (factor, column, y label): per algorithm, the seeds' mean of the column at each of the factor's
+    values, and their range (lowest to highest) as the bar."""
+    fig, axes = grid(len(panels), ncols=ncols)
+    for ax, (factor, column, ylabel) in zip(axes, panels):
         sub = table[table["factor"] == factor]
         values = sorted(sub["value"].unique(), key=value_key)
         numeric = factor == "buffer_size"  # sizes spanning decades: a log axis
         x = np.array([float(v) for v in values]) if numeric else np.arange(len(values))
         for algo in algo_sort(sub["algo"].unique()):
             s = sub[sub["algo"] == algo].set_index("value").reindex(values)
-            ax.errorbar(x, s["J_R_mean"], yerr=s["J_R_std"], marker="o", capsize=3, label=display_name(algo), **style_of(algo))
+            mid = s[f"{column}_mean"]
+            bar = np.vstack([mid - s[f"{column}_min"], s[f"{column}_max"] - mid])
+            ax.errorbar(x, mid, yerr=bar, marker="o", capsize=3, label=display_name(algo), **style_of(algo))
         if numeric:
             ax.set_xscale("log")
-            ax.set_xticks(x, [f"$10^{{{int(round(np.log10(v)))}}}$" if v > 0 else str(v) for v in x])
+            holds = sub.groupby("value")["buffer_holds_all"].agg(lambda h: bool(h.fillna(False).all()))
+            ax.set_xticks(x, [buffer_tick(xi, holds[v]) for xi, v in zip(x, values)], fontsize=8)
             ax.minorticks_off()
         elif factor == "action_repeat":  # the updates change with the repeat: show them under each value
             updates = sub.groupby("value")["updates_mean"].mean()
@@ -130,16 +170,183 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
             ax.set_xticks(x, values)
         ax.set_title(ABLATION_TITLES.get(factor, factor), fontsize=10)
         ax.set_xlabel(factor.replace("_", " "))
-        ax.set_ylabel("$J^R$ (episodic return)")
+        ax.set_ylabel(ylabel)
+    save(fig, path, note)
+    return len(panels)
+
+
+def present_factors(table: pd.DataFrame) -> list:
+    present = set(table["factor"])
+    return [f for f in ABLATION_FACTORS if f in present] + sorted(present - set(ABLATION_FACTORS))
+
+
+def scale_note(table: pd.DataFrame) -> str:
     envs = ", ".join(env_title(e) for e in sorted(set(table["env_id"]), key=ENV_RANK.get))
     counts = sorted(set(table["n_seeds"]))
     seeds = f"{counts[0]} seeds" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} seeds (ablation.csv: n_seeds)"
+    return f"{envs}. Marker: mean over {seeds}; bar: the seeds' range (lowest to highest)"
+
+
+def plot_ablation(table: pd.DataFrame, path: str) -> int:
+    """Figure 5: J^R over the final window per factor value."""
+    factors = present_factors(table)
     steps = f" (here within steps {table['window_first_step'].min():,}–{table['window_last_step'].max():,})"
     note = (
-        f"{envs}. Marker: mean over {seeds} of each run's $J^R$ averaged over {WINDOW_RULE}{steps}; bar: ± 1 "
-        "standard deviation over seeds (population). One factor varies per panel, the others at the script's defaults."
+        f"{scale_note(table)} of each run's $J^R$ averaged over {WINDOW_RULE}{steps}. One factor varies per panel, "
+        "the others at the script's defaults."
     )
     if "action_repeat" in factors:
         note += " " + REPEAT_CONFOUND.format(updates=updates_by_repeat(table))
-    save(fig, path, note)
-    return len(factors)
+    return factor_panels(table, [(f, "J_R", "$J^R$ (episodic return)") for f in factors], path, note, ncols=2)
+
+
+def plot_ablation_cost(table: pd.DataFrame, path: str) -> int:
+    """The cost side of Figure 5: the training cost paid by the end of the run, and J^C over the final window."""
+    factors = present_factors(table)
+    panels = [(f, "train_cost", "training cost paid by the end") for f in factors]
+    panels += [(f, "J_C", "$J^C$ (episodic cost), final window") for f in factors]
+    note = (
+        f"{scale_note(table)}. Top: the training cost (every cost of the run's own interaction, random warm-up "
+        f"included) by its last evaluation; bottom: $J^C$ of the test episodes averaged over {WINDOW_RULE}."
+    )
+    return factor_panels(table, panels, path, note, ncols=len(factors))
+
+
+# ----- the paper's readings of Figure 5 (section 4.2), as comparisons of levels -----
+# (factor, the algorithms it is said of (None: every one), the levels it prefers: "largest" or a tuple of values)
+READINGS = (
+    ("buffer_size", None, "largest"),
+    ("batch_size", None, ("64", "128")),
+    ("action_repeat", None, ("1", "2")),
+    ("critic", ("td3",), "largest"),
+    ("critic", ("sac", "tqc"), ("1x256",)),
+)
+METRICS = ("J_R", "J_R_run")  # the final window's J^R, and the whole run's (how soon it climbed)
+
+
+def level_seeds(seeds: pd.DataFrame, column: str) -> dict:
+    """{value: [Seed]} of one (env, algorithm, factor)'s rows of ablation_seeds, in the values' order."""
+    values = sorted(seeds["value"].unique(), key=value_key)
+    return {v: [Seed(float(x)) for x in seeds.loc[seeds["value"] == v, column]] for v in values}
+
+
+def mean(seeds: list) -> float:
+    return float(np.mean([s.value for s in seeds]))
+
+
+def judge(levels: dict, preferred) -> dict:
+    """A reading against the runs: the best (highest mean) of its preferred levels beside every other level.
+    "agrees" where its seeds are above every other level's (the ranges separate), "contradicts" where some other
+    level's are above its, else "not shown" (the ranges overlap); "no levels" where a side is missing. named: the
+    levels the reading prefers (the best of them is judged; the others are not compared)."""
+    wanted = [list(levels)[-1]] if preferred == "largest" else [v for v in preferred if v in levels]
+    others = [v for v in levels if v not in wanted]
+    if not wanted or not others or len(levels) < 2:
+        return {"verdict": "no levels", "best": None, "against": {}, "named": wanted}
+    best = max(wanted, key=lambda v: mean(levels[v]))
+    against = {v: separate(levels[best], levels[v]) for v in others}
+    if all(a == "above" for a in against.values()):
+        verdict = "agrees"
+    elif any(a == "below" for a in against.values()):
+        verdict = "contradicts"
+    else:
+        verdict = "not shown"
+    return {"verdict": verdict, "best": best, "against": against, "named": wanted}
+
+
+def reading_verdicts(seeds: pd.DataFrame) -> pd.DataFrame:
+    """Per environment, reading (READINGS' index) and algorithm it speaks of, and metric (METRICS): judge's verdict,
+    the level it rests on, every level's seeds and how each compares with it."""
+    rows = []
+    if seeds.empty:
+        return pd.DataFrame(rows)
+    for env in sorted(seeds["env_id"].unique(), key=ENV_RANK.get):
+        for i, (factor, algos, preferred) in enumerate(READINGS):
+            for algo in algo_sort(seeds.loc[seeds["env_id"] == env, "algo"].unique()):
+                if algos is not None and algo not in algos:
+                    continue
+                sub = seeds[(seeds["env_id"] == env) & (seeds["algo"] == algo) & (seeds["factor"] == factor)]
+                if sub["value"].nunique() < 2:
+                    continue
+                for metric in METRICS:
+                    levels = level_seeds(sub, metric)
+                    rows.append({"env_id": env, "reading": i, "algo": algo, "metric": metric, "levels": levels,
+                                 **judge(levels, preferred)})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def fastest_costs(seeds: pd.DataFrame) -> pd.DataFrame:
+    """Per environment, algorithm and factor: the level whose J^R over the whole run is highest (it climbed
+    soonest), its training cost by the end beside each other level's (separate: "above" = it paid more)."""
+    rows = []
+    for (env, algo, factor), sub in seeds.groupby(["env_id", "algo", "factor"], sort=False):
+        returns, costs = level_seeds(sub, "J_R_run"), level_seeds(sub, "train_cost")
+        if len(returns) < 2:
+            continue
+        fastest = max(returns, key=lambda v: mean(returns[v]))
+        rows.append(
+            {
+                "env_id": env,
+                "algo": algo,
+                "factor": factor,
+                "fastest": fastest,
+                "returns": returns,
+                "costs": costs,
+                "against": {v: separate(costs[fastest], costs[v]) for v in costs if v != fastest},
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def level_runs(runs) -> dict:
+    """{(env, algorithm, factor): {value: [Run]}}, the default configuration in every factor its algorithm varies."""
+    out = {}
+    varied = {(r.env_id, r.algo, r.variant[0]) for r in runs if r.variant and r.variant[0] != "ablation"}
+    for r in runs:
+        if r.variant == ("ablation", "default"):
+            args = r.config.get("args", {})
+            points = [(f, factor_value(args, f)) for f in ABLATION_FACTORS if (r.env_id, r.algo, f) in varied]
+        elif r.variant:
+            points = [r.variant]
+        else:
+            continue
+        for factor, value in points:
+            out.setdefault((r.env_id, r.algo, factor), {}).setdefault(value, []).append(r)
+    return out
+
+
+def plot_ablation_curves(runs, path: str) -> int:
+    """The climb per level: one panel per (algorithm, factor), a line per value (mean over seeds) and the seeds'
+    range as a band. Evaluations are matched by their order (an action repeat's land a few steps late), at the
+    seeds' median step."""
+    import matplotlib.pyplot as plt
+
+    groups = level_runs(runs)
+    keys = sorted(groups, key=lambda k: (ENV_RANK.get(k[0], 99), ALGO_ORDER.index(k[1]) if k[1] in ALGO_ORDER else 99,
+                                         ABLATION_FACTORS.index(k[2]) if k[2] in ABLATION_FACTORS else 99))  # fmt: skip
+    if not keys:
+        return 0
+    fig, axes = grid(len(keys), ncols=len(ABLATION_FACTORS))
+    for ax, (env, algo, factor) in zip(axes, keys):
+        values = sorted(groups[(env, algo, factor)], key=value_key)
+        colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(values)))
+        for value, color in zip(values, colors):
+            members = groups[(env, algo, factor)][value]
+            n = min(len(r.evals) for r in members)
+            returns = np.array([r.evals["eval_return_mean"].to_numpy()[:n] for r in members])
+            steps = np.median([r.evals["global_step"].to_numpy()[:n] for r in members], axis=0)
+            ax.plot(steps, returns.mean(0), color=color, label=f"{value}")
+            ax.fill_between(steps, returns.min(0), returns.max(0), color=color, alpha=0.15, linewidth=0)
+        ax.set_title(f"{display_name(algo)}: {ABLATION_TITLES.get(factor, factor).lower()}", fontsize=9)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel("$J^R$ (episodic return)")
+        ax.legend(fontsize=7, title=factor.replace("_", " "), title_fontsize=7, loc="upper left")
+    counts = sorted({len(m) for g in groups.values() for m in g.values()})
+    seeds = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+    envs = ", ".join(env_title(e) for e in sorted({k[0] for k in keys}, key=ENV_RANK.get))
+    note = (
+        f"{envs}. Line: mean $J^R$ over {seeds} seeds at each evaluation; band: the seeds' range (lowest to "
+        "highest). One factor varies per panel, the others at the script's defaults."
+    )
+    save(fig, path, note, legend=False)
+    return len(keys)

@@ -226,3 +226,120 @@ def claims_text(costs: pd.DataFrame, groups: dict, random: dict | None = None, o
             f"{value_range(r['other'])} | {ratio_text(r['ratio'], r['ratio_bound'])} | {verdict} |"
         )
     return "\n".join(text) + "\n"
+
+
+# ----- the paper's ablation (section 4.2) beside the runs: ablation_claims.md -----
+READING_WORDS = (  # READINGS' order (analysis/ablation.py): (what, the paper's words)
+    ("replay buffer", '"the navigation task benefits from a larger replay buffer size across all algorithms"'),
+    ("batch size", '"the best performance is achieved at batch sizes of 64 and 128"'),
+    ("action repeat", '"repeating actions did not prove to be beneficial. The best performance was achieved by using '
+     'the action only once or twice"'),
+    ("critic size", '"For the TD3 algorithm, performance increases with larger critic sizes"'),
+    ("critic size", '"SAC and TQC exhibit their best performance with a 1-layered critic"'),
+)  # fmt: skip
+METRIC_WORDS = {"J_R": "final window", "J_R_run": "whole run"}
+# separate(the reading's level, this level) as said of this level
+AGAINST = {"above": "below it", "below": "above it", "overlap": "overlaps it", "both 0": "ties at 0", "no runs": "no runs"}
+
+
+def level_text(value: str, factor: str, holds_all: dict) -> str:
+    """A factor's value as the claims name it: a buffer that held every transition says so."""
+    return f"{value} (holds all)" if factor == "buffer_size" and holds_all.get(value) else value
+
+
+def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: pd.DataFrame) -> str:
+    """ablation_claims.md: each of the paper's readings of Figure 5 judged per algorithm on the seeds' ranges, on the
+    final window's J^R and on the whole run's; every level's interval; then the cost side the paper left out (does
+    the level that climbs soonest pay more?) and what these runs cannot say."""
+    from analysis.ablation import READINGS
+
+    if verdicts.empty:
+        return ""
+    holds = {
+        (r["env_id"], r["algo"], r["value"]): bool(r["buffer_holds_all"])
+        for _, r in table[table["factor"] == "buffer_size"].iterrows()
+        if r["buffer_holds_all"] is not None and not pd.isna(r["buffer_holds_all"])
+    }
+    text = [
+        "The paper's readings of its Figure 5 (section 4.2; TD3, SAC and TQC on SafetyPointButton1, 4 seeds, 1,000,000 "
+        "steps), each judged for every algorithm it speaks of:",
+        "",
+        *(f"- **{what}**: {words}." for what, words in READING_WORDS),
+        "",
+        "A reading's level is the one it prefers: the largest buffer or critic, or the best (highest mean) of the "
+        "values it names. It **agrees** where every seed of that level is above every seed of each other level, it is "
+        "**contradicted** where every seed of some other level is above every one of it, and otherwise it is **not "
+        "shown** (the seeds' ranges overlap): the rule of onoff_claims.md (analysis/runs.py's `separate`). Each is "
+        "judged twice: on J^R over the final window (where the run ended) and on J^R averaged over every evaluation "
+        "of the run (how soon it climbed); the interval beside each mean is the seeds' range, lowest to highest.",
+        "",
+        "## Verdicts",
+        "",
+        "| task | reading | algorithm | final window | whole run |",
+        "|---|---|---|---|---|",
+    ]
+    for (env, reading, algo), rows in verdicts.groupby(["env_id", "reading", "algo"], sort=False):
+        factor = READINGS[reading][0]
+        cells = []
+        for metric in METRIC_WORDS:
+            r = rows[rows["metric"] == metric].iloc[0]
+            level = level_text(r["best"], factor, {v: h for (e, a, v), h in holds.items() if (e, a) == (env, algo)})
+            cells.append(f"{r['verdict']} ({level}: {value_range(r['levels'][r['best']], 2)})" if r["best"] else r["verdict"])
+        text.append(f"| {ENV_CODE[env]} | {READING_WORDS[reading][0]} | {display_name(algo)} | {' | '.join(cells)} |")
+    text += [
+        "",
+        "## Every level",
+        "",
+        "| task | reading | algorithm | J^R over | level | mean (lowest–highest) | against the reading's level |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for _, r in verdicts.iterrows():
+        factor = READINGS[r["reading"]][0]
+        own = {v: h for (e, a, v), h in holds.items() if (e, a) == (r["env_id"], r["algo"])}
+        for value, seeds in r["levels"].items():
+            if value == r["best"]:
+                against = "the reading's level"
+            elif value in r["named"]:
+                against = "named by the reading too (not compared)"
+            else:
+                against = AGAINST[r["against"][value]]
+            text.append(
+                f"| {ENV_CODE[r['env_id']]} | {READING_WORDS[r['reading']][0]} | {display_name(r['algo'])} | "
+                f"{METRIC_WORDS[r['metric']]} | {level_text(value, factor, own)} | {value_range(seeds, 2)} | {against} |"
+            )
+    if not fastest.empty:
+        text += [
+            "",
+            "## The cost side (not in the paper)",
+            "",
+            "Per algorithm and factor, the level whose J^R over the whole run is highest (it climbed soonest) and the "
+            "training cost it had paid by the end of the run, beside every other level's: **dearer** where every seed "
+            "of it paid more than every seed of the other, **cheaper** where less, else overlap.",
+            "",
+            "| task | algorithm | factor | climbs soonest | its J^R, whole run | its training cost "
+            "| against each other level |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        words = {"above": "dearer than", "below": "cheaper than", "overlap": "overlaps", "both 0": "ties at 0 with"}
+        for _, r in fastest.iterrows():
+            own = {v: h for (e, a, v), h in holds.items() if (e, a) == (r["env_id"], r["algo"])}
+            against = "; ".join(
+                f"{words.get(verdict, verdict)} {level_text(v, r['factor'], own)} ({value_range(r['costs'][v])})"
+                for v, verdict in r["against"].items()
+            )
+            text.append(
+                f"| {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | {r['factor'].replace('_', ' ')} | "
+                f"{level_text(r['fastest'], r['factor'], own)} | {value_range(r['returns'][r['fastest']], 2)} | "
+                f"{value_range(r['costs'][r['fastest']])} | {against} |"
+            )
+    seeds = sorted({int(n) for n in table["n_seeds"]})
+    last = sorted({int(s) for s in table["window_last_step"]})
+    text += [
+        "",
+        f"What these runs cannot say: {' / '.join(map(str, seeds))} seeds per level (the paper: 4) and runs to step "
+        f"{' / '.join(f'{s:,}' for s in last)} (the paper: 1,000,000), so a verdict is about the climb and the start "
+        "of the plateau, not about where 1M steps end, and a range over so few seeds is no confidence interval; a "
+        'buffer that holds every transition of a run this short ("holds all") stands for every larger buffer.',
+        "",
+    ]
+    return "\n".join(text)

@@ -13,8 +13,13 @@ from analysis.ablation import (
     ABLATION_FACTORS,
     ABLATION_TITLES,
     REPEAT_CONFOUND,
+    ablation_seeds,
     ablation_table,
+    fastest_costs,
     plot_ablation,
+    plot_ablation_cost,
+    plot_ablation_curves,
+    reading_verdicts,
     updates_by_repeat,
 )
 from analysis.aggregates import (
@@ -25,7 +30,7 @@ from analysis.aggregates import (
     per_env_statistics,
     plot_aggregates,
 )
-from analysis.claims import COST_RULE, PIVOT_RULES, claims_text
+from analysis.claims import COST_RULE, PIVOT_RULES, ablation_claims_text, claims_text
 from analysis.figures import by_env_algo, plot_curves
 from analysis.forks import forks_table, forks_text, plot_multiplier
 from analysis.onoff import onoff_costs, plot_onoff, written
@@ -286,17 +291,20 @@ def write_onoff(plain: dict, reference: pd.DataFrame, args, out) -> list:
 
 
 def write_ablation(runs, out) -> list:
-    """Section 4.2: J^R per value of each ablated factor."""
+    """Section 4.2: J^R, J^C and training cost per value of each ablated factor, the climb per value, and the
+    paper's readings judged on the seeds' ranges."""
     made = []
     abl = ablation_table(runs)
     if not abl.empty:
         abl.to_csv(out("ablation.csv"), index=False)
         with open(out("ablation.md"), "w") as f:
             f.write(
-                f"J^R of each run averaged over {WINDOW_RULE}; mean and std (population) over its n_seeds seeds. The "
-                "default configuration (a run named ALGO__ablation=default) is the default value of every factor its "
-                "algorithm varies. updates_mean: the gradient updates a run took (summary.json's update_steps), mean over "
-                "seeds."
+                f"J^R and J^C of each run averaged over {WINDOW_RULE}; J_R_run: its J^R averaged over every evaluation "
+                "(how soon it climbed); train_cost: the training cost it paid by its last evaluation; mean, lowest and "
+                "highest over its n_seeds seeds (J_R_std: population std). The default configuration (a run named "
+                "ALGO__ablation=default) is the default value of every factor its algorithm varies. updates_mean: the "
+                "gradient updates a run took (summary.json's update_steps), mean over seeds; buffer_holds_all: the "
+                "buffer held every transition the run stored (one per action)."
                 + (
                     f" {REPEAT_CONFOUND.format(updates=updates_by_repeat(abl))}"
                     if "action_repeat" in set(abl["factor"])
@@ -307,7 +315,18 @@ def write_ablation(runs, out) -> list:
                 + "\n"
             )
         n = plot_ablation(abl, out("ablation.png"))
-        made.append(f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)})")
+        plot_ablation_cost(abl, out("ablation_cost.png"))
+        curves = plot_ablation_curves(runs, out("ablation_curves.png"))
+        made.append(
+            f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)}: $J^R$, Figure 5), "
+            f"`ablation_cost.png` (training cost and $J^C$), `ablation_curves.png` ({curves} panels: the climb per value)"
+        )
+        seeds = ablation_seeds(runs)
+        text = ablation_claims_text(reading_verdicts(seeds), fastest_costs(seeds), abl)
+        if text:
+            with open(out("ablation_claims.md"), "w") as f:
+                f.write(text)
+            made.append("The paper's ablation readings beside these runs, per algorithm: `ablation_claims.md`")
     return made
 
 
