@@ -101,6 +101,7 @@ def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
         ("slice", 3 * 4 * 3),
         ("lag", 4 * 4 * 10),
         ("ablation", 3 * 12 * 4),
+        ("ablation-slice", 2 * 12 * 3),
         ("mini", 4 * 2 * 2),
         ("smoke", 2 * 2),
         ("paper-code", 6 * 30 * 10),
@@ -135,6 +136,15 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
         )
         assert not any("sac__critic=2x256 " in line or "tqc__critic=3x512 " in line for line in lines)
         assert sum("tqc__critic=2x256 " in line for line in lines) == 4  # not TQC's default (3x512)
+    if preset == "ablation-slice":  # the paper's task, at 100k steps: buffer levels that differ at this length
+        assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"td3", "sac"}
+        assert all("--env-id SafetyPointButton1-v0 " in line and "--total-timesteps 100000 " in line for line in lines)
+        assert all("--eval-freq 5000 --eval-episodes 5 --checkpoint-every 10000" in line for line in lines)
+        assert {re.search(r"--seed (\d+)", line).group(1) for line in lines} == {"0", "1", "2"}
+        buffers = {re.search(r"--buffer-size (\d+)", line).group(1) for line in lines if "--buffer-size" in line}
+        assert buffers == {"10000", "30000"}  # the default 1e6 holds all 100,000 transitions, as 1e5 would
+        names = {re.search(r"--exp-name (\S+)", line).group(1).split("__", 1)[1] for line in lines}
+        assert len(names) == 12 and "critic=3x512" in names and "critic=2x256" not in names
     if preset == "onoff":
         assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "ppo", "trpo"}
         for line in lines:  # section 4.1 ran SAC with SB3 2.3's defaults
@@ -206,6 +216,15 @@ def test_options_select_and_override(tmp_path):
     assert {re.search(r"--env-id (\S+)", line).group(1) for line in lines} == {"SafetyCarButton1-v0", "SafetyAntVelocity-v1"}
 
 
+def test_the_ablation_slice_runs_tqc_only_when_asked_with_its_own_default_critic(tmp_path):
+    result = bench("ablation-slice", "--algos", "tqc", "--dry-run", "--runs-dir", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == 36 and all("/tqc.py " in line for line in lines)
+    names = {re.search(r"--exp-name (\S+)", line).group(1) for line in lines}
+    assert "tqc__critic=2x256" in names and "tqc__critic=3x512" not in names  # 3x512 is TQC's default
+
+
 def test_ablation_factors_narrow_the_grid_and_keep_the_default_run(tmp_path):
     result = bench(
         "ablation",
@@ -237,7 +256,8 @@ def test_ablation_factors_narrow_the_grid_and_keep_the_default_run(tmp_path):
         (["paper", "--jobs", "0"], "--jobs"),
         (["paper", "--seeds", "1,x"], "--seeds"),
         (["paper", "--seeds", "0"], "seed 0 alone: --seeds 0,"),
-        (["mini", "--factors", "batch_size"], "--factors applies to the ablation preset only"),
+        (["mini", "--factors", "batch_size"], "--factors applies to the ablation presets only"),
+        (["ablation-slice", "--algos", "ppo"], "algorithm 'ppo' is not part of preset 'ablation-slice' (td3 sac tqc)"),
         (["ablation", "--factors", "batch_size,gamma"], "unknown ablation factor 'gamma'"),
     ],
 )
