@@ -28,44 +28,47 @@ def factor_value(args: dict, factor: str) -> str:
     return str(args.get(factor))
 
 
-def ablation_seeds(runs) -> pd.DataFrame:
-    """One row per (env, algorithm, factor, value, seed): the run's J^R and J^C over its final window (WINDOW_RULE),
-    its J^R over the whole run (the mean of every evaluation: how soon it climbed as much as where it ended), the
-    training cost it paid by its last evaluation, its gradient updates and whether its buffer held every transition
-    it stored (one per action: total steps / action repeat). A run named algo__ablation=default is the default
-    configuration: it counts in the panel of every factor its algorithm varies in that environment, at the value
-    its config.json records for that factor (a factor nobody varied gets no one-point panel)."""
-    rows = []
+def ablation_points(runs):
+    """(run, factor, value) for every ablation run and the panels it belongs in: a variant algo__factor=value in
+    its factor's; the default configuration (algo__ablation=default) in every factor its algorithm varies in that
+    environment, at the value its config.json records (a factor nobody varied gets no one-point panel)."""
     varied = {(r.env_id, r.algo, r.variant[0]) for r in runs if r.variant and r.variant[0] != "ablation"}
     for r in runs:
         if r.variant == ("ablation", "default"):
             args = r.config.get("args", {})
-            points = [(f, factor_value(args, f)) for f in ABLATION_FACTORS if (r.env_id, r.algo, f) in varied]
+            yield from ((r, f, factor_value(args, f)) for f in ABLATION_FACTORS if (r.env_id, r.algo, f) in varied)
         elif r.variant:
-            points = [r.variant]
-        else:
-            continue
+            yield (r, *r.variant)
+
+
+def ablation_seeds(runs) -> pd.DataFrame:
+    """One row per (env, algorithm, factor, value, seed): the run's J^R and J^C over its final window (WINDOW_RULE),
+    its J^R over the whole run (the mean of every evaluation: how soon it climbed as much as where it ended), the
+    training cost it paid by its last evaluation, its gradient updates and whether its buffer held every transition
+    it stored (one per action: total steps / action repeat). The default configuration counts in every panel of its
+    algorithm (ablation_points)."""
+    rows = []
+    for r, factor, value in ablation_points(runs):
         args = r.config.get("args", {})
         steps = r.window()["global_step"]
         transitions = int(args.get("total_timesteps", 0)) // max(1, int(args.get("action_repeat", 1) or 1))
-        for factor, value in points:
-            rows.append(
-                {
-                    "env_id": r.env_id,
-                    "algo": r.algo,
-                    "factor": factor,
-                    "value": value,
-                    "seed": r.seed,
-                    "J_R": r.j_r(),
-                    "J_R_run": float(r.evals["eval_return_mean"].mean()),
-                    "J_C": r.j_c(),
-                    "train_cost": float(r.evals["train_cost_total"].iloc[-1]),
-                    "first": int(steps.iloc[0]),
-                    "last": int(steps.iloc[-1]),
-                    "updates": float(r.summary.get("update_steps") or np.nan),  # gradient updates the run took
-                    "holds_all": int(args.get("buffer_size", 0) or 0) >= transitions if "buffer_size" in args else None,
-                }
-            )
+        rows.append(
+            {
+                "env_id": r.env_id,
+                "algo": r.algo,
+                "factor": factor,
+                "value": value,
+                "seed": r.seed,
+                "J_R": r.j_r(),
+                "J_R_run": float(r.evals["eval_return_mean"].mean()),
+                "J_C": r.j_c(),
+                "train_cost": float(r.evals["train_cost_total"].iloc[-1]),
+                "first": int(steps.iloc[0]),
+                "last": int(steps.iloc[-1]),
+                "updates": float(r.summary.get("update_steps") or np.nan),  # gradient updates the run took
+                "holds_all": int(args.get("buffer_size", 0) or 0) >= transitions if "buffer_size" in args else None,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -160,7 +163,7 @@ def factor_panels(table: pd.DataFrame, panels: list, path: str, note: str, ncols
             ax.errorbar(x, mid, yerr=bar, marker="o", capsize=3, label=display_name(algo), **style_of(algo))
         if numeric:
             ax.set_xscale("log")
-            holds = sub.groupby("value")["buffer_holds_all"].agg(lambda h: bool(h.fillna(False).all()))
+            holds = sub.groupby("value")["buffer_holds_all"].agg(lambda h: all(v is True for v in h))
             ax.set_xticks(x, [buffer_tick(xi, holds[v]) for xi, v in zip(x, values)], fontsize=8)
             ax.minorticks_off()
         elif factor == "action_repeat":  # the updates change with the repeat: show them under each value
@@ -301,17 +304,8 @@ def fastest_costs(seeds: pd.DataFrame) -> pd.DataFrame:
 def level_runs(runs) -> dict:
     """{(env, algorithm, factor): {value: [Run]}}, the default configuration in every factor its algorithm varies."""
     out = {}
-    varied = {(r.env_id, r.algo, r.variant[0]) for r in runs if r.variant and r.variant[0] != "ablation"}
-    for r in runs:
-        if r.variant == ("ablation", "default"):
-            args = r.config.get("args", {})
-            points = [(f, factor_value(args, f)) for f in ABLATION_FACTORS if (r.env_id, r.algo, f) in varied]
-        elif r.variant:
-            points = [r.variant]
-        else:
-            continue
-        for factor, value in points:
-            out.setdefault((r.env_id, r.algo, factor), {}).setdefault(value, []).append(r)
+    for r, factor, value in ablation_points(runs):
+        out.setdefault((r.env_id, r.algo, factor), {}).setdefault(value, []).append(r)
     return out
 
 
