@@ -163,7 +163,7 @@ def factor_panels(table: pd.DataFrame, panels: list, path: str, note: str, ncols
             ax.errorbar(x, mid, yerr=bar, marker="o", capsize=3, label=display_name(algo), **style_of(algo))
         if numeric:
             ax.set_xscale("log")
-            holds = sub.groupby("value")["buffer_holds_all"].agg(lambda h: all(v is True for v in h))
+            holds = sub.groupby("value")["buffer_holds_all"].agg(lambda h: bool(h.notna().all() and h.astype(bool).all()))
             ax.set_xticks(x, [buffer_tick(xi, holds[v]) for xi, v in zip(x, values)], fontsize=8)
             ax.minorticks_off()
         elif factor == "action_repeat":  # the updates change with the repeat: show them under each value
