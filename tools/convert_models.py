@@ -10,7 +10,7 @@ local coordinates. That writer keeps six significant digits, so every pose, size
 file is then set to the compiled model's value in full precision (the i-th <body>, <geom>, <joint>, <site> and
 <camera> of the file are the model's i-th). Swimmer's "predefined" collisions with no <pair> mean no contact at all:
 the converted file says so with `<flag contact="disable"/>`. The converted models compile in MuJoCo 2.3.3 to the
-originals' numbers to within a few units in the last place (tests/test_simulator.py), and only the current stack
+originals' numbers to within a few units in the last place (tests/test_mends.py), and only the current stack
 (Python 3.12 and later, MuJoCo 3) loads them (benchmark/mends.py).
 """
 
