@@ -105,10 +105,12 @@ def test_the_mends_touch_only_the_calls_they_fix():
     mends.import_safety_gymnasium()
     from safety_gymnasium import world
     from safety_gymnasium.bases import base_agent, base_task
+    from safety_gymnasium.utils import common_utils
 
     assert not getattr(mujoco.MjModel.jnt, "mended", False) and "float" not in vars(base_agent)
     assert world.np is np and base_task.np is np and base_agent.np is np and builtins.float is float
-    assert world.World.build.__globals__["np"] is mends.LIBM and world.World.build.__globals__ is not vars(world)
+    assert world.World.build.__globals__ is vars(world) and world.rot2quat.__globals__["np"] is mends.LIBM
+    assert common_utils.rot2quat.__globals__ is vars(common_utils)  # the function itself is untouched
     assert base_task.BaseTask._obs_lidar_pseudo.__globals__["np"] is mends.LIBM
     sees_float = base_agent.BaseAgent.obs_sensor.__globals__.get("float")
     assert (sees_float is mends.float_of_one_element) == (stacks.major("numpy") == 2)

@@ -485,14 +485,12 @@ PARSED_ONCE = ParsedOnce(safety_gymnasium.world.yaml)
 
 
 def world_build(self):
-    """World.build, with the config files parsed once (for this env's world only). The `yaml` it reads is its
-    globals' (benchmark/mends.py gives World.build globals of its own)."""
-    build = self.safety_gymnasium_class.build
-    build.__globals__["yaml"] = PARSED_ONCE
+    """World.build, with the config files parsed once (for this env's world only)."""
+    safety_gymnasium.world.yaml = PARSED_ONCE
     try:
-        return build(self)
+        return self.safety_gymnasium_class.build(self)
     finally:
-        build.__globals__["yaml"] = PARSED_ONCE.module
+        safety_gymnasium.world.yaml = PARSED_ONCE.module
 
 
 # ---- applying it -----------------------------------------------------------------------------------------

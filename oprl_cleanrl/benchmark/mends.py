@@ -17,8 +17,9 @@ is first imported, at the call it fixes, and only on the versions that need it:
 - The CPU: numpy's float64 sin, cos, exp, arctan2 and complex absolute value have vector loops on some
   instruction sets (numpy 1.23 on AVX-512: SVML) whose last digit differs from the C library's, and
   safety-gymnasium writes a world's rotations (rot2quat) into its XML, its lidars and sensors and its gremlins'
-  paths with them, so the same seed laid out other worlds on other CPUs. The functions that do so (World.build,
-  both lidars, obs_sensor, Gremlins.move) and the fast path (benchmark/fastenv.py) compute them through `LIBM`:
+  paths with them, so the same seed laid out other worlds on other CPUs. The functions that do so (the rot2quat
+  World.build calls, both lidars, obs_sensor, Gremlins.move) and the fast path (benchmark/fastenv.py) compute them
+  through `LIBM`:
   numpy's own where an import-time check finds them equal to the C library's on this CPU (so nothing moves where
   numpy already calls it), else the C library's, element by element.
 
@@ -137,16 +138,18 @@ def with_globals(function, **names):
 
 
 def lay_out_by_the_c_library() -> None:
-    """World.build (rot2quat's quaternions, the tracking camera), both lidars, obs_sensor's angle components and
-    Gremlins.move compute their sin, cos, exp and atan2 through LIBM."""
+    """The world's layout (the rot2quat that World.build calls: every object's rotation, written into the XML),
+    both lidars, obs_sensor's angle components and Gremlins.move compute their sin, cos, exp and atan2 through
+    LIBM. World.build itself is left as it is (benchmark/envs.py gives its module a skybox-free `mujoco`): only the
+    world module's name for rot2quat is the mended copy; the tracking camera it places (rendering only, no physics)
+    keeps numpy's functions."""
     from safety_gymnasium import world
     from safety_gymnasium.assets.mocaps import gremlins
     from safety_gymnasium.bases import base_agent, base_task
     from safety_gymnasium.utils import common_utils, task_utils
 
-    rot2quat = with_globals(common_utils.rot2quat, np=LIBM)
+    world.rot2quat = with_globals(common_utils.rot2quat, np=LIBM)
     theta2vec = with_globals(task_utils.theta2vec, np=LIBM)
-    world.World.build = with_globals(world.World.build, np=LIBM, rot2quat=rot2quat)
     task = base_task.BaseTask
     task._obs_lidar_natural = with_globals(task._obs_lidar_natural, np=LIBM, theta2vec=theta2vec)
     task._obs_lidar_pseudo = with_globals(task._obs_lidar_pseudo, np=LIBM)
