@@ -38,9 +38,11 @@ import os
 import sys
 import types
 
-import numpy as np
-
 from benchmark.stacks import major, require_supported_python
+
+require_supported_python()  # before numpy: on another Python it may not even be installed; one line instead
+
+import numpy as np  # noqa: E402
 
 SEEN_MAJORS = {"mujoco": (2, 3), "numpy": (1, 2)}  # the majors the suite has run on; another is named at import
 
