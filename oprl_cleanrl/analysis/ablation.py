@@ -240,7 +240,8 @@ def mean(seeds: list) -> float:
 def judge(levels: dict, preferred) -> dict:
     """A reading against the runs: the best (highest mean) of its preferred levels beside every other level.
     "agrees" where its seeds are above every other level's (the ranges separate), "contradicts" where some other
-    level's are above its, else "not shown" (the ranges overlap); "no levels" where a side is missing. named: the
+    level's are above its, else "not shown" (the ranges overlap, or a level has one seed); "no levels" where a side
+    is missing. named: the
     levels the reading prefers (the best of them is judged; the others are not compared)."""
     wanted = [list(levels)[-1]] if preferred == "largest" else [v for v in preferred if v in levels]
     others = [v for v in levels if v not in wanted]
@@ -248,7 +249,9 @@ def judge(levels: dict, preferred) -> dict:
         return {"verdict": "no levels", "best": None, "against": {}, "named": wanted}
     best = max(wanted, key=lambda v: mean(levels[v]))
     against = {v: separate(levels[best], levels[v]) for v in others}
-    if all(a == "above" for a in against.values()):
+    if min(len(levels[v]) for v in [best, *others]) < 2:  # one seed's value is no range: nothing to separate
+        verdict = "not shown (one seed)"
+    elif all(a == "above" for a in against.values()):
         verdict = "agrees"
     elif any(a == "below" for a in against.values()):
         verdict = "contradicts"
