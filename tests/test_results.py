@@ -1312,3 +1312,9 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
     buffers = table[(table["algo"] == "sac") & (table["factor"] == "buffer_size")].set_index("value")
     assert buffers["buffer_holds_all"].tolist() == [False, False, True]  # 12,000 transitions: 3,000 and 10,000 do not
     assert buffers["train_cost_mean"].tolist() == pytest.approx([42.0, 18.0, 111.0])  # 12 x the final return
+    from analysis.ablation import judge
+    from analysis.runs import Seed
+
+    one_seed = {"64": [Seed(9.0)], "256": [Seed(1.0), Seed(2.0)]}  # a single value is no range
+    assert judge(one_seed, ("64", "128"))["verdict"] == "not shown (one seed)"
+    assert judge({**one_seed, "64": [Seed(9.0), Seed(8.0)]}, ("64", "128"))["verdict"] == "agrees"
