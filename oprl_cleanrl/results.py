@@ -84,8 +84,8 @@ def main(argv=None):
                 f"results.py: error: no committed random-policy table was made on the runs' stack ({runs[0].stack}): "
                 "make one with results/reference/random_policy.py on that stack, or name a table with --random\n",
             )
-    elif stack_of_table(args.random) not in (None, runs[0].stack):
-        print(f"results.py: --random {args.random} was made on another stack ({stack_of_table(args.random)})", file=sys.stderr)
+    elif (table_stack := stack_of_table(args.random)) not in (None, runs[0].stack):
+        print(f"results.py: --random {args.random} was made on another stack ({table_stack})", file=sys.stderr)
     # Everything is written into a scratch folder beside --out and moved in only once all of it was made,
     # so a failure half-way leaves --out as it was.
     os.makedirs(args.out, exist_ok=True)

@@ -72,11 +72,10 @@ def ablation_seeds(runs) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def ablation_table(runs) -> pd.DataFrame:
-    """Per (env, algorithm, factor, value), over its seeds: J^R over the final window (mean, population std,
-    lowest, highest) and over the whole run, J^C over the final window, the training cost paid by the last
-    evaluation, the updates, and whether the buffer held all (ablation_seeds)."""
-    df = ablation_seeds(runs)
+def ablation_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Per (env, algorithm, factor, value), over its seeds (ablation_seeds' rows): J^R over the final window (mean,
+    population std, lowest, highest) and over the whole run, J^C over the final window, the training cost paid by
+    the last evaluation, the updates, and whether the buffer held all."""
     if df.empty:
         return df
     spread = lambda column: {  # noqa: E731

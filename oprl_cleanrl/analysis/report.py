@@ -262,7 +262,8 @@ def write_onoff(plain: dict, reference: pd.DataFrame, args, out) -> list:
     onoff = {e: g for e, g in onoff.items() if {"sac", "sac_lag"} & set(g) and {"ppo", "trpo", "ppo_lag"} & set(g)}
     costs = onoff_costs(onoff, random, args.pivot_base) if onoff else pd.DataFrame()
     if not costs.empty:
-        written(costs).to_csv(out("onoff_costs.csv"), index=False)
+        as_text = written(costs)
+        as_text.to_csv(out("onoff_costs.csv"), index=False)
         with open(out("onoff_costs.md"), "w") as f:
             rule = PIVOT_RULES[args.pivot_base]
             random_note = f" (random: `{shown_path(args.random)}`)" if args.pivot_base == "untrained" else ""
@@ -271,7 +272,7 @@ def write_onoff(plain: dict, reference: pd.DataFrame, args, out) -> list:
                 "undefined" if pd.isna(f) else ("\u2265 " if bound else "") + f"{c:.1f}"
                 for f, c, bound in zip(costs["pivot_fraction"], costs["train_cost_at_pivot"], costs["cost_is_lower_bound"])
             ]
-            f.write(written(costs).assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
+            f.write(as_text.assign(train_cost_at_pivot=shown).to_markdown(index=False) + "\n")
         n = plot_onoff(costs, out("onoff_costs.png"))
         levels = costs.dropna(subset=["pivot_return"]).drop_duplicates(["env_id", "pivot_fraction"])
         pivots = {e: list(zip(g["pivot_fraction"], g["pivot_return"])) for e, g in levels.groupby("env_id")}
@@ -294,7 +295,8 @@ def write_ablation(runs, out) -> list:
     """Section 4.2: J^R, J^C and training cost per value of each ablated factor, the climb per value, and the
     paper's readings judged on the seeds' ranges."""
     made = []
-    abl = ablation_table(runs)
+    seeds = ablation_seeds(runs)
+    abl = ablation_table(seeds)
     if not abl.empty:
         abl.to_csv(out("ablation.csv"), index=False)
         with open(out("ablation.md"), "w") as f:
@@ -321,7 +323,6 @@ def write_ablation(runs, out) -> list:
             f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)}: $J^R$, Figure 5), "
             f"`ablation_cost.png` (training cost and $J^C$), `ablation_curves.png` ({curves} panels: the climb per value)"
         )
-        seeds = ablation_seeds(runs)
         text = ablation_claims_text(reading_verdicts(seeds), fastest_costs(seeds), abl)
         if text:
             with open(out("ablation_claims.md"), "w") as f:
