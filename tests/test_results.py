@@ -1317,4 +1317,12 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
 
     one_seed = {"64": [Seed(9.0)], "256": [Seed(1.0), Seed(2.0)]}  # a single value is no range
     assert judge(one_seed, ("64", "128"))["verdict"] == "not shown (one seed)"
+    assert judge(one_seed, ("64", "128"))["against"] == {"256": "one seed"}
     assert judge({**one_seed, "64": [Seed(9.0), Seed(8.0)]}, ("64", "128"))["verdict"] == "agrees"
+    from analysis.ablation import fastest_costs
+
+    single = pd.DataFrame(  # a grid of one seed per level: its cost side compares nothing either
+        [{"env_id": pb1, "algo": "td3", "factor": "batch_size", "value": v, "J_R_run": r, "train_cost": c}
+         for v, r, c in (("64", 16.3, 13364.0), ("128", 14.1, 12730.0))]
+    )  # fmt: skip
+    assert fastest_costs(single)["against"].tolist() == [{"128": "one seed"}]

@@ -236,6 +236,12 @@ def mean(seeds: list) -> float:
     return float(np.mean([s.value for s in seeds]))
 
 
+def compare(ours: list, theirs: list) -> str:
+    """separate's verdict on two levels' seeds, or "one seed" where a level has a single seed: one value is no
+    range, so nothing can be told apart (a hand-run grid of one seed gets no "above" from a single draw)."""
+    return "one seed" if min(len(ours), len(theirs)) < 2 else separate(ours, theirs)
+
+
 def judge(levels: dict, preferred) -> dict:
     """A reading against the runs: the best (highest mean) of its preferred levels beside every other level.
     "agrees" where its seeds are above every other level's (the ranges separate), "contradicts" where some other
@@ -247,8 +253,8 @@ def judge(levels: dict, preferred) -> dict:
     if not wanted or not others or len(levels) < 2:
         return {"verdict": "no levels", "best": None, "against": {}, "named": wanted}
     best = max(wanted, key=lambda v: mean(levels[v]))
-    against = {v: separate(levels[best], levels[v]) for v in others}
-    if min(len(levels[v]) for v in [best, *others]) < 2:  # one seed's value is no range: nothing to separate
+    against = {v: compare(levels[best], levels[v]) for v in others}
+    if "one seed" in against.values():
         verdict = "not shown (one seed)"
     elif all(a == "above" for a in against.values()):
         verdict = "agrees"
@@ -282,7 +288,7 @@ def reading_verdicts(seeds: pd.DataFrame) -> pd.DataFrame:
 
 def fastest_costs(seeds: pd.DataFrame) -> pd.DataFrame:
     """Per environment, algorithm and factor: the level whose J^R over the whole run is highest (it climbed
-    soonest), its training cost by the end beside each other level's (separate: "above" = it paid more)."""
+    soonest), its training cost by the end beside each other level's (compare: "above" = it paid more)."""
     rows = []
     for (env, algo, factor), sub in seeds.groupby(["env_id", "algo", "factor"], sort=False):
         returns, costs = level_seeds(sub, "J_R_run"), level_seeds(sub, "train_cost")
@@ -297,7 +303,7 @@ def fastest_costs(seeds: pd.DataFrame) -> pd.DataFrame:
                 "fastest": fastest,
                 "returns": returns,
                 "costs": costs,
-                "against": {v: separate(costs[fastest], costs[v]) for v in costs if v != fastest},
+                "against": {v: compare(costs[fastest], costs[v]) for v in costs if v != fastest},
             }
         )
     return pd.DataFrame(rows)

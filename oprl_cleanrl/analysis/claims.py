@@ -239,7 +239,14 @@ READING_WORDS = (  # READINGS' order (analysis/ablation.py): (what, the paper's 
 )  # fmt: skip
 METRIC_WORDS = {"J_R": "final window", "J_R_run": "whole run"}
 # separate(the reading's level, this level) as said of this level
-AGAINST = {"above": "below it", "below": "above it", "overlap": "overlaps it", "both 0": "ties at 0", "no runs": "no runs"}
+AGAINST = {
+    "above": "below it",
+    "below": "above it",
+    "overlap": "overlaps it",
+    "both 0": "ties at 0",
+    "no runs": "no runs",
+    "one seed": "one seed: not compared",
+}
 
 
 def level_text(value: str, factor: str, holds_all: dict) -> str:
@@ -320,7 +327,13 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
             "| against each other level |",
             "|---|---|---|---|---|---|---|",
         ]
-        words = {"above": "dearer than", "below": "cheaper than", "overlap": "overlaps", "both 0": "ties at 0 with"}
+        words = {
+            "above": "dearer than",
+            "below": "cheaper than",
+            "overlap": "overlaps",
+            "both 0": "ties at 0 with",
+            "one seed": "one seed: not compared with",
+        }
         for _, r in fastest.iterrows():
             own = {v: h for (e, a, v), h in holds.items() if (e, a) == (r["env_id"], r["algo"])}
             against = "; ".join(
@@ -336,7 +349,8 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
     last = sorted({int(s) for s in table["window_last_step"]})
     text += [
         "",
-        f"What these runs cannot say: {' / '.join(map(str, seeds))} seeds per level (the paper: 4) and runs to step "
+        f"What these runs cannot say: {' / '.join(map(str, seeds))} seed{'s' if seeds != [1] else ''} per level (the "
+        "paper: 4) and runs to step "
         f"{' / '.join(f'{s:,}' for s in last)} (the paper: 1,000,000), so a verdict is about the climb and the start "
         "of the plateau, not about where 1M steps end, and a range over so few seeds is no confidence interval; a "
         'buffer that holds every transition of a run this short ("holds all") stands for every larger buffer.',
