@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Issue 60's ablation slice (./benchmark.sh ablation-slice: TD3 and SAC on PointButton1, 72 runs), seed by seed, two
-# runs at a time, from a frozen worktree of the commit the runs began with (a checkpoint continues only with the
-# code that wrote it), into /work/ablation_runs. Checkpoints stay there, outside the repository (a 100k-step run's is
-# tens of MB); complete runs are copied into inflight/ablation_runs (config.json, eval.csv, summary.json: what
+# runs at a time, from a frozen worktree of one commit (a checkpoint continues only with the code that wrote it),
+# into /work/ablation_runs. The first 9 runs (TD3 seed 0) came from efa166f on an EPYC without AVX-512; 56c6931
+# gives their numbers there and on a CPU with AVX-512, where efa166f does not (inflight/README.md). Checkpoints
+# stay there, outside the repository (a 100k-step run's is tens of MB); complete runs are copied into inflight/ablation_runs (config.json, eval.csv, summary.json: what
 # results.py and the skip rule read) by `inflight/run_ablation.sh --sync`. A session that finds /work/ablation_runs
 # gone seeds it from inflight/ablation_runs, so the complete runs are skipped and the others start again.
 #   setsid nohup inflight/run_ablation.sh > /work/run_ablation.log 2>&1 < /dev/null &   # start or continue
@@ -11,7 +12,7 @@
 set -u
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 REPO="$(dirname "$HERE")"
-RUNS=/work/ablation_runs CODE=/work/ablation_code COMMIT=efa166f
+RUNS=/work/ablation_runs CODE=/work/ablation_code COMMIT=56c6931
 export PYTHON="${PYTHON:-$REPO/.venv/bin/python}"
 
 sync_complete() {
