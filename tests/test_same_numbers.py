@@ -7,12 +7,13 @@ episode of a seed drifted from every later one (benchmark/envs.py, forward_after
 seeds below showed it before the fix: CarButton1 and CarPush1 by 1e-13 within 100 steps, DoggoPush1 by 25."""
 
 import glob
+import json
 import os
 import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT, load_package, load_script, non_timing_columns, run_script
+from conftest import ROOT, load_package, load_script, non_timing_columns, paper_stack, run_script
 
 sys.path.insert(0, os.path.join(ROOT, "tools"))
 from check_resets import CASES, check  # noqa: E402  (the audit's own cases, on fewer seeds and steps)
@@ -86,3 +87,33 @@ def test_the_rows_are_the_same_inline_and_with_one_or_two_workers(untrained_runs
     rows = {mode: non_timing_columns(run_dir) for mode, run_dir in untrained_runs.items()}
     assert rows["1 worker"] == rows["inline"] and rows["2 workers"] == rows["inline"]
     assert np.isfinite([float(r["eval_return_mean"]) for r in rows["inline"]]).all()
+
+
+# the ablation slice's TD3 default, seed 0, made on an AMD EPYC without AVX-512 (its config.json says): in flight
+# while the grid is incomplete, in results/ablation once it is whole
+COMMITTED_TD3 = "SafetyPointButton1-v0__td3__ablation=default__0__*"
+
+
+@paper_stack
+def test_a_committed_training_run_replays_its_first_learned_evaluation_digit_for_digit(tmp_path):
+    """The committed run's own command to step 15,000 (10,000 random steps, then 5,000 with TD3's updates) gives its
+    eval.csv's first three rows to the last digit, the third after learning: a change that moves the numbers of
+    training (the env, the buffer, the updates, the evaluation) fails here, not only the random policy's. Shown on
+    AMD EPYCs with and without AVX-512 (docs/install.md); on a CPU of another model, rows that differ skip, naming
+    both, since torch's kernels there are not measured."""
+    (committed,) = [p for where in ("inflight/ablation_runs", "results/ablation/runs")
+                    for p in glob.glob(os.path.join(ROOT, where, COMMITTED_TD3))]  # fmt: skip
+    with open(os.path.join(committed, "config.json")) as f:
+        config = json.load(f)
+    args = config["command"][1:]  # its flags, as benchmark.sh gave them
+    for flag, value in {"--total-timesteps": "15000", "--runs-dir": str(tmp_path), "--checkpoint-every": "0"}.items():
+        args[args.index(flag) + 1] = value
+    result = run_script("td3", *args, timeout=900)
+    assert result.returncode == 0, result.stderr[-3000:]
+    (run,) = glob.glob(os.path.join(str(tmp_path), "*"))
+    replayed, theirs = non_timing_columns(run), non_timing_columns(committed)[:3]
+    assert [r["global_step"] for r in replayed] == ["5000", "10000", "15000"]
+    here = H.cpu_and_simd()["cpu"]
+    if replayed != theirs and here != config["machine"]["cpu"]:
+        pytest.skip(f"on this {here} the run's numbers differ from those its {config['machine']['cpu']} made")
+    assert replayed == theirs

@@ -68,8 +68,8 @@ def setup_torch(args) -> torch.device:
 
 def cpu_and_simd() -> dict:
     """The CPU's model name and the vector instructions numpy dispatches to on it. Both can move numbers: numpy's
-    vectorised float64 loops differ in the last digit between instruction sets, and a navigation world's layout is
-    written from them (docs/evaluation.md), so two CPUs of one stack may make other, equally valid episodes."""
+    vectorised float64 loops differ in the last digit between instruction sets, and a navigation world's layout was
+    written from them (docs/evaluation.md; benchmark/mends.py now gives it the C library's), so a report lists them."""
     try:
         from numpy._core._multiarray_umath import __cpu_features__  # numpy 2
     except ImportError:
