@@ -1280,6 +1280,8 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
         ("sac__batch_size=512", (("batch_size", 512),)): (4.0, 5.0),
         ("sac__buffer_size=10000", (("buffer_size", 10000),)): (1.0, 2.0),
         ("sac__buffer_size=3000", (("buffer_size", 3000),)): (3.0, 4.0),
+        ("sac__action_repeat=2", (("action_repeat", 2),)): (8.0, 8.5),
+        ("sac__critic=1x256", (("critic_hidden_sizes", (256,)),)): (9.0, 9.2),
         ("td3__ablation=default", ()): (6.0, 7.0),
         ("td3__batch_size=64", (("batch_size", 64),)): (5.0, 6.0),
         ("td3__batch_size=256", (("batch_size", 256),)): (8.0, 9.0),
@@ -1288,9 +1290,13 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
     for (exp, settings), finals in levels.items():
         for seed, end in enumerate(finals):
             curve = soon(end) if exp == "sac__batch_size=256" else late(end)
-            args = {**defaults, "total_timesteps": 12000, **dict(settings)}
+            args = {**defaults, "total_timesteps": 12000, **{k: list(v) if isinstance(v, tuple) else v for k, v in settings}}
             make_run(root, pb1, exp, seed, curve, 1.0, lambda s, e=end: s * e / 1000, **args)
     out = run_report(load_script("results"), [root], tmp_path)
+    assert (  # every factor, but two algorithms of the paper's three: the README says so
+        "these runs vary batch size, replay buffer size, action repeat and critic size (layers x units) for TD3 and "
+        "SAC on SafetyPointButton1-v0." in open(os.path.join(out, "README.md")).read()
+    )
     text = open(os.path.join(out, "ablation_claims.md")).read()
     verdicts = {
         tuple(c.strip() for c in line.strip("|").split("|")[1:3]): [c.strip() for c in line.strip("|").split("|")[3:5]]

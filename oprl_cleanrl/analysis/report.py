@@ -122,15 +122,22 @@ def scale_text(runs) -> str:
         )
     ablations = [r for r in runs if r.variant]
     factors = [f for f in ABLATION_FACTORS if any(r.variant[0] == f for r in ablations)]
-    if ablations and (len(factors) < len(ABLATION_FACTORS) or {r.env_id for r in ablations} != {"SafetyPointButton1-v0"}):
-        algos = ", ".join(display_name(a) for a in algo_sort({r.algo for r in ablations}))
-        envs = ", ".join(sorted({r.env_id for r in ablations}, key=ENV_RANK.get))
+    paper_grid = {r.env_id for r in ablations} == {"SafetyPointButton1-v0"} and {r.algo for r in ablations} == {
+        "td3", "sac", "tqc"}  # fmt: skip
+    if ablations and (len(factors) < len(ABLATION_FACTORS) or not paper_grid):
+        algos = in_words([display_name(a) for a in algo_sort({r.algo for r in ablations})])
+        envs = in_words(sorted({r.env_id for r in ablations}, key=ENV_RANK.get))
         text += (
             "\n**Not the paper's ablation**: its Figure 5 varies batch size, buffer size, action repeat and critic size "
             "for TD3, SAC and TQC on SafetyPointButton1-v0 (4 seeds, 1,000,000 steps); these runs vary "
-            f"{' and '.join(ABLATION_TITLES[f].lower() for f in factors) or 'nothing'} for {algos} on {envs}.\n"
+            f"{in_words([ABLATION_TITLES[f].lower() for f in factors]) or 'nothing'} for {algos} on {envs}.\n"
         )
     return text + changed_defaults(runs)
+
+
+def in_words(items: list) -> str:
+    """["a", "b", "c"] -> "a, b and c"."""
+    return " and ".join([", ".join(items[:-1]), items[-1]] if len(items) > 2 else items)
 
 
 def script_defaults(script: str) -> dict:
