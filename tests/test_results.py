@@ -1219,6 +1219,7 @@ def test_each_stack_is_normalised_by_its_own_random_table_and_the_report_names_i
 
 @TABLES_ONLY
 def test_the_scale_section_lists_each_runs_cpus_in_order(tmp_path):
+    """The CPUs of each run's segments, and the commits of the code that made the runs."""
     results = load_script("results")
     root, env = str(tmp_path / "runs"), "SafetyPointGoal1-v0"
     xeon = {"cpu": "Intel Xeon", "numpy_simd": ["AVX512F", "AVX2"]}
@@ -1226,10 +1227,12 @@ def test_the_scale_section_lists_each_runs_cpus_in_order(tmp_path):
     continued = make_run(root, env, "sac", 0, 10.0, 1.0, lambda s: 0.0, machine=xeon)
     config = json.load(open(os.path.join(continued, "config.json")))
     config["continued"] = [{"from_step": 5000, "python": "3.10.13", "machine": epyc}]
+    config["git_commit"] = "56c6931" + "0" * 33
     json.dump(config, open(os.path.join(continued, "config.json"), "w"))
     make_run(root, env, "sac", 1, 10.0, 1.0, lambda s: 0.0, machine=epyc)
     make_run(root, env, "sac", 2, 10.0, 1.0, lambda s: 0.0)  # made before config.json named the CPU
     readme = open(os.path.join(run_report(results, [root], tmp_path), "README.md")).read()
+    assert "`git worktree add DIR COMMIT` checks one out): not recorded (2 runs), 56c6931 (1 run)." in readme
     assert (
         "CPUs: AMD EPYC (without AVX-512) (1 run); Intel Xeon (with AVX-512), then AMD EPYC (without AVX-512) (1 run); "
         "not recorded (made before config.json named the CPU) (1 run)."

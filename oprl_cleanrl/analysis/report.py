@@ -6,6 +6,7 @@ import json
 import os
 import shlex
 import sys
+from collections import Counter
 
 import pandas as pd
 
@@ -433,10 +434,14 @@ def provenance_text(runs, args) -> str:
         key = ", then ".join(names)
         cpus[key] = cpus.get(key, 0) + 1
     listed = "; ".join(f"{key} ({n} run{'s' * (n != 1)})" for key, n in sorted(cpus.items()))
+    commits = Counter(r.config["git_commit"][:7] if r.config.get("git_commit") else "not recorded" for r in runs)
+    code = ", ".join(f"{c} ({n} run{'s' * (n != 1)})" for c, n in sorted(commits.items(), key=lambda kv: (-kv[1], kv[0])))
     return (
         f"\nSimulation stack of every run: {stack}. Random-policy table: `{shown_path(args.random)}` ({table_note}).\n"
-        f"\nCPUs: {listed}. The CPU's vector instructions can move a navigation world's last digits "
-        "(docs/evaluation.md); runs of one stack on different CPUs are equally valid and pooled.\n"
+        f"\nCPUs: {listed}. Code before e8e96b4 (`benchmark/mends.py`) took a navigation world's sines and cosines "
+        "from numpy's vector instructions, so the same run on another CPU had other last digits (docs/evaluation.md); "
+        "runs of one stack on different CPUs are equally valid and pooled.\n"
+        f"\nCode (each run's config.json `git_commit`; `git worktree add DIR COMMIT` checks one out): {code}.\n"
     )
 
 
