@@ -1,7 +1,7 @@
 """Which of the ablation slice's runs to start next, for run_ablation.sh: of those expected to end before --until
 (a run still going when a session ends starts again from step 0, its checkpoints lost with the machine), one that
 continues a checkpoint, else the longest; where none would end in time, the shortest. Reads the commands still to
-do on stdin (benchmark.sh --dry-run's lines) and prints one.
+do on stdin (benchmark.sh --dry-run's output, with the lines naming the checkpoints they continue) and prints one.
 
 A run's expected seconds: the median wall time of its configuration's complete runs made on this CPU (model and
 numpy's SIMD set, from config.json), else its algorithm's default there times the configuration's cost against
@@ -65,18 +65,16 @@ def expected_seconds(command: str, walls: dict, done_steps: int) -> float:
     return whole * (1 - done_steps / TOTAL)
 
 
-def checkpoint_step(command: str, runs_dir: str) -> int:
-    """The step of the newest checkpoint of this configuration and seed not yet complete, else 0."""
-    _, exp, seed = configuration(command)
-    steps = [0]
-    for folder in glob.glob(os.path.join(runs_dir, f"SafetyPointButton1-v0__{exp}__{seed}__*")):
-        try:
-            with open(os.path.join(folder, "checkpoint.json")) as f:
-                if not os.path.exists(os.path.join(folder, "summary.json")):
-                    steps.append(int(json.load(f)["global_step"]))
-        except (OSError, ValueError, KeyError):
-            pass
-    return max(steps)
+def continued_steps(lines: list) -> dict:
+    """{(exp, seed): step} of the runs that continue a checkpoint, from the dry run's own "continues FOLDER from
+    step N" lines (benchmark/resume.py's rule: the newest incomplete folder of the same run, not held by a process)."""
+    steps = {}
+    for line in lines:
+        found = re.search(r"continues (\S+) from step (\S+)", line)
+        if found:
+            exp, seed, _ = os.path.basename(found.group(1)).split("__", 1)[1].rsplit("__", 2)
+            steps[(exp, int(seed))] = int(found.group(2)) if found.group(2).isdigit() else 0
+    return steps
 
 
 def main():
@@ -86,15 +84,16 @@ def main():
     parser.add_argument("--running", action="append", default=[], help="a command already running (not chosen)")
     args = parser.parse_args()
     running = {configuration(c)[1:] for c in args.running}
-    commands = [line.strip() for line in sys.stdin if ".py --env-id " in line]
+    lines = sys.stdin.read().splitlines()
+    commands = [line.strip() for line in lines if ".py --env-id " in line]
     commands = [c for c in commands if configuration(c)[1:] not in running]
     if not commands:
         return
-    walls = measured(args.runs_dir)
-    cost = {c: expected_seconds(c, walls, checkpoint_step(c, args.runs_dir)) for c in commands}
+    walls, continued = measured(args.runs_dir), continued_steps(lines)
+    cost = {c: expected_seconds(c, walls, continued.get(configuration(c)[1:], 0)) for c in commands}
     left = float("inf") if args.until is None else args.until - time.time()
     fitting = [c for c in commands if cost[c] <= left]
-    continuing = [c for c in fitting if checkpoint_step(c, args.runs_dir) > 0]  # its steps so far are kept only here
+    continuing = [c for c in fitting if configuration(c)[1:] in continued]  # its steps so far are kept only here
     chosen = max(continuing or fitting, key=cost.get) if fitting else min(commands, key=cost.get)
     print(chosen)
     print(f"next: {' '.join(map(str, configuration(chosen)))}, about {cost[chosen] / 60:.0f} min "

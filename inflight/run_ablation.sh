@@ -28,11 +28,13 @@ if [[ "${1:-}" == --sync ]]; then sync_complete; exit 0; fi
 
 if [[ ! -d "$CODE" ]]; then git -C "$REPO" worktree add --detach "$CODE" "$COMMIT" >/dev/null; fi
 if [[ ! -d "$RUNS" && -d "$HERE/ablation_runs" ]]; then mkdir -p "$RUNS" && cp -r "$HERE/ablation_runs/." "$RUNS/"; fi
-# Two runs at a time (one a core), each chosen when a core frees by next_ablation_run.py: the longest expected to
-# end before UNTIL (this session's end, seconds since the epoch; unset: no end), else the shortest.
+# Two runs at a time (one a core), each chosen when a core frees by next_ablation_run.py: of those expected to
+# end before UNTIL (this session's end, seconds since the epoch; unset: no end) one that continues a checkpoint, else
+# the longest; the shortest where none fits.
 UNTIL="${UNTIL:-}"
 declare -A RUNNING=()  # pid -> command of each run going
-todo() { "$CODE/benchmark.sh" ablation-slice --jobs 2 --runs-dir "$RUNS" --dry-run 2>/dev/null; }
+# the commands still to do, and (on stderr) which checkpoint each continues
+todo() { "$CODE/benchmark.sh" ablation-slice --jobs 2 --runs-dir "$RUNS" --dry-run 2>&1; }
 pause() {  # every run writes a checkpoint at SIGTERM and stops
   local pid
   for pid in "${!RUNNING[@]}"; do kill -TERM "$pid" 2>/dev/null; done
