@@ -33,8 +33,8 @@ Presets:
             3 seeds x 100k steps, 5 test episodes every 5000 steps, a checkpoint every 10000, the scripts'
             defaults otherwise (learning from step 10000); the ablation's factors with buffer sizes that
             differ at this length: {1e4,3e4,1e6 (holds all 100k transitions, as 1e5 would)}: 12
-            configurations, 72 runs. --algos tqc adds TQC's 36 (not run by default: about 2.2 h a run
-            on one core of a 2-core AMD EPYC, 80 core-hours in all; for a cluster: --algos tqc --slurm).
+            configurations, 72 runs. --algos tqc adds TQC's 36 (not run by default: about 1.9-2.2 h a run
+            on one core of a 2-core AMD EPYC, 66-80 core-hours in all; for a cluster: --algos tqc --slurm).
   lag       The on/off question under a cost limit: sac sac_lag ppo ppo_lag x the onoff tasks x 10 seeds
             x 1M steps, cost limit 25 (the forks' default; another limit: --algos sac_lag,ppo_lag -- --cost-limit X).
             sac and sac_lag get SB3 2.3's SAC defaults as in onoff (--batch-size 256 --learning-starts 100),
