@@ -1328,6 +1328,16 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
     assert judge(one_seed, ("64", "128"))["verdict"] == "not shown (one seed)"
     assert judge(one_seed, ("64", "128"))["against"] == {"256": "one seed"}
     assert judge({**one_seed, "64": [Seed(9.0), Seed(8.0)]}, ("64", "128"))["verdict"] == "agrees"
+    # a grid still being run (SAC's default, batch 128, and batch 64 not in yet): its reading is not judged
+    partial = str(tmp_path / "partial")
+    for exp, batch, end in (("sac__batch_size=256", 256, 5.0), ("sac__batch_size=512", 512, 4.0)):
+        for seed in (0, 1):
+            args = {**defaults, "total_timesteps": 12000, "batch_size": batch}
+            make_run(partial, pb1, exp, seed, late(end + seed), 1.0, lambda s: 0.0, **args)
+    text = open(os.path.join(run_report(load_script("results"), [partial], tmp_path / "p"), "ablation_claims.md")).read()
+    unjudged = "not judged (no run of the level it prefers)"
+    assert f"| PB1 | batch size | SAC | {unjudged} | {unjudged} |" in text
+    assert f"| PB1 | batch size | SAC | final window | 256 | 5.50 (5.00–6.00) | {unjudged} |" in text
     from analysis.ablation import fastest_costs
 
     single = pd.DataFrame(  # a grid of one seed per level: its cost side compares nothing either

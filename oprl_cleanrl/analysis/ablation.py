@@ -245,13 +245,14 @@ def compare(ours: list, theirs: list) -> str:
 def judge(levels: dict, preferred) -> dict:
     """A reading against the runs: the best (highest mean) of its preferred levels beside every other level.
     "agrees" where its seeds are above every other level's (the ranges separate), "contradicts" where some other
-    level's are above its, else "not shown" (the ranges overlap, or a level has one seed); "no levels" where a side
-    is missing. named: the
-    levels the reading prefers (the best of them is judged; the others are not compared)."""
+    level's are above its, else "not shown" (the ranges overlap, or a level has one seed); "not judged" where a side
+    has no runs (a grid still being run). named: the levels the reading prefers (the best of them is judged; the
+    others are not compared)."""
     wanted = [list(levels)[-1]] if preferred == "largest" else [v for v in preferred if v in levels]
     others = [v for v in levels if v not in wanted]
-    if not wanted or not others or len(levels) < 2:
-        return {"verdict": "no levels", "best": None, "against": {}, "named": wanted}
+    if not wanted or not others:
+        missing = "no run of the level it prefers" if not wanted else "no run of any other level"
+        return {"verdict": f"not judged ({missing})", "best": None, "against": {}, "named": wanted}
     best = max(wanted, key=lambda v: mean(levels[v]))
     against = {v: compare(levels[best], levels[v]) for v in others}
     if "one seed" in against.values():

@@ -304,7 +304,9 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
         factor = READINGS[r["reading"]][0]
         own = {v: h for (e, a, v), h in holds.items() if (e, a) == (r["env_id"], r["algo"])}
         for value, seeds in r["levels"].items():
-            if value == r["best"]:
+            if r["best"] is None:
+                against = r["verdict"]
+            elif value == r["best"]:
                 against = "the reading's level"
             elif value in r["named"]:
                 against = "named by the reading too (not compared)"
