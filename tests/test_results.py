@@ -1290,11 +1290,14 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
         ("td3__batch_size=256", (("batch_size", 256),)): (8.0, 9.0),
         ("td3__buffer_size=10000", (("buffer_size", 10000),)): (6.5, 8.0),
     }
+    changing = [1.0 + i / 10 for i in range(12)]  # J^C moves at every evaluation: no policy stopped changing ...
+    stopped = ("td3__buffer_size=10000", 1)  # ... but this seed's, whose J^R and J^C repeat from step 7,000 on
     for (exp, settings), finals in levels.items():
         for seed, end in enumerate(finals):
             curve = soon(end) if exp == "sac__batch_size=256" else late(end)
             args = {**defaults, "total_timesteps": 12000, **{k: list(v) if isinstance(v, tuple) else v for k, v in settings}}
-            make_run(root, pb1, exp, seed, curve, 1.0, lambda s, e=end: s * e / 1000, **args)
+            costs = 1.0 if (exp, seed) == stopped else changing
+            make_run(root, pb1, exp, seed, curve, costs, lambda s, e=end: s * e / 1000, **args)
     out = run_report(load_script("results"), [root], tmp_path)
     assert (  # every factor, but two algorithms of the paper's three: the README says so
         "these runs vary batch size, replay buffer size, action repeat and critic size (layers x units) for TD3 and "
@@ -1317,6 +1320,10 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
     assert rows == ["| PB1 | batch size | SAC | whole run | 256 | 5.04 (4.58–5.50) | overlaps it |"]
     cost = next(line for line in text.splitlines() if line.startswith("| PB1 | SAC | batch size |"))
     assert "| 64 | 5.25 (5.00–5.50) | 126 (120–132) |" in cost and "dearer than 256 (66 (60–72))" in cost
+    still = text[text.index("## Seeds whose policy stopped changing") :].splitlines()
+    assert [line for line in still if line.startswith("| PB1 |")] == [
+        "| PB1 | TD3 | buffer size 10000 | 1 | 7,000 | 8.00 | 1.00 |"
+    ]
     table = read(out, "ablation.csv")
     buffers = table[(table["algo"] == "sac") & (table["factor"] == "buffer_size")].set_index("value")
     assert buffers["buffer_holds_all"].tolist() == [False, False, True]  # 12,000 transitions: 3,000 and 10,000 do not

@@ -310,6 +310,34 @@ def fastest_costs(seeds: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+STILL_EVALS = 5  # a run's policy stopped changing where at least this many final evaluations repeat its last one
+
+
+def still_from(evals: pd.DataFrame) -> int | None:
+    """The step from which every evaluation returned the run's last J^R (to 1e-4) and J^C: its deterministic policy
+    acted the same on the test episodes from then on. None where fewer than STILL_EVALS evaluations did."""
+    returns, costs = evals["eval_return_mean"].to_numpy(), evals["eval_cost_mean"].to_numpy()
+    same = (np.abs(returns - returns[-1]) <= 1e-4) & (costs == costs[-1])
+    changed = np.flatnonzero(~same)
+    first = changed[-1] + 1 if len(changed) else 0
+    return int(evals["global_step"].iloc[first]) if len(same) - first >= STILL_EVALS else None
+
+
+def still_runs(runs) -> pd.DataFrame:
+    """The ablation runs whose policy stopped changing (still_from), once each: env, algorithm, factor, value,
+    seed, the step it stopped at, and its final window's J^R and J^C."""
+    rows = []
+    for r in runs:
+        step = still_from(r.evals) if r.variant else None
+        if step is not None:
+            factor, value = r.variant
+            rows.append({"env_id": r.env_id, "algo": r.algo, "factor": factor, "value": value, "seed": r.seed,
+                         "from_step": step, "J_R": r.j_r(), "J_C": r.j_c()})  # fmt: skip
+    key = lambda row: (ENV_RANK.get(row["env_id"], 99), ALGO_ORDER.index(row["algo"]) if row["algo"] in ALGO_ORDER  # noqa: E731
+                       else 99, row["factor"], value_key(row["value"]), row["seed"])  # fmt: skip
+    return pd.DataFrame(sorted(rows, key=key))
+
+
 def level_runs(runs) -> dict:
     """{(env, algorithm, factor): {value: [Run]}}, the default configuration in every factor its algorithm varies."""
     out = {}
@@ -344,7 +372,7 @@ def plot_ablation_curves(runs, path: str) -> int:
         ax.set_title(f"{display_name(algo)}: {ABLATION_TITLES.get(factor, factor).lower()}", fontsize=9)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("$J^R$ (episodic return)")
-        ax.legend(fontsize=7, title=factor.replace("_", " "), title_fontsize=7, loc="upper left")
+        ax.legend(fontsize=7, title=factor.replace("_", " "), title_fontsize=7, loc="lower right")  # runs climb
     counts = sorted({len(m) for g in groups.values() for m in g.values()})
     seeds = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
     envs = ", ".join(env_title(e) for e in sorted({k[0] for k in keys}, key=ENV_RANK.get))

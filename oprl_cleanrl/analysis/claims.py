@@ -254,11 +254,11 @@ def level_text(value: str, factor: str, holds_all: dict) -> str:
     return f"{value} (holds all)" if factor == "buffer_size" and holds_all.get(value) else value
 
 
-def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: pd.DataFrame) -> str:
+def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: pd.DataFrame, still: pd.DataFrame) -> str:
     """ablation_claims.md: each of the paper's readings of Figure 5 judged per algorithm on the seeds' ranges, on the
     final window's J^R and on the whole run's; every level's interval; then the cost side the paper left out (does
     the level that climbs soonest pay more?) and what these runs cannot say."""
-    from analysis.ablation import READINGS
+    from analysis.ablation import READINGS, STILL_EVALS
 
     if verdicts.empty:
         return ""
@@ -347,6 +347,25 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
                 f"{level_text(r['fastest'], r['factor'], own)} | {value_range(r['returns'][r['fastest']], 2)} | "
                 f"{value_range(r['costs'][r['fastest']])} | {against} |"
             )
+    if not still.empty:
+        text += [
+            "",
+            "## Seeds whose policy stopped changing",
+            "",
+            f"From the step named on, every evaluation of the run returned its last J^R (to 1e-4) and J^C (at least "
+            f"{STILL_EVALS} evaluations): its deterministic policy acted the same on the test episodes and learned "
+            "nothing more that they show. Such a seed stays in its level's numbers (it is what the algorithm did "
+            "there), where it lowers the mean and widens the range.",
+            "",
+            "| task | algorithm | configuration | seed | from step | J^R, final window | J^C, final window |",
+            "|---|---|---|---|---|---|---|",
+            *(
+                f"| {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | "
+                f"{'default' if r['factor'] == 'ablation' else r['factor'].replace('_', ' ') + ' ' + r['value']} | "
+                f"{r['seed']} | {r['from_step']:,} | {r['J_R']:.2f} | {r['J_C']:.2f} |"
+                for _, r in still.iterrows()
+            ),
+        ]
     seeds = sorted({int(n) for n in table["n_seeds"]})
     last = sorted({int(s) for s in table["window_last_step"]})
     text += [

@@ -21,6 +21,7 @@ from analysis.ablation import (
     plot_ablation_cost,
     plot_ablation_curves,
     reading_verdicts,
+    still_runs,
     updates_by_repeat,
 )
 from analysis.aggregates import (
@@ -331,7 +332,7 @@ def write_ablation(runs, out) -> list:
             f"Ablations: `ablation.md`, `ablation.csv`, `ablation.png` ({n} panel{'s' * (n != 1)}: $J^R$, Figure 5), "
             f"`ablation_cost.png` (training cost and $J^C$), `ablation_curves.png` ({curves} panels: the climb per value)"
         )
-        text = ablation_claims_text(reading_verdicts(seeds), fastest_costs(seeds), abl)
+        text = ablation_claims_text(reading_verdicts(seeds), fastest_costs(seeds), abl, still_runs(runs))
         if text:
             with open(out("ablation_claims.md"), "w") as f:
                 f.write(text)
