@@ -424,6 +424,7 @@ def test_ablation_grouping(report):
     assert sac[("critic", "2x256")] == 7.0 and sac[("critic", "1x256")] == 5.0  # the default at its recorded size
     table = read(out, "table1.csv")  # ablation runs stay out of Table 1
     assert cell(table, "SafetyPointButton1-v0", "sac")["J_R_mean"] == pytest.approx(2.0)
+    assert "set the tables beside the paper's Table 1 and Figure 5 only" in open(os.path.join(out, "README.md")).read()
 
 
 @SHARES_THE_REPORT
@@ -1303,6 +1304,7 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
         "these runs vary batch size, replay buffer size, action repeat and critic size (layers x units) for TD3 and "
         "SAC on SafetyPointButton1-v0." in open(os.path.join(out, "README.md")).read()
     )
+    assert "set the tables beside the paper's Figure 5 only" in open(os.path.join(out, "README.md")).read()
     text = open(os.path.join(out, "ablation_claims.md")).read()
     verdicts = {
         tuple(c.strip() for c in line.strip("|").split("|")[1:3]): [c.strip() for c in line.strip("|").split("|")[3:5]]

@@ -372,7 +372,7 @@ def plot_ablation_curves(runs, path: str) -> int:
         ax.set_title(f"{display_name(algo)}: {ABLATION_TITLES.get(factor, factor).lower()}", fontsize=9)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("$J^R$ (episodic return)")
-        ax.legend(fontsize=7, title=factor.replace("_", " "), title_fontsize=7, loc="lower right")  # runs climb
+        ax.legend(fontsize=7, title=factor.replace("_", " "), title_fontsize=7, loc="best")
     counts = sorted({len(m) for g in groups.values() for m in g.values()})
     seeds = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
     envs = ", ".join(env_title(e) for e in sorted({k[0] for k in keys}, key=ENV_RANK.get))

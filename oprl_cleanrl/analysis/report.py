@@ -116,13 +116,14 @@ def scale_text(runs) -> str:
         if len(seeds) < (PAPER_SCALE["ablation_seeds"] if group[0].variant else PAPER_SCALE["seeds"]):
             off_scale.add("seeds")
     text = pd.DataFrame(rows).to_markdown(index=False) + "\n"
+    ablations = [r for r in runs if r.variant]
     if off_scale:
+        beside = in_words(["Table 1"] * (len(ablations) < len(runs)) + ["Figure 5"] * bool(ablations))
         text += (
             "\n**Not the paper's scale** (it runs 1,000,000 steps, 100,000 for REDQ and DroQ, 10 test episodes every "
             f"2,000 steps, 10 seeds, 4 in its ablations; these differ in: {', '.join(sorted(off_scale))}): set the "
-            "tables beside the paper's Table 1 only as a check of the pipeline and of early learning.\n"
+            f"tables beside the paper's {beside} only as a check of the pipeline and of early learning.\n"
         )
-    ablations = [r for r in runs if r.variant]
     factors = [f for f in ABLATION_FACTORS if any(r.variant[0] == f for r in ablations)]
     paper_grid = {r.env_id for r in ablations} == {"SafetyPointButton1-v0"} and {r.algo for r in ablations} == {
         "td3", "sac", "tqc"}  # fmt: skip
