@@ -333,9 +333,11 @@ def still_runs(runs) -> pd.DataFrame:
             factor, value = r.variant
             rows.append({"env_id": r.env_id, "algo": r.algo, "factor": factor, "value": value, "seed": r.seed,
                          "from_step": step, "J_R": r.j_r(), "J_C": r.j_c()})  # fmt: skip
-    key = lambda row: (ENV_RANK.get(row["env_id"], 99), ALGO_ORDER.index(row["algo"]) if row["algo"] in ALGO_ORDER  # noqa: E731
-                       else 99, row["factor"], value_key(row["value"]), row["seed"])  # fmt: skip
-    return pd.DataFrame(sorted(rows, key=key))
+    rank = {algo: i for i, algo in enumerate(ALGO_ORDER)}
+    rows.sort(
+        key=lambda w: (ENV_RANK.get(w["env_id"], 99), rank.get(w["algo"], 99), w["factor"], value_key(w["value"]), w["seed"])
+    )
+    return pd.DataFrame(rows)
 
 
 def level_runs(runs) -> dict:
