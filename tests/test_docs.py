@@ -33,15 +33,24 @@ def commands_of(page: str) -> list:
 COMMANDS = [pytest.param(page, command, id=f"{page}: {command[:60]}") for page in PAGES for command in commands_of(page)]
 
 
-def test_the_pages_show_commands_and_link_to_pages_that_exist():
+def heading_anchors(path: str) -> set:
+    """The anchors GitHub gives a Markdown page's headings: lower case, punctuation dropped, spaces as hyphens."""
+    with open(path) as f:
+        headings = re.findall(r"^#+ (.+)$", re.sub(r"```.*?```", "", f.read(), flags=re.S), re.M)
+    return {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in headings}
+
+
+def test_the_pages_show_commands_and_link_to_pages_and_headings_that_exist():
     assert len(COMMANDS) >= 30
     for page in PAGES:
         with open(os.path.join(ROOT, page)) as f:
             text = f.read()
-        for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text):
+        for target, anchor in re.findall(r"\]\(([^)#]*)(?:#([^)]*))?\)", text):
             if not target.startswith("http"):
-                path = os.path.normpath(os.path.join(ROOT, os.path.dirname(page), target))
+                path = os.path.normpath(os.path.join(ROOT, os.path.dirname(page), target or os.path.basename(page)))
                 assert os.path.exists(path), f"{page} links to {target}, which does not exist"
+                if anchor and path.endswith(".md"):
+                    assert anchor in heading_anchors(path), f"{page} links to {target}#{anchor}: no such heading"
 
 
 def check_script_command(argv: list):

@@ -89,8 +89,7 @@ def test_the_rows_are_the_same_inline_and_with_one_or_two_workers(untrained_runs
     assert np.isfinite([float(r["eval_return_mean"]) for r in rows["inline"]]).all()
 
 
-# the ablation slice's TD3 default, seed 0, made on an AMD EPYC without AVX-512 (its config.json says): in flight
-# while the grid is incomplete, in results/ablation once it is whole
+# the ablation slice's TD3 default, seed 0, made on an AMD EPYC without AVX-512 (its config.json says)
 COMMITTED_TD3 = "SafetyPointButton1-v0__td3__ablation=default__0__*"
 
 
@@ -101,8 +100,7 @@ def test_a_committed_training_run_replays_its_first_learned_evaluation_digit_for
     training (the env, the buffer, the updates, the evaluation) fails here, not only the random policy's. Shown on
     AMD EPYCs with and without AVX-512 (docs/install.md); on a CPU of another model, rows that differ skip, naming
     both, since torch's kernels there are not measured."""
-    (committed,) = [p for where in ("inflight/ablation_runs", "results/ablation/runs")
-                    for p in glob.glob(os.path.join(ROOT, where, COMMITTED_TD3))]  # fmt: skip
+    (committed,) = glob.glob(os.path.join(ROOT, "results", "ablation", "runs", COMMITTED_TD3))
     with open(os.path.join(committed, "config.json")) as f:
         config = json.load(f)
     args = config["command"][1:]  # its flags, as benchmark.sh gave them
