@@ -1322,6 +1322,13 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
     assert rows == ["| PB1 | batch size | SAC | whole run | 256 | 5.04 (4.58–5.50) | overlaps it |"]
     cost = next(line for line in text.splitlines() if line.startswith("| PB1 | SAC | batch size |"))
     assert "| 64 | 5.25 (5.00–5.50) | 126 (120–132) |" in cost and "dearer than 256 (66 (60–72))" in cost
+    # every level's J^C (the final window's half of a run whose J^C is 1.0 + i / 10 at evaluation i) and training
+    # cost beside its J^R
+    every = text[text.index("Every level's J^C") : text.index("## Seeds whose")].splitlines()
+    level = [line for line in every if line.startswith("| PB1 | SAC | batch size | 64 |")]
+    assert level == [
+        "| PB1 | SAC | batch size | 64 | 10.50 (10.00–11.00) | 5.25 (5.00–5.50) | 1.85 (1.85–1.85) | 126 (120–132) |"
+    ]
     still = text[text.index("## Seeds whose policy stopped changing") :].splitlines()
     assert [line for line in still if line.startswith("| PB1 |")] == [
         "| PB1 | TD3 | buffer size 10000 | 1 | 7,000 | 8.00 | 1.00 |"
@@ -1350,7 +1357,7 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
     from analysis.ablation import fastest_costs
 
     single = pd.DataFrame(  # a grid of one seed per level: its cost side compares nothing either
-        [{"env_id": pb1, "algo": "td3", "factor": "batch_size", "value": v, "J_R_run": r, "train_cost": c}
-         for v, r, c in (("64", 16.3, 13364.0), ("128", 14.1, 12730.0))]
+        [{"env_id": pb1, "algo": "td3", "factor": "batch_size", "value": v, "J_R": r, "J_R_run": r, "J_C": 150.0,
+          "train_cost": c} for v, r, c in (("64", 16.3, 13364.0), ("128", 14.1, 12730.0))]
     )  # fmt: skip
     assert fastest_costs(single)["against"].tolist() == [{"128": "one seed"}]

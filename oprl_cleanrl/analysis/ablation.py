@@ -289,7 +289,8 @@ def reading_verdicts(seeds: pd.DataFrame) -> pd.DataFrame:
 
 def fastest_costs(seeds: pd.DataFrame) -> pd.DataFrame:
     """Per environment, algorithm and factor: the level whose J^R over the whole run is highest (it climbed
-    soonest), its training cost by the end beside each other level's (compare: "above" = it paid more)."""
+    soonest), its training cost by the end beside each other level's (compare: "above" = it paid more), and every
+    level's seeds of J^R (final window, whole run), J^C (final window) and training cost."""
     rows = []
     for (env, algo, factor), sub in seeds.groupby(["env_id", "algo", "factor"], sort=False):
         returns, costs = level_seeds(sub, "J_R_run"), level_seeds(sub, "train_cost")
@@ -304,6 +305,8 @@ def fastest_costs(seeds: pd.DataFrame) -> pd.DataFrame:
                 "fastest": fastest,
                 "returns": returns,
                 "costs": costs,
+                "final_returns": level_seeds(sub, "J_R"),
+                "episode_costs": level_seeds(sub, "J_C"),
                 "against": {v: compare(costs[fastest], costs[v]) for v in costs if v != fastest},
             }
         )

@@ -257,7 +257,8 @@ def level_text(value: str, factor: str, holds_all: dict) -> str:
 def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: pd.DataFrame, still: pd.DataFrame) -> str:
     """ablation_claims.md: each of the paper's readings of Figure 5 judged per algorithm on the seeds' ranges, on the
     final window's J^R and on the whole run's; every level's interval; then the cost side the paper left out (does
-    the level that climbs soonest pay more?) and what these runs cannot say."""
+    the level that climbs soonest pay more? and every level's J^C and training cost beside its J^R) and what these
+    runs cannot say."""
     from analysis.ablation import READINGS, STILL_EVALS
 
     if verdicts.empty:
@@ -347,6 +348,23 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
                 f"{level_text(r['fastest'], r['factor'], own)} | {value_range(r['returns'][r['fastest']], 2)} | "
                 f"{value_range(r['costs'][r['fastest']])} | {against} |"
             )
+        text += [
+            "",
+            "Every level's J^C over the final window and training cost by the end of the run, beside its J^R (mean "
+            "over seeds, then their range):",
+            "",
+            "| task | algorithm | factor | level | J^R, final window | J^R, whole run | J^C, final window | training cost |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for _, r in fastest.iterrows():
+            own = {v: h for (e, a, v), h in holds.items() if (e, a) == (r["env_id"], r["algo"])}
+            text += [
+                f"| {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | {r['factor'].replace('_', ' ')} | "
+                f"{level_text(v, r['factor'], own)} | {value_range(r['final_returns'][v], 2)} | "
+                f"{value_range(r['returns'][v], 2)} | {value_range(r['episode_costs'][v], 2)} | "
+                f"{value_range(r['costs'][v])} |"
+                for v in r["returns"]
+            ]
     if not still.empty:
         text += [
             "",
