@@ -1265,6 +1265,37 @@ def test_the_random_policy_tool_never_writes_over_another_stacks_table(tmp_path)
     assert json.load(open(own[: -len(".csv")] + ".json"))["stack"] == running_stack()
 
 
+def test_the_ablation_panels_draw_each_algorithm_beside_its_values_tick(tmp_path, monkeypatch):
+    """At one factor value the algorithms' ranges would cover each other: each is drawn a little to its own side of
+    the tick (a fixed step on a category axis, a fixed factor on the buffer's log axis), centred on the tick."""
+    import matplotlib.axes
+    from analysis.ablation import plot_ablation
+
+    rows = [
+        {"env_id": "SafetyPointButton1-v0", "algo": algo, "factor": factor, "value": value, "n_seeds": 2,
+         "J_R_mean": 5.0, "J_R_min": 4.0, "J_R_max": 6.0, "window_first_step": 6000, "window_last_step": 12000,
+         "updates_mean": 9000.0, "buffer_holds_all": value == "1000000" if factor == "buffer_size" else None}
+        for algo in ("td3", "sac")
+        for factor, values in (("batch_size", ("64", "128")), ("buffer_size", ("10000", "1000000")))
+        for value in values
+    ]  # fmt: skip
+    calls = []
+    real = matplotlib.axes.Axes.errorbar
+    monkeypatch.setattr(
+        matplotlib.axes.Axes,
+        "errorbar",
+        lambda ax, x, y, **kw: calls.append((ax, kw["label"], list(x))) or real(ax, x, y, **kw),
+    )
+    assert plot_ablation(pd.DataFrame(rows), str(tmp_path / "ablation.png")) == 2
+    drawn = {}  # the panel's x scale (set once its lines are drawn): {algorithm: its points' x}
+    for ax, label, x in calls:
+        drawn.setdefault(ax.get_xscale(), {})[label] = x
+    batch, buffer = drawn["linear"], drawn["log"]
+    assert batch["TD3"] == pytest.approx([-0.03, 0.97]) and batch["SAC"] == pytest.approx([0.03, 1.03])
+    assert [(a * b) ** 0.5 for a, b in zip(buffer["TD3"], buffer["SAC"])] == pytest.approx([1e4, 1e6])
+    assert all(a < b for a, b in zip(buffer["TD3"], buffer["SAC"]))
+
+
 # ----------------------------- the ablation's claims (section 4.2) -----------------------------
 @TABLES_ONLY
 def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tmp_path):

@@ -146,6 +146,9 @@ def buffer_tick(value: float, holds_all: bool) -> str:
     return tick + ("\n(holds all)" if holds_all else "")
 
 
+BESIDE = "Each algorithm is drawn a little beside its value's tick, so that ranges at one value do not hide each other."
+
+
 def factor_panels(table: pd.DataFrame, panels: list, path: str, note: str, ncols: int) -> int:
     """One panel per (factor, column, y label): per algorithm, the seeds' mean of the column at each of the factor's
     values, and their range (lowest to highest) as the bar."""
@@ -155,11 +158,15 @@ def factor_panels(table: pd.DataFrame, panels: list, path: str, note: str, ncols
         values = sorted(sub["value"].unique(), key=value_key)
         numeric = factor == "buffer_size"  # sizes spanning decades: a log axis
         x = np.array([float(v) for v in values]) if numeric else np.arange(len(values))
-        for algo in algo_sort(sub["algo"].unique()):
+        algos = algo_sort(sub["algo"].unique())
+        for i, algo in enumerate(algos):
             s = sub[sub["algo"] == algo].set_index("value").reindex(values)
             mid = s[f"{column}_mean"]
             bar = np.vstack([mid - s[f"{column}_min"], s[f"{column}_max"] - mid])
-            ax.errorbar(x, mid, yerr=bar, marker="o", capsize=3, label=display_name(algo), **style_of(algo))
+            # each algorithm a little to the side of the tick, so that ranges at one value do not hide each other
+            shift = i - (len(algos) - 1) / 2
+            xs = x * 10 ** (0.03 * shift) if numeric else x + 0.06 * shift
+            ax.errorbar(xs, mid, yerr=bar, marker="o", capsize=3, label=display_name(algo), **style_of(algo))
         if numeric:
             ax.set_xscale("log")
             holds = sub.groupby("value")["buffer_holds_all"].agg(lambda h: bool(h.notna().all() and h.astype(bool).all()))
@@ -195,7 +202,7 @@ def plot_ablation(table: pd.DataFrame, path: str) -> int:
     steps = f" (here within steps {table['window_first_step'].min():,}–{table['window_last_step'].max():,})"
     note = (
         f"{scale_note(table)} of each run's $J^R$ averaged over {WINDOW_RULE}{steps}. One factor varies per panel, "
-        "the others at the script's defaults."
+        f"the others at the script's defaults. {BESIDE}"
     )
     if "action_repeat" in factors:
         note += " " + REPEAT_CONFOUND.format(updates=updates_by_repeat(table))
@@ -209,7 +216,7 @@ def plot_ablation_cost(table: pd.DataFrame, path: str) -> int:
     panels += [(f, "J_C", "$J^C$ (episodic cost), final window") for f in factors]
     note = (
         f"{scale_note(table)}. Top: the training cost (every cost of the run's own interaction, random warm-up "
-        f"included) by its last evaluation; bottom: $J^C$ of the test episodes averaged over {WINDOW_RULE}."
+        f"included) by its last evaluation; bottom: $J^C$ of the test episodes averaged over {WINDOW_RULE}. {BESIDE}"
     )
     return factor_panels(table, panels, path, note, ncols=len(factors))
 
