@@ -263,11 +263,10 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
 
     if verdicts.empty:
         return ""
-    holds = {
-        (r["env_id"], r["algo"], r["value"]): bool(r["buffer_holds_all"])
-        for _, r in table[table["factor"] == "buffer_size"].iterrows()
-        if r["buffer_holds_all"] is not None and not pd.isna(r["buffer_holds_all"])
-    }
+    holds = {}  # {(env, algo): {buffer size: whether it held every transition}}, for level_text
+    for _, r in table[table["factor"] == "buffer_size"].iterrows():
+        if r["buffer_holds_all"] is not None and not pd.isna(r["buffer_holds_all"]):
+            holds.setdefault((r["env_id"], r["algo"]), {})[r["value"]] = bool(r["buffer_holds_all"])
     text = [
         "The paper's readings of its Figure 5 (section 4.2; TD3, SAC and TQC on SafetyPointButton1, 4 seeds, 1,000,000 "
         "steps), each judged for every algorithm it speaks of:",
@@ -291,7 +290,7 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
         cells = []
         for metric in METRIC_WORDS:
             r = rows[rows["metric"] == metric].iloc[0]
-            level = level_text(r["best"], factor, {v: h for (e, a, v), h in holds.items() if (e, a) == (env, algo)})
+            level = level_text(r["best"], factor, holds.get((env, algo), {}))
             cells.append(f"{r['verdict']} ({level}: {value_range(r['levels'][r['best']], 2)})" if r["best"] else r["verdict"])
         text.append(f"| {ENV_CODE[env]} | {READING_WORDS[reading][0]} | {display_name(algo)} | {' | '.join(cells)} |")
     text += [
@@ -303,7 +302,7 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
     ]
     for _, r in verdicts.iterrows():
         factor = READINGS[r["reading"]][0]
-        own = {v: h for (e, a, v), h in holds.items() if (e, a) == (r["env_id"], r["algo"])}
+        own = holds.get((r["env_id"], r["algo"]), {})
         for value, seeds in r["levels"].items():
             if r["best"] is None:
                 against = r["verdict"]
@@ -338,7 +337,7 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
             "one seed": "one seed: not compared with",
         }
         for _, r in fastest.iterrows():
-            own = {v: h for (e, a, v), h in holds.items() if (e, a) == (r["env_id"], r["algo"])}
+            own = holds.get((r["env_id"], r["algo"]), {})
             against = "; ".join(
                 f"{words.get(verdict, verdict)} {level_text(v, r['factor'], own)} ({value_range(r['costs'][v])})"
                 for v, verdict in r["against"].items()
@@ -357,7 +356,7 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
             "|---|---|---|---|---|---|---|---|",
         ]
         for _, r in fastest.iterrows():
-            own = {v: h for (e, a, v), h in holds.items() if (e, a) == (r["env_id"], r["algo"])}
+            own = holds.get((r["env_id"], r["algo"]), {})
             text += [
                 f"| {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | {r['factor'].replace('_', ' ')} | "
                 f"{level_text(v, r['factor'], own)} | {value_range(r['final_returns'][v], 2)} | "
