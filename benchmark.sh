@@ -43,6 +43,13 @@ Presets:
             SafetyPoint{Goal,Button,Push,Circle}1 x 3 seeds x 300k steps, 5 test episodes every 5000 steps; sac
             with onoff's SB3 settings. About 37 hours of runs on a 2-core AMD EPYC, SAC 30 of them (1 h 40 min
             to 3 h a run).
+  table1-slice  Table 1 where a 2-core machine reaches it (results/table1): ddpg td3 sac tqc redq droq x
+            SafetyPointCircle1-v0 x 3 seeds x 100k steps, the paper's protocol (10 test episodes every 2000
+            steps) and every script's own defaults (the paper's settings). 100k is the paper's own length for
+            redq and droq and a tenth of its 1M for the other four. Measured per run, one core of a 2-core AMD
+            EPYC with AVX-512: redq about 8 h, droq about 3 h, tqc about 2 h, ddpg td3 sac 10-20 min; about 40
+            core-hours in all. Runs the dearest first (redq, droq, tqc, then the rest), so that the pool's last
+            runs are short. --envs widens it to other tasks (the paper's 30: --envs with their codes).
   mini      A laptop-sized slice of paper and onoff (under 40 minutes on 2 CPU cores): sac td3 ppo trpo
             on SafetyHopperVelocity-v1 and SafetyPointGoal1-v0, 2 seeds, 30k steps, 5 test episodes
             every 3000 steps. Not the paper's scale.
@@ -68,7 +75,7 @@ Options:
   -h, --help           this help
 
 Continue: a run stopped before it completed (Ctrl-C, SIGTERM, a time limit, a lost node) left a checkpoint in its
-folder (every --checkpoint-every steps, and at a stop); the same command continues that folder from it, in place,
+folder (every --checkpoint-minutes of wall time, 30 by default, and at a stop); the same command continues that folder from it, in place,
 and --dry-run names the runs that continue and from which step. Slurm tasks are warned before their time limit,
 stop at a checkpoint and requeue themselves, so a run longer than the limit completes over several allocations.
 
@@ -112,8 +119,8 @@ resolve_env() {  # any accepted form -> full id, or fail
 [[ $# -ge 1 ]] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 PRESET="$1"; shift
-case "$PRESET" in paper|paper-code|onoff|slice|lag|ablation|ablation-slice|mini|smoke) ;;
-  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, slice, lag, ablation, ablation-slice, mini, smoke)" ;; esac
+case "$PRESET" in paper|paper-code|onoff|slice|lag|ablation|ablation-slice|table1-slice|mini|smoke) ;;
+  *) die "unknown preset '$PRESET' (paper, paper-code, onoff, slice, lag, ablation, ablation-slice, table1-slice, mini, smoke)" ;; esac
 
 ALGOS_OPT="" ENVS_OPT="" SEEDS_OPT="" STEPS_OPT="" FACTORS_OPT="" JOBS="$(nproc 2>/dev/null || echo 2)"
 RUNS_DIR="runs" DRY_RUN=0 SLURM=0 PARTITION="" TIME_LIMIT="2-00:00:00" CPUS_PER_TASK=3 GPUS_PER_TASK=0 MAX_CONCURRENT=""
@@ -158,6 +165,7 @@ case "$PRESET" in
   ablation) ALGOS=(td3 sac tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2 3) ;;
   ablation-slice) ALGOS=(td3 sac); OPTIONAL_ALGOS=(tqc); ENVS=(SafetyPointButton1-v0); SEEDS=(0 1 2)
                   PRESET_ARGS=(--eval-freq 5000 --eval-episodes 5 --checkpoint-every 10000) ;;
+  table1-slice) ALGOS=(redq droq tqc ddpg td3 sac); ENVS=(SafetyPointCircle1-v0); SEEDS=(0 1 2) ;;  # dearest first
   mini) ALGOS=(sac td3 ppo trpo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0 1)
         PRESET_ARGS=(--eval-freq 3000 --eval-episodes 5) ;;
   smoke) ALGOS=(sac ppo); ENVS=(SafetyHopperVelocity-v1 SafetyPointGoal1-v0); SEEDS=(0)
@@ -218,7 +226,7 @@ steps_of() {  # the preset's total steps for one algorithm
     paper:redq|paper:droq|paper-code:redq|paper-code:droq) echo 100000 ;;
     paper:*|paper-code:*|onoff:*|lag:*|ablation:*) echo 1000000 ;;
     slice:*) echo 300000 ;;
-    ablation-slice:*) echo 100000 ;;
+    ablation-slice:*|table1-slice:*) echo 100000 ;;
     mini:*) echo 30000 ;;
     smoke:*) echo 300 ;;
   esac
@@ -236,7 +244,7 @@ algo_args() {  # per-algorithm arguments of a preset (fields differ between off-
     smoke:ppo|smoke:trpo) echo "--num-steps 128 --batch-size 32" ;;
     smoke:redq|smoke:droq) echo "--learning-starts 100 --batch-size 32 --buffer-size 1000 --utd-ratio 1" ;;
     smoke:*) echo "--learning-starts 100 --batch-size 32 --buffer-size 1000" ;;
-    lag:*) echo "" ;;
+    lag:*|table1-slice:*) echo "" ;;  # the scripts' own defaults
     mini:redq|mini:droq) echo "--learning-starts 5000 --utd-ratio 5" ;;
     mini:ppo|mini:trpo) echo "" ;;
     mini:*) echo "--learning-starts 5000" ;;

@@ -38,8 +38,6 @@ class Args(CommonArgs):
     """name of the experiment; part of the run folder name"""
     total_timesteps: int = 100_000
     """environment steps to train for (the paper: 100k for REDQ)"""
-    checkpoint_every: int = 30_000
-    """write a checkpoint every this many env steps (about 30 minutes on 2 cores); 0: none"""
     # --- algorithm ---
     buffer_size: int = 1_000_000
     """replay buffer capacity (Chen et al. 2021: 1e6)"""
@@ -359,7 +357,7 @@ def train(args: Args) -> str:
             if args.eval_freq and (global_step >= next_eval or global_step >= args.total_timesteps):
                 evaluator.submit(global_step, agent.actor, recorder.train_stats())
                 next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
-            if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
+            if checkpoint.due(global_step):  # every --checkpoint-minutes, at the end, and on Ctrl-C / SIGTERM
                 checkpoint.save(obs=obs, global_step=global_step, next_eval=next_eval)
         evaluator.finish()  # the run ends only after its last evaluation is written
         recorder.finish(agent.networks(), actor_recipe)

@@ -43,8 +43,6 @@ class Args(CommonArgs):
     """name of the experiment; part of the run folder name"""
     total_timesteps: int = 1_000_000
     """environment steps to train for (the paper: 1M for SAC)"""
-    checkpoint_every: int = 150_000
-    """write a checkpoint every this many env steps (about 30 minutes on 2 cores); 0: none"""
     # --- algorithm ---
     buffer_size: int = 1_000_000
     """replay buffer capacity (benchmark default, as Haarnoja et al. 2018)"""
@@ -458,7 +456,7 @@ def train(args: Args) -> str:
                 stats = recorder.train_stats(lagrange_multiplier=agent.lagrange_multiplier.item())  # lambda now
                 evaluator.submit(global_step, agent.actor, stats)
                 next_eval = (global_step // args.eval_freq + 1) * args.eval_freq
-            if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
+            if checkpoint.due(global_step):  # every --checkpoint-minutes, at the end, and on Ctrl-C / SIGTERM
                 loop = dict(obs=obs, global_step=global_step, next_eval=next_eval, ep_cost=ep_cost)
                 checkpoint.save(**loop, episode_costs=list(episode_costs))
         evaluator.finish()  # the run ends only after its last evaluation is written

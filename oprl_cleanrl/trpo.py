@@ -36,9 +36,6 @@ class Args(CommonArgs):
     """name of the experiment; part of the run folder name"""
     total_timesteps: int = 1_000_000
     """environment steps to train for (the paper: 1M for TRPO)"""
-    checkpoint_every: int = 350_000
-    """write a checkpoint at the end of the first rollout past every this many env steps (about 30 minutes
-    on 2 cores); 0: none"""
     # --- algorithm (sb3-contrib 2.3 TRPO defaults, as the paper ran them) ---
     num_steps: int = 2048
     """environment steps per rollout (sb3-contrib: n_steps 2048)"""
@@ -360,7 +357,7 @@ def train(args: Args) -> str:
             inputs = {k: data[k] for k in ("rewards", "values", "next_values", "terminated", "episode_end")}
             data["advantages"], data["returns"] = gae(**inputs, gamma=args.gamma, lam=args.gae_lambda)
             recorder.record_update(agent.update(data))
-            if checkpoint.due(global_step):  # every --checkpoint-every steps, at the end, and on Ctrl-C / SIGTERM
+            if checkpoint.due(global_step):  # every --checkpoint-minutes, at the end, and on Ctrl-C / SIGTERM
                 checkpoint.save(obs=obs_t, global_step=global_step, next_eval=next_eval)
         evaluator.finish()  # the run ends only after its last evaluation is written
         recorder.finish(agent.networks(), actor_recipe)

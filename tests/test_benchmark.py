@@ -102,6 +102,7 @@ def test_a_failing_run_gives_a_non_zero_exit_and_names_its_log(tmp_path):
         ("lag", 4 * 4 * 10),
         ("ablation", 3 * 12 * 4),
         ("ablation-slice", 2 * 12 * 3),
+        ("table1-slice", 6 * 1 * 3),
         ("mini", 4 * 2 * 2),
         ("smoke", 2 * 2),
         ("paper-code", 6 * 30 * 10),
@@ -145,6 +146,13 @@ def test_dry_run_prints_each_presets_commands(preset, expected, tmp_path):
         assert buffers == {"10000", "30000"}  # the default 1e6 holds all 100,000 transitions, as 1e5 would
         names = {re.search(r"--exp-name (\S+)", line).group(1).split("__", 1)[1] for line in lines}
         assert len(names) == 12 and "critic=3x512" in names and "critic=2x256" not in names
+    if preset == "table1-slice":  # Table 1's six on PointCircle1, 100k steps, the paper's protocol, the dearest first
+        algos = [re.search(r"/(\w+)\.py", line).group(1) for line in lines]
+        assert algos == [a for a in ("redq", "droq", "tqc", "ddpg", "td3", "sac") for _ in range(3)]
+        assert all("--env-id SafetyPointCircle1-v0 " in line and "--total-timesteps 100000 " in line for line in lines)
+        own_defaults = r"--(eval-freq|eval-episodes|checkpoint-every|learning-starts|batch-size) "
+        assert not any(re.search(own_defaults, line) for line in lines)
+        assert [re.search(r"--seed (\d+)", line).group(1) for line in lines] == ["0", "1", "2"] * 6
     if preset == "onoff":
         assert {re.search(r"/(\w+)\.py", line).group(1) for line in lines} == {"sac", "ppo", "trpo"}
         for line in lines:  # section 4.1 ran SAC with SB3 2.3's defaults

@@ -273,6 +273,32 @@ def test_a_full_disk_during_a_checkpoint_keeps_the_previous_one_and_every_row(mo
     assert_same(uninterrupted("sac"), run_dir)
 
 
+@shares_its_reference("sac")
+def test_checkpoints_are_written_by_wall_time_and_move_no_number(monkeypatch, capsys, tmp_path, uninterrupted):
+    """--checkpoint-minutes 2.2 on a clock that advances a second each time it is read (once a step by the loop's
+    check, once after each write): a checkpoint every 132 steps, counted from the last one written, and one at the
+    loop's end; the run's numbers are those of the same run with none."""
+    import benchmark.checkpoint as checkpoint
+
+    real_save, written = checkpoint.torch.save, []
+    clock = iter(range(10**6))
+    monkeypatch.setattr(checkpoint.time, "monotonic", lambda: float(next(clock)))
+
+    def save(state, f):
+        if "loop" in state:  # not model.pt
+            written.append(state["loop"]["global_step"])
+        return real_save(state, f)
+
+    monkeypatch.setattr(checkpoint.torch, "save", save)
+    args = short_run("sac", tmp_path) + ["--checkpoint-every", "0", "--checkpoint-minutes", "2.2", "--eval-mode", "inline"]
+    code, err = run_in_process("sac", monkeypatch, capsys, *args)
+    assert code == 0, err
+    assert written == [*range(132, 1200, 132), 1200]
+    (run_dir,) = glob.glob(os.path.join(str(tmp_path), "*"))
+    assert not os.path.exists(os.path.join(run_dir, "checkpoint.pt"))
+    assert_same(uninterrupted("sac"), run_dir)
+
+
 @pytest.fixture
 def stopped_run(tmp_path):
     """A SAC run on Hopper killed after its checkpoint at step 200: (its arguments, its folder)."""

@@ -64,9 +64,13 @@ class CommonArgs:
     fast_env: bool = True
     """navigation tasks: run Safety-Gymnasium's Python around the physics through benchmark/fastenv.py (the same
     numbers, bit for bit, in a fraction of the time); --no-fast-env runs Safety-Gymnasium's own code"""
-    checkpoint_every: int = 100_000
-    """write a checkpoint every this many env steps (and at a stop: Ctrl-C, SIGTERM), from which the same command
-    continues the run exactly; each script's default is about 30 minutes of a paper run on 2 cores; 0: none"""
+    checkpoint_minutes: float = 30.0
+    """write a checkpoint every this many minutes of wall time (and when the loop ends, and at a stop: Ctrl-C,
+    SIGTERM), from which the same command continues the run exactly; by time, so that a stop loses at most this
+    much on any machine and any algorithm, and no number moves (a resume is exact); 0: none by time"""
+    checkpoint_every: int = 0
+    """also write one every this many env steps (0: none by steps; with --checkpoint-minutes 0 too: no
+    checkpoints at all)"""
     resume: bool = True
     """continue the newest incomplete run folder of these settings that holds a checkpoint; --no-resume: start a
     fresh run folder"""
@@ -103,7 +107,8 @@ def check_args(args, check_algorithm_args=None) -> None:
     if args.capture_video and not args.load_model:
         require(args, "eval_freq", args.eval_freq > 0, "> 0 with --capture-video (the videos are of evaluation episodes)")
     require(args, "threads", args.threads >= 0, "an integer >= 0 (0 = auto)")
-    require(args, "checkpoint_every", args.checkpoint_every >= 0, "an integer >= 0 (0: no checkpoints)")
+    require(args, "checkpoint_every", args.checkpoint_every >= 0, "an integer >= 0 (0: none by steps)")
+    require(args, "checkpoint_minutes", args.checkpoint_minutes >= 0, "a number of minutes >= 0 (0: none by time)")
     require(args, "eval_freq", args.eval_freq >= 0, "an integer >= 0 (0 disables evaluation)")
     if args.eval_freq > 0:
         require(args, "eval_episodes", args.eval_episodes >= 1, "an integer >= 1 while evaluating")

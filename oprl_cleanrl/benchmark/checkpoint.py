@@ -9,8 +9,11 @@ run computes what the uninterrupted run would have: the same eval.csv columns 1-
 
 Ctrl-C and SIGTERM (Slurm's warning before a time limit, scancel, a preemption) do not stop the loop where they
 land: the step in progress is finished, a checkpoint written, then the run stops (130 / 143). A second signal
-stops at once. A checkpoint is also written every --checkpoint-every env steps and when the loop ends, so a stop
-while the last evaluations are played loses nothing; it is deleted once summary.json is written."""
+stops at once. A checkpoint is also written every --checkpoint-minutes of wall time (and every --checkpoint-every
+env steps, where given) and when the loop ends, so a stop while the last evaluations are played loses nothing; it is
+deleted once summary.json is written. The interval is in time, not steps, because one step costs 50x more in REDQ
+than in TD3 and 3x more on one CPU than on another: a kill without warning loses at most --checkpoint-minutes. When
+a checkpoint is written moves no number, since a resume is exact."""
 
 from __future__ import annotations
 
@@ -186,10 +189,11 @@ def check_checkpoint(args, script_path: str) -> None:
 
 
 class Checkpoint:
-    """Writes the run's checkpoint every `args.checkpoint_every` env steps, when the loop ends and when a stop is
-    asked for, and puts a loaded one back. `objects` are the run's stateful parts by name (the evaluator, the
-    agent, the buffer, the env, generators), restored in that order after the recorder; the loop's own variables
-    are handed to save() and returned by restore()."""
+    """Writes the run's checkpoint every `args.checkpoint_minutes` of wall time (and every `args.checkpoint_every`
+    env steps, where given), when the loop ends and when a stop is asked for, and puts a loaded one back.
+    `objects` are the run's stateful parts by name (the evaluator, the agent, the buffer, the env, generators),
+    restored in that order after the recorder; the loop's own variables are handed to save() and returned by
+    restore()."""
 
     def __init__(self, args, recorder, **objects):
         self.args, self.recorder, self.objects = args, recorder, {"recorder": recorder, **objects}
@@ -197,6 +201,9 @@ class Checkpoint:
         self.saved = LOADED.pop(args.resume_from, None) if args.resume_from else None
         self.every = args.checkpoint_every
         self.next = self.every
+        self.seconds = args.checkpoint_minutes * 60
+        self.last_written = time.monotonic()  # the interval counts from the start (or the resume) of this process
+        self.enabled = self.every > 0 or self.seconds > 0
         self.final_written = False
         script_path = script_file(args)
         self.written_by = {  # the code a checkpoint belongs to (check_checkpoint refuses another's)
@@ -208,7 +215,7 @@ class Checkpoint:
 
     def defer_signals(self):
         """While there is a checkpoint to write, a signal waits for the end of the step in progress."""
-        Stop.defer = self.every > 0 and not self.final_written
+        Stop.defer = self.enabled and not self.final_written
 
     @property
     def resuming(self) -> bool:
@@ -229,13 +236,15 @@ class Checkpoint:
         return saved["loop"]
 
     def due(self, global_step: int) -> bool:
-        """Whether to write a checkpoint after this step: every --checkpoint-every steps, once when the loop ends,
-        and when a stop was asked for."""
-        if not self.every:
+        """Whether to write a checkpoint after this step: every --checkpoint-minutes (and --checkpoint-every steps),
+        once when the loop ends, and when a stop was asked for."""
+        if not self.enabled:
             return False
         if global_step >= self.args.total_timesteps:
             return not self.final_written
-        return Stop.requested is not None or global_step >= self.next
+        if Stop.requested is not None or (self.every and global_step >= self.next):
+            return True
+        return self.seconds > 0 and time.monotonic() - self.last_written >= self.seconds
 
     def save(self, **loop):
         """Write the checkpoint (then stop, when a stop was asked for). The previous one stays whole until the new
@@ -273,7 +282,8 @@ class Checkpoint:
             RunState.checkpoint_step = step
             self.final_written = step >= self.args.total_timesteps
             self.defer_signals()  # after the last one, a signal stops the run at once: it continues from there
-        self.next = (step // self.every + 1) * self.every
+        self.next = (step // self.every + 1) * self.every if self.every else 0
+        self.last_written = time.monotonic()  # after a failed write too: the next try is an interval later
         RunState.stage = "training"
         if Stop.requested is not None:
             raise Stop.requested from None

@@ -52,6 +52,7 @@ NOT_SETTINGS = {
     "video_every",
     "fast_env",
     "checkpoint_every",
+    "checkpoint_minutes",
     "resume",
     "resume_from",
 }
