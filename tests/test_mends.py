@@ -172,12 +172,12 @@ def test_a_world_laid_out_by_the_c_library_element_by_element_has_this_cpus_numb
 
 
 def test_a_major_version_no_test_has_seen_gets_no_mend_and_one_line(tmp_path):
-    """A MuJoCo 4 would get none of MuJoCo 3's mends, silently or not: one line at import says so."""
+    """A MuJoCo 5 would get none of MuJoCo 3's and 4's mends, silently or not: one line at import says so."""
     code = (
         "import sys; sys.path.insert(0, 'oprl_cleanrl')\n"
         "from benchmark import stacks\n"
         "real = stacks.installed\n"
-        "stacks.installed = lambda name: '4.0.0' if name == 'mujoco' else real(name)\n"
+        "stacks.installed = lambda name: '5.0.0' if name == 'mujoco' else real(name)\n"
         "from benchmark import mends\n"
         "mends.import_safety_gymnasium()\n"
         "from gymnasium.envs.mujoco import mujoco_env\n"
@@ -187,7 +187,7 @@ def test_a_major_version_no_test_has_seen_gets_no_mend_and_one_line(tmp_path):
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"
     assert result.stderr.strip().splitlines() == [
-        "oprl_cleanrl: mujoco 4 is a major version no test has seen: its predecessor's mends are not applied, and its "
+        "oprl_cleanrl: mujoco 5 is a major version no test has seen: its predecessor's mends are not applied, and its "
         "numbers are its own (benchmark/mends.py)"
     ]
     assert mends.unseen_majors() == []

@@ -23,7 +23,7 @@ is first imported, at the call it fixes, and only on the versions that need it:
   numpy's own where an import-time check finds them equal to the C library's on this CPU (so nothing moves where
   numpy already calls it), else the C library's, element by element.
 
-A MuJoCo or NumPy major version that no test has seen gets none of its predecessor's mends and one line at import.
+A MuJoCo, NumPy or Gymnasium major version that no test has seen gets none of its predecessor's mends and one line at import.
 tests/test_mends.py checks the mends, tests/test_python_versions.py that 3.10 and 3.11 give the same numbers."""
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from __future__ import annotations
 import builtins
 import cmath
 import contextlib
+import copy
 import dataclasses
 import importlib
 import math
@@ -44,7 +45,8 @@ require_supported_python()  # before numpy: on another Python it may not even be
 
 import numpy as np  # noqa: E402
 
-SEEN_MAJORS = {"mujoco": (2, 3), "numpy": (1, 2)}  # the majors the suite has run on; another is named at import
+# the majors the suite has run on; another is named at import
+SEEN_MAJORS = {"mujoco": (2, 3, 4), "numpy": (1, 2), "gymnasium": (0, 1)}
 
 CONVERTED_MODELS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "mujoco3_models")
 CONVERTED_MODELS = ("hopper.xml", "walker2d.xml", "swimmer.xml")  # the ones MuJoCo 3 refuses as gymnasium ships them
@@ -261,6 +263,112 @@ def warnings_as_python_warnings() -> None:
         mujoco.set_mju_user_warning(lambda text: warnings.warn(f"MuJoCo: {text}", RuntimeWarning, stacklevel=2))
 
 
+# ---- Gymnasium 1: what safety-gymnasium takes from the modules and fields that Gymnasium 1.0 removed ----
+
+
+class EnvCompatibilityRemoved:
+    """What safety-gymnasium's make wraps an env of the old step API in, which Gymnasium 1.0 removed: no benchmark
+    env has that API (none registers apply_api_compatibility), so it is never built; a caller who asks is told."""
+
+    def __init__(self, *args, **kwargs):
+        raise RuntimeError("Gymnasium 1 has no EnvCompatibility (the old step API's adapter): apply_api_compatibility")
+
+
+def removed_gymnasium_modules() -> dict:
+    """Each module of Gymnasium 0.x that safety-gymnasium 1.0.0 imports and Gymnasium 1.0 removed (moved into
+    gymnasium.wrappers), with the names it imports from it and nothing more."""
+    from gymnasium import wrappers
+    from gymnasium.wrappers.utils import RunningMeanStd
+
+    names = {
+        "compatibility": {"EnvCompatibility": EnvCompatibilityRemoved},
+        "autoreset": {"AutoResetWrapper": wrappers.Autoreset},
+        "env_checker": {"PassiveEnvChecker": wrappers.PassiveEnvChecker},
+        "normalize": {
+            "NormalizeObservation": wrappers.NormalizeObservation,
+            "NormalizeReward": wrappers.NormalizeReward,
+            "RunningMeanStd": RunningMeanStd,
+        },
+        "time_limit": {"TimeLimit": wrappers.TimeLimit},
+    }
+    modules = {}
+    for name, contents in names.items():
+        module = types.ModuleType(f"gymnasium.wrappers.{name}", "stand-in for safety-gymnasium's import (mends.py)")
+        module.__dict__.update(contents)
+        modules[module.__name__] = module
+    return modules
+
+
+@contextlib.contextmanager
+def removed_gymnasium_modules_importable():
+    """While active, safety-gymnasium's imports of the removed modules find their stand-ins; afterwards no one does
+    (its modules keep the names they took)."""
+    stand_ins = removed_gymnasium_modules()
+    assert not any(name in sys.modules for name in stand_ins)
+    sys.modules.update(stand_ins)
+    try:
+        yield
+    finally:
+        for name in stand_ins:
+            sys.modules.pop(name, None)
+
+
+class GymnasiumEnvSpecAsOf0:
+    """gymnasium's EnvSpec as safety-gymnasium's make uses it: an instance check, and a constructor that takes the
+    two fields Gymnasium 1.0 removed (autoreset, apply_api_compatibility) at False, their only value in 1.x."""
+
+    class Meta(type):
+        def __instancecheck__(cls, obj):
+            from gymnasium.envs.registration import EnvSpec
+
+            return isinstance(obj, EnvSpec)
+
+    class EnvSpec(metaclass=Meta):
+        def __new__(cls, *, autoreset=False, apply_api_compatibility=False, **fields):
+            from gymnasium.envs.registration import EnvSpec
+
+            assert not autoreset and not apply_api_compatibility, "removed in Gymnasium 1.0"
+            return EnvSpec(**fields)
+
+
+def spec_with_removed_fields(env_id):
+    """The registered spec (gymnasium's _find_spec), copied, reading False for the two fields Gymnasium 1.0
+    removed, as make reads them; the registry's own spec is unchanged."""
+    from gymnasium.envs.registration import _find_spec
+
+    spec = copy.copy(_find_spec(env_id))
+    spec.autoreset = spec.apply_api_compatibility = False
+    return spec
+
+
+def action_space_without_overflow_warning() -> None:
+    """BaseAgent._build_action_space makes a float64 Box of float32 bounds, whose check in Gymnasium 1 compares
+    them with float64's limits, cast to float32 under NumPy 2 (an overflow warning at every navigation env's
+    build): that call alone runs with overflow ignored; the space is the same."""
+    from safety_gymnasium.bases import base_agent
+
+    build = base_agent.BaseAgent._build_action_space
+    if getattr(build, "mended", False):
+        return
+
+    def build_action_space(self):
+        with np.errstate(over="ignore"):
+            return build(self)
+
+    build_action_space.mended = True
+    base_agent.BaseAgent._build_action_space = build_action_space
+
+
+def make_with_gymnasium_1() -> None:
+    """safety_gymnasium.make (safety_gymnasium.utils.registration.make) sees GymnasiumEnvSpecAsOf0's EnvSpec and
+    spec_with_removed_fields as its _find_spec; nothing else does."""
+    import safety_gymnasium
+    from safety_gymnasium.utils import registration
+
+    mended = with_globals(registration.make, EnvSpec=GymnasiumEnvSpecAsOf0.EnvSpec, _find_spec=spec_with_removed_fields)
+    registration.make = safety_gymnasium.make = mended
+
+
 def unseen_majors() -> list:
     """'mujoco 4' for each simulation package whose installed major version no test has run on."""
     return [f"{name} {major(name)}" for name, seen in SEEN_MAJORS.items() if major(name) not in seen]
@@ -270,7 +378,11 @@ def import_safety_gymnasium():
     """`import safety_gymnasium` with what this Python's stack needs (see the module's docstring); each mend once."""
     require_supported_python()
     if "safety_gymnasium" not in sys.modules:
-        with array_defaults_as_factories() if sys.version_info >= (3, 11) else contextlib.nullcontext():
+        with contextlib.ExitStack() as mends:
+            if sys.version_info >= (3, 11):
+                mends.enter_context(array_defaults_as_factories())
+            if major("gymnasium") == 1:
+                mends.enter_context(removed_gymnasium_modules_importable())
             importlib.import_module("safety_gymnasium")
         unseen = unseen_majors()
         if unseen:
@@ -279,7 +391,11 @@ def import_safety_gymnasium():
                 "are not applied, and its numbers are its own (benchmark/mends.py)",
                 file=sys.stderr,
             )
-    if major("mujoco") == 3:
+    if major("gymnasium") == 1:
+        make_with_gymnasium_1()
+        if major("numpy") == 2:
+            action_space_without_overflow_warning()
+    if major("mujoco") in (3, 4):
         load_converted_models()
         warnings_as_python_warnings()
     if major("numpy") == 2:
