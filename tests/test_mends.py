@@ -1,6 +1,7 @@
 """The mends of benchmark/mends.py and the stacks of benchmark/stacks.py: the models converted for MuJoCo 3 are the
-originals' models, the mends for MuJoCo 3 and NumPy 2 change nothing that worked and touch only the calls they
-fix, and a navigation world is laid out with the C library's sin, cos, exp and atan2 whatever numpy dispatches to."""
+originals' models, the mends for MuJoCo 3 and 4, NumPy 2 and Gymnasium 1 change nothing that worked and touch only
+the calls they fix, and a navigation world is laid out with the C library's sin, cos, exp and atan2 whatever numpy
+dispatches to."""
 
 import cmath
 import math
@@ -191,3 +192,72 @@ def test_a_major_version_no_test_has_seen_gets_no_mend_and_one_line(tmp_path):
         "numbers are its own (benchmark/mends.py)"
     ]
     assert mends.unseen_majors() == []
+
+
+gymnasium_1_only = pytest.mark.skipif(stacks.major("gymnasium") != 1, reason="the Gymnasium 1 mends (current stack)")
+
+
+def names_safety_gymnasium_imports_from(module: str) -> set:
+    """The names safety-gymnasium 1.0.0's own modules import from `module`, read off their source."""
+    import ast
+    import importlib.util
+
+    root = os.path.dirname(importlib.util.find_spec("safety_gymnasium").origin)
+    names = set()
+    for folder, _, files in os.walk(root):
+        for file in files:
+            if file.endswith(".py"):
+                with open(os.path.join(folder, file)) as f:
+                    tree = ast.parse(f.read())
+                for node in ast.walk(tree):
+                    if isinstance(node, ast.ImportFrom) and node.module == module:
+                        names.update(alias.name for alias in node.names)
+    return names
+
+
+@gymnasium_1_only
+def test_the_removed_gymnasium_modules_hold_what_safety_gymnasium_imports_and_go_after_its_import():
+    """Each stand-in holds exactly the names safety-gymnasium imports from that module, each the Gymnasium 1 class
+    of that name's role; once it is imported, no stand-in is importable: no one else sees them."""
+    import importlib
+
+    from gymnasium import wrappers
+
+    mends.import_safety_gymnasium()
+    stand_ins = mends.removed_gymnasium_modules()
+    for name, module in stand_ins.items():
+        public = {k for k in vars(module) if not k.startswith("__")}
+        assert public == names_safety_gymnasium_imports_from(name), name
+        with pytest.raises(ModuleNotFoundError):
+            importlib.import_module(name)
+        assert name not in sys.modules
+    assert stand_ins["gymnasium.wrappers.time_limit"].TimeLimit is wrappers.TimeLimit
+    assert stand_ins["gymnasium.wrappers.env_checker"].PassiveEnvChecker is wrappers.PassiveEnvChecker
+    from safety_gymnasium.wrappers import SafePassiveEnvChecker, SafeTimeLimit
+
+    assert issubclass(SafeTimeLimit, wrappers.TimeLimit) and issubclass(SafePassiveEnvChecker, wrappers.PassiveEnvChecker)
+
+
+@gymnasium_1_only
+def test_safety_gymnasiums_make_wraps_as_on_gymnasium_0_and_leaves_the_registry_as_it_was(recwarn):
+    """A benchmark env is wrapped as on the paper's stack (time limit, order enforcing, the passive checker, in that
+    order), its spec is Gymnasium 1's, the registry's spec is not touched, its build warns of nothing, and the old
+    step API's adapter, which Gymnasium 1 removed, is refused in one line."""
+    import gymnasium
+    from gymnasium.envs.registration import EnvSpec
+
+    safety_gymnasium = mends.import_safety_gymnasium()
+    env = safety_gymnasium.make("SafetyPointGoal1-v0")
+    chain, wrapper = [], env
+    while isinstance(wrapper, gymnasium.Wrapper):
+        chain.append(type(wrapper).__name__)
+        wrapper = wrapper.env
+    assert chain == ["SafeTimeLimit", "OrderEnforcing", "SafePassiveEnvChecker"]
+    assert env._max_episode_steps == 1000 and type(env.unwrapped.spec) is EnvSpec
+    registered = gymnasium.envs.registry["SafetyPointGoal1-v0"]
+    assert not hasattr(registered, "autoreset") and not hasattr(registered, "apply_api_compatibility")
+    assert [str(w.message) for w in recwarn.list] == []
+    assert env.action_space.dtype == np.float64 and np.array_equal(env.action_space.high, [1.0, 1.0])
+    with pytest.raises(RuntimeError, match="Gymnasium 1 has no EnvCompatibility"):
+        safety_gymnasium.make("SafetyPointGoal1-v0", apply_api_compatibility=True)
+    env.close()

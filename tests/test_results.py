@@ -23,7 +23,7 @@ STEPS = [1000 * i for i in range(1, 13)]  # 12 evaluations: Table values use the
 
 
 PAPER_PACKAGES = {"torch": "2.x", **PAPER_STACK}
-CURRENT_PACKAGES = {**PAPER_PACKAGES, "mujoco": "3.17.0", "numpy": "2.5.5", "gymnasium": "0.29.1"}
+CURRENT_PACKAGES = {**PAPER_PACKAGES, "mujoco": "4.2.0", "numpy": "2.5.5", "gymnasium": "1.4.0"}
 
 
 def make_run(
@@ -1171,7 +1171,7 @@ def test_a_report_over_runs_of_two_stacks_is_refused_in_one_line_before_any_work
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line == (
         f"results.py: error: runs of two simulation stacks: {paper} (mujoco 2.3.3, numpy 1.23.5, gymnasium 0.28.1, "
-        f"safety-gymnasium 1.0.0) and {current} (mujoco 3.17.0, numpy 2.5.5, gymnasium 0.29.1, safety-gymnasium "
+        f"safety-gymnasium 1.0.0) and {current} (mujoco 4.2.0, numpy 2.5.5, gymnasium 1.4.0, safety-gymnasium "
         "1.0.0); another MuJoCo or NumPy is other physics: report each stack's runs from a folder of its own"
     )
 
@@ -1205,7 +1205,7 @@ def test_each_stack_is_normalised_by_its_own_random_table_and_the_report_names_i
     assert normalised_iqm(out) == pytest.approx(expected(current_table), abs=1e-12)
     readme = open(os.path.join(out, "README.md")).read()
     assert (
-        "Simulation stack of every run: mujoco 3.17.0, numpy 2.5.5, gymnasium 0.29.1, safety-gymnasium 1.0.0. "
+        "Simulation stack of every run: mujoco 4.2.0, numpy 2.5.5, gymnasium 1.4.0, safety-gymnasium 1.0.0. "
         "Random-policy table: `results/reference/current_stack/random_policy.csv` (made on the runs' stack)."
     ) in readme
     assert "CPUs: AMD EPYC (without AVX-512) (2 runs)." in readme

@@ -5,15 +5,25 @@ is first imported, at the call it fixes, and only on the versions that need it:
 - Python 3.11 and later refuse a dataclass field whose default is unhashable, and the asset dataclasses of
   safety-gymnasium 1.0.0 default a dozen fields (colours, sizes) to numpy arrays: while it is imported, such a
   default becomes a `default_factory` returning a copy of the same array (on 3.10 nothing is touched).
-- MuJoCo 3 refuses three of gymnasium's velocity models (hopper.xml and walker2d.xml use global coordinates,
-  swimmer.xml an option MuJoCo 3 removed): gymnasium's MuJoCo envs load the copies that tools/convert_models.py
-  made from the originals (benchmark/mujoco3_models/) instead. MuJoCo 3 also deprecates `settotalmass`
-  (gymnasium's half_cheetah.xml) at every build of the model, which its default handler writes into
-  MUJOCO_LOG.TXT in the working folder: MuJoCo's warnings are Python warnings instead (shown once, filterable).
+- MuJoCo 3 refuses three of gymnasium 0.28's velocity models (hopper.xml and walker2d.xml use global coordinates,
+  swimmer.xml an option MuJoCo 3 removed), and Gymnasium 1 ships other models under those names (Hopper-v5's and
+  Walker2d-v5's, a swimmer with contacts off by contype): on MuJoCo 3 and 4 gymnasium's MuJoCo envs load the
+  copies that tools/convert_models.py made from 0.28's originals (benchmark/mujoco3_models/) instead. MuJoCo 3
+  and 4 also deprecate `settotalmass` (gymnasium's half_cheetah.xml) at every build of the model, which their
+  default handler writes into MUJOCO_LOG.TXT in the working folder: MuJoCo's warnings are Python warnings instead
+  (shown once, filterable).
 - NumPy 2.5 no longer turns a one-element array into a Python number, and safety-gymnasium does so twice:
   `BaseAgent._init_jnt_sensors` passes a joint sensor's (1,) id to `model.jnt`, and `BaseAgent.obs_sensor` takes
   `float` of a (1,) reading. During the first call the model it reads takes the one element; the second sees a
   `float` that does the same. Nothing else in the process sees either.
+- Gymnasium 1.0 removed five modules that safety-gymnasium imports (gymnasium.wrappers.compatibility, autoreset,
+  env_checker, normalize, time_limit; their classes live on in gymnasium.wrappers): while safety_gymnasium is
+  imported, each is a stand-in holding the names it takes from it and nothing more, and none is importable after.
+  1.0 also removed two EnvSpec fields (autoreset, apply_api_compatibility) that safety_gymnasium.make reads and
+  passes: make alone sees an EnvSpec that takes them at False (their only value in 1.x) and a copy of the
+  registered spec that reads them so. And NumPy 2's cast of float64's limits to float32 in Gymnasium 1's Box
+  check warns of an overflow at every navigation env's build: BaseAgent._build_action_space runs with overflow
+  ignored (the space is the same).
 - The CPU: numpy's float64 sin, cos, exp, arctan2 and complex absolute value have vector loops on some
   instruction sets (numpy 1.23 on AVX-512: SVML) whose last digit differs from the C library's, and
   safety-gymnasium writes a world's rotations (rot2quat) into its XML, its lidars and sensors and its gremlins'

@@ -1,8 +1,8 @@
 """Which simulation stack this Python runs, and how a run folder names the one it was made on.
 
 The paper's stack, on Python 3.10 and 3.11: mujoco 2.3.3, numpy 1.23.5, gymnasium 0.28.1, the numbers of every
-committed result. The current stack, on Python 3.12 and 3.13, where those pins have no wheels: mujoco 3.17,
-numpy 2.5, gymnasium 0.29.1 (the newest that safety-gymnasium 1.0.0 imports with). requirements.txt picks the stack
+committed result. The current stack, on Python 3.12 and 3.13, where those pins have no wheels: today's releases,
+mujoco 4.2, numpy 2.5, gymnasium 1.4 (safety-gymnasium 1.0.0 mended for them: mends.py). requirements.txt picks the stack
 by the Python's version. Another stack is other physics: runs record their packages (config.json), a checkpoint
 continues only on its own stack (benchmark/checkpoint.py) and a report never mixes two (analysis/runs.py).
 Within one stack the CPU can move the last digits too (docs/evaluation.md): runs record it, and runs of one stack
