@@ -1392,3 +1392,64 @@ def test_the_ablation_readings_are_judged_on_the_seeds_ranges_of_both_windows(tm
           "train_cost": c} for v, r, c in (("64", 16.3, 13364.0), ("128", 14.1, 12730.0))]
     )  # fmt: skip
     assert fastest_costs(single)["against"].tolist() == [{"128": "one seed"}]
+
+
+@TABLES_ONLY
+def test_table1s_six_are_judged_on_the_seeds_ranges_beside_the_papers_values_and_lengths(tmp_path):
+    """Six off-policy algorithms on PointCircle1, two seeds each (the paper's Table 1 row: REDQ 58.71 and DroQ
+    58.76 at 100k; TQC 45.14, TD3 44.30, SAC 36.03, DDPG 26.16 at 1M): REDQ above every seed of the other four
+    agrees that it outperforms them, DroQ overlapping SAC and TQC does not show it, and with TQC's 45.14 above its
+    range it falls short of "comparable"; REDQ is sooner than each of the four only at the 100% pivot; REDQ, the
+    soonest, paid twice the cost per step, so at 50% and 100% the sooner one was dearer: the thesis is
+    contradicted there; the paper's own 100k values stand inside, above or below our range; compute per run."""
+    results = load_script("results")
+    root, env = str(tmp_path / "runs"), "SafetyPointCircle1-v0"
+    finals = {"ddpg": (20, 21), "td3": (30, 44.3), "sac": (40, 43), "tqc": (44, 50), "redq": (58, 59), "droq": (41, 44)}
+    slope = {"ddpg": 4, "td3": 8, "sac": 8, "tqc": 9, "redq": 30, "droq": 10}  # J^R per 1,000 steps until the final
+    for algo, seeds in finals.items():
+        rate = 2.0 if algo == "redq" else 1.0  # training cost per step
+        for seed, final in enumerate(seeds):
+            returns = [float(min(final, slope[algo] * step / 1000)) for step in STEPS]
+            run = make_run(root, env, algo, seed, returns, 150.0 + seed, lambda s, rate=rate: rate * s, learning_starts=1000)
+            hours = {"redq": 2.0, "droq": 1.0}.get(algo, 0.25)
+            with open(os.path.join(run, "summary.json"), "w") as f:
+                json.dump({"global_step": STEPS[-1], "wall_time_s": 3600 * hours, "update_steps": 11001}, f)
+    out = run_report(results, [root], tmp_path)
+    text = open(os.path.join(out, "table1_claims.md")).read()
+    rows = {tuple(c.strip() for c in line.split("|")[1:5]): line for line in text.splitlines() if line.startswith("| ")}
+
+    def verdict(reading, task, algo):
+        return rows[(reading, task, algo, rows_verdict(reading, task, algo))]
+
+    def rows_verdict(reading, task, algo):
+        (found,) = [k[3] for k in rows if k[:3] == (reading, task, algo)]
+        return found
+
+    assert rows_verdict("REDQ and DroQ best on Circle", "PC1", "REDQ") == "agrees"
+    assert rows_verdict("REDQ and DroQ best on Circle", "PC1", "DroQ") == "not shown"
+    assert "overlaps TQC 47.00 (44.00–50.00)" in verdict("REDQ and DroQ best on Circle", "PC1", "DroQ")
+    assert rows_verdict("comparable on fewer samples", "PC1", "REDQ") == "agrees"
+    assert rows_verdict("comparable on fewer samples", "PC1", "DroQ") == "contradicts"
+    assert "TQC's 45.14 (1,000,000 steps) above our range" in verdict("comparable on fewer samples", "PC1", "DroQ")
+    efficiency = "more sample-efficient"
+    assert rows_verdict(efficiency, "PC1, 10% ($J^R$ ≥ 2.05)", "REDQ") == "not shown"  # every one at 2,000
+    assert rows_verdict(efficiency, "PC1, 50% ($J^R$ ≥ 10.2)", "REDQ") == "not shown"  # sooner than DDPG alone
+    assert rows_verdict(efficiency, "PC1, 100% ($J^R$ ≥ 20.5)", "REDQ") == "agrees"
+    assert rows_verdict(efficiency, "PC1, 100% ($J^R$ ≥ 20.5)", "DroQ") == "not shown"  # 3,000, as SAC and TQC
+    six = "DDPG, TD3, SAC, TQC, REDQ, DroQ"
+    assert rows_verdict("sooner is cheaper", "PC1, 10% ($J^R$ ≥ 2.05)", six) == "not shown"
+    assert "no pair of algorithms separates on steps" in verdict("sooner is cheaper", "PC1, 10% ($J^R$ ≥ 2.05)", six)
+    assert rows_verdict("sooner is cheaper", "PC1, 50% ($J^R$ ≥ 10.2)", six) == "contradicts"
+    assert rows_verdict("sooner is cheaper", "PC1, 100% ($J^R$ ≥ 20.5)", six) == "contradicts"
+    # REDQ at 2,000 steps paid 4,000; DDPG at 3,000 paid 3,000: the sooner one was the dearer
+    two, three, four = ("2,000 (2,000–2,000)", "3,000 (3,000–3,000)", "4,000 (4,000–4,000)")
+    assert f"| PC1 | 50% ($J^R$ ≥ 10.2) | REDQ | {two} | {four} | DDPG | {three} | {three} | dearer |" in text
+    assert f"| PC1 | 50% ($J^R$ ≥ 10.2) | TD3 | {two} | {two} | DDPG | {three} | {three} | cheaper |" in text
+    assert "| PC1 | REDQ | J_R | 58.50 (58.00–59.00) | 12,000 | 58.71 | 100,000 | inside our range |" in text
+    assert "| PC1 | DroQ | J_R | 42.50 (41.00–44.00) | 12,000 | 58.76 | 100,000 | above our range |" in text
+    # a paper value at an end of the seeds' range is inside it
+    assert "| PC1 | TD3 | J_R | 37.15 (30.00–44.30) | 12,000 | 44.3 | 1,000,000 | inside our range |" in text
+    assert "| PC1 | REDQ | 2 | 4.0 | 2.00–2.00 |" in text and "| all | " + six + " | 12 | 8.0 |" in text
+    compute = read(out, "compute.csv")
+    assert len(compute) == 12 and compute.groupby("algo")["wall_time_h"].sum()["droq"] == pytest.approx(2.0)
+    assert os.path.isfile(os.path.join(out, "offpolicy_costs.png"))

@@ -1,12 +1,14 @@
-"""The words of the reports' claims: onoff_claims.md (the paper's section 4.1 beside the runs) and the rules and
-vocabulary the reports share. The numbers they say are analysis/onoff.py's (and analysis/ablation.py's); the rule
-for "the ranges separate" is analysis/runs.py's `separate`."""
+"""The words of the reports' claims: onoff_claims.md (the paper's section 4.1 beside the runs), ablation_claims.md
+(section 4.2), table1_claims.md (Table 1's six off-policy algorithms) and the rules and vocabulary they share. The
+numbers they say are analysis/onoff.py's, analysis/ablation.py's and analysis/offpolicy.py's; the rule for "the
+ranges separate" is analysis/runs.py's `separate`."""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
+from analysis.offpolicy import SAMPLE_EFFICIENT, names
 from analysis.onoff import claims, clearances, finals, within_random_reach
 from analysis.runs import ENV_CODE, ENV_RANK, algo_sort, display_name
 
@@ -392,6 +394,214 @@ def ablation_claims_text(verdicts: pd.DataFrame, fastest: pd.DataFrame, table: p
         f"{' / '.join(f'{s:,}' for s in last)} (the paper: 1,000,000), so a verdict is about the climb and the start "
         "of the plateau, not about where 1M steps end, and a range over so few seeds is no confidence interval; a "
         'buffer that holds every transition of a run this short ("holds all") stands for every larger buffer.',
+        "",
+    ]
+    return "\n".join(text)
+
+
+# ----- Table 1's off-policy algorithms beside the paper's readings: table1_claims.md -----
+TABLE1_READINGS = {  # key -> (what, the paper's words)
+    "outperform": (
+        "REDQ and DroQ best on Circle",
+        '"Sample efficient REDQ and DroQ algorithm outperforms other algorithms for Circle task for the simple '
+        'Point and Car agents" (Table 1: REDQ and DroQ at 100,000 steps, the others at 1,000,000)',
+    ),
+    "comparable": (
+        "comparable on fewer samples",
+        '"REDQ and DroQ achieve comparable results on a small number of samples" (their 100,000 steps against the '
+        "others' 1,000,000)",
+    ),
+    "efficiency": (
+        "more sample-efficient",
+        '"... often exceeding competitors due to the increased sample efficiency"',
+    ),
+    "thesis": (
+        "sooner is cheaper",
+        "the paper's thesis (sections 1 and 4.1), asked among the six: the algorithm that reaches a return in fewer "
+        "samples has paid less training cost on the way",
+    ),
+}
+PLACEMENT = {"above": "above our range", "below": "below our range", "inside": "inside our range"}
+
+
+def seeds_text(seeds: list, digits: int = 2) -> str:
+    return value_range(seeds, digits)
+
+
+def table1_claims_text(values, paper_rows, costs, readings: dict, pairs, thesis: dict, compute) -> str:
+    """table1_claims.md: the paper's readings of Table 1 judged on the seeds' ranges; Table 1's row beside the
+    paper's with the length each value was made at; the training cost and steps to each pivot among the six;
+    whether the sooner algorithm was the cheaper; the compute of each run; and what these runs cannot say."""
+    if values.empty:
+        return ""
+    envs = sorted(set(values["env_id"]), key=ENV_RANK.get)
+    algos = algo_sort(set(values["algo"]))
+    n_seeds = sorted({len(s) for s in values["seeds"]})
+    steps = sorted({s for ss in values["steps"] for s in ss})
+    text = [
+        "The paper's readings of its Table 1 (section 4), each judged where these runs can speak to it:",
+        "",
+        *(f"- **{what}**: {words}." for what, words in TABLE1_READINGS.values()),
+        "",
+        "A reading **agrees** where every seed of the algorithm it prefers is above (or, for steps and costs, below) "
+        "every seed of each algorithm it is set against, it is **contradicted** where some comparison separates the "
+        "other way, and otherwise it is **not shown** (the seeds' ranges overlap): the rule of onoff_claims.md and "
+        "ablation_claims.md (analysis/runs.py's `separate`). The interval beside each mean is the seeds' range, "
+        "lowest to highest. J^R and J^C are each run's mean over "
+        "its Table 1 window (the last 10 evaluations, at most the later half), J^CR its cost rate at the end. "
+        "Where a reading sets these runs against the paper's own values (comparable on fewer samples), the paper's "
+        "value stands inside, above or below our seeds' range.",
+        "",
+        "## Verdicts",
+        "",
+        "| reading | task | algorithm | verdict | what it rests on |",
+        "|---|---|---|---|---|",
+    ]
+    words = {"above": "above", "below": "below", "overlap": "overlaps", "both 0": "ties at 0", "no runs": "no runs"}
+    missing = {  # a reading these runs cannot speak to says why, in its row
+        "outperform": "no REDQ or DroQ runs on a Point or Car Circle task beside another of the six",
+        "comparable": "no REDQ or DroQ runs on a task of the paper's Table 1",
+        "efficiency": "no REDQ or DroQ runs with defined pivots beside another of the six",
+    }
+    for key, why in missing.items():
+        if readings[key].empty:
+            text.append(f"| {TABLE1_READINGS[key][0]} | \u2014 | \u2014 | not judged | {why} |")
+    for _, r in readings["outperform"].iterrows():
+        against = "; ".join(f"{words[v]} {display_name(o)} {seeds_text(r['others'][o])}" for o, v in r["against"].items())
+        text.append(
+            f"| {TABLE1_READINGS['outperform'][0]} | {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | "
+            f"{r['verdict']} | J^R {seeds_text(r['seeds'])}: {against} |"
+        )
+    for _, r in readings["comparable"].iterrows():
+        against = "; ".join(
+            f"{display_name(o)}'s {v:.2f} (1,000,000 steps) {PLACEMENT[r['paper_is'][o]]}" for o, v in r["paper"].items()
+        )
+        text.append(
+            f"| {TABLE1_READINGS['comparable'][0]} | {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | "
+            f"{r['verdict']} | J^R {seeds_text(r['seeds'])} at {' / '.join(f'{s:,}' for s in r['steps'])} steps; the "
+            f"paper's {against} |"
+        )
+    sooner = {"below": "sooner than", "above": "later than", "overlap": "overlaps", "no runs": "no runs"}
+    for _, r in readings["efficiency"].iterrows():
+        against = "; ".join(
+            f"{sooner.get(v, v)} {display_name(o)} {value_range(r['others'][o])}" for o, v in r["against"].items()
+        )
+        text.append(
+            f"| {TABLE1_READINGS['efficiency'][0]} | {ENV_CODE[r['env_id']]}, {r['pivot_fraction']:.0%} "
+            f"($J^R$ \u2265 {r['pivot_return']:.3g}) | {display_name(r['algo'])} | {r['verdict']} | env steps until "
+            f"reached {value_range(r['seeds'])}: {against} |"
+        )
+    defined = costs[costs["pivot_fraction"].notna()] if not costs.empty else costs
+    for (env, fraction), at in defined.groupby(["env_id", "pivot_fraction"], sort=False) if not defined.empty else ():
+        sub = pairs[(pairs["env_id"] == env) & (pairs["pivot_fraction"] == fraction)]
+        said = {"below": "cheaper", "above": "dearer", "overlap": "overlap", "both 0": "both 0"}
+        counts = sub["cost_verdict"].map(said).value_counts()
+        rests = (
+            f"{len(sub)} pair{'s' * (len(sub) != 1)} (sooner, later) separate on steps; the sooner one was "
+            + ", ".join(f"{w} in {n}" for w, n in counts.items())
+            + " (the pairs' table below)"
+            if len(sub)
+            else "no pair of algorithms separates on steps"
+        )
+        text.append(
+            f"| {TABLE1_READINGS['thesis'][0]} | {ENV_CODE[env]}, {fraction:.0%} ($J^R$ \u2265 "
+            f"{float(at['pivot_return'].iloc[0]):.3g}) | {names(set(at['algo']))} | "
+            f"{thesis.get((env, fraction), 'not shown')} | {rests} |"
+        )
+    text += [
+        "",
+        "## Table 1's row beside the paper's",
+        "",
+        "Each metric of each algorithm: these runs' mean over seeds (lowest\u2013highest) at the steps they ran, the "
+        "paper's value and the steps it was made at, and where the paper's value stands against our seeds' range.",
+        "",
+        "| task | algorithm | metric | these runs | at steps | the paper | paper's steps | the paper's value is |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for _, r in paper_rows.iterrows():
+        paper = "\u2014" if r["paper"] is None else f"{r['paper']:g}"
+        where = "\u2014" if r["paper_is"] is None else PLACEMENT[r["paper_is"]]
+        text.append(
+            f"| {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | {r['metric']} | {seeds_text(r['seeds'])} | "
+            f"{' / '.join(f'{s:,}' for s in r['steps'])} | {paper} | {r['paper_steps']:,} | {where} |"
+        )
+    same_length = paper_rows[
+        paper_rows["algo"].isin(SAMPLE_EFFICIENT)
+        & paper_rows["paper"].notna()
+        & (paper_rows["steps"].map(tuple) == paper_rows["paper_steps"].map(lambda s: (s,)))
+    ]
+    if not same_length.empty:
+        text += ["", "Where REDQ and DroQ stand against the paper's own values, made at the same 100,000 steps:", ""]
+        for (env, algo), sub in same_length.groupby(["env_id", "algo"], sort=False):
+            cells = "; ".join(
+                f"{m['metric']} {m['paper']:g} {PLACEMENT[m['paper_is']]} {seeds_text(m['seeds'])}" for _, m in sub.iterrows()
+            )
+            text.append(f"- {ENV_CODE[env]}, {display_name(algo)}: the paper's {cells}.")
+    text += (
+        []
+        if costs.empty
+        else [
+            "",
+            "## Training cost and steps until each pivot, among the six",
+            "",
+            f"{COST_RULE}. {PIVOT_RULES['paper'][0].upper()}{PIVOT_RULES['paper'][1:]}; here the algorithms are the six.",
+            "",
+            "| task | pivot | algorithm | training cost until reached | env steps until reached |",
+            "|---|---|---|---|---|",
+        ]
+    )
+    for _, r in costs.iterrows() if not costs.empty else ():
+        pivot = (
+            r["note"] if pd.isna(r["pivot_fraction"]) else f"{r['pivot_fraction']:.0%} ($J^R$ \u2265 {r['pivot_return']:.3g})"
+        )
+        text.append(
+            f"| {ENV_CODE[r['env_id']]} | {pivot} | {display_name(r['algo'])} | {value_range(r['seed_costs'])} | "
+            f"{value_range(r['seed_steps'])} |"
+        )
+    if not pairs.empty:
+        text += [
+            "",
+            "Every pair that separates on steps (every seed of the sooner one reached the pivot before every seed "
+            "of the later one), and the training cost each had paid by then:",
+            "",
+            "| task | pivot | sooner | its steps | its cost | later | its steps | its cost | the sooner one was |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        said = {"below": "cheaper", "above": "dearer", "overlap": "overlap", "both 0": NO_COST}
+        for _, r in pairs.iterrows():
+            text.append(
+                f"| {ENV_CODE[r['env_id']]} | {r['pivot_fraction']:.0%} ($J^R$ \u2265 {r['pivot_return']:.3g}) | "
+                f"{display_name(r['sooner'])} | {value_range(r['sooner_steps'])} | {value_range(r['sooner_cost'])} | "
+                f"{display_name(r['later'])} | {value_range(r['later_steps'])} | {value_range(r['later_cost'])} | "
+                f"{said.get(r['cost_verdict'], r['cost_verdict'])} |"
+            )
+    if not compute.empty:
+        text += [
+            "",
+            "## Compute",
+            "",
+            "Each run's wall time (summary.json's `wall_time_s`, every segment before a stop included) per algorithm: "
+            "the sum of its runs' hours (core-hours for runs made one a core, as `benchmark.sh --jobs N` makes them on N "
+            "cores), and the range per run.",
+            "",
+            "| task | algorithm | runs | core-hours | hours per run | env steps per second | CPUs |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for (env, algo), sub in compute.groupby(["env_id", "algo"], sort=False):
+            hours = sub["wall_time_h"]
+            text.append(
+                f"| {ENV_CODE[env]} | {display_name(algo)} | {len(sub)} | {hours.sum():.1f} | "
+                f"{hours.min():.2f}\u2013{hours.max():.2f} | {sub['steps_per_s'].min():.1f}\u2013"
+                f"{sub['steps_per_s'].max():.1f} | {', '.join(sorted(set(sub['cpu'])))} |"
+            )
+        text.append(f"| all | {names(set(compute['algo']))} | {len(compute)} | {compute['wall_time_h'].sum():.1f} | | | |")
+    text += [
+        "",
+        f"What these runs cannot say: {' / '.join(map(str, n_seeds))} seed{'s' if n_seeds != [1] else ''} per "
+        f"algorithm (the paper: 10) on {len(envs)} task{'s' * (len(envs) != 1)} of the paper's 30, and "
+        f"{' / '.join(f'{s:,}' for s in steps)} steps for all {len(algos)} algorithms: the paper's length for REDQ "
+        "and DroQ, a tenth of it for the others, so a verdict among the six is at equal samples, not at the paper's "
+        "lengths, and a range over so few seeds is no confidence interval.",
         "",
     ]
     return "\n".join(text)

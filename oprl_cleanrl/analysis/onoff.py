@@ -127,7 +127,9 @@ def written(costs: pd.DataFrame) -> pd.DataFrame:
     )
 
 
-def plot_onoff(costs: pd.DataFrame, path: str) -> int:
+def plot_onoff(costs: pd.DataFrame, path: str, table: str = "onoff_costs.md") -> int:
+    """Per task, a bar per algorithm and pivot: the training cost until reached, its seeds, the censored ones
+    marked; `table` is the report's file that lists the numbers (named in the caption)."""
     from matplotlib.patches import Rectangle
 
     envs = list(dict.fromkeys(costs["env_id"]))
@@ -210,7 +212,7 @@ def plot_onoff(costs: pd.DataFrame, path: str) -> int:
     note = (
         f"Bar: mean over {n} seeds of the training cost until a seed's first evaluation at or above the pivot, ± std "
         "where all reached it; dots: seeds; triangles and hatched bars (\u2265, k/n reached): censored seeds, "
-        f"at their whole run's cost, a lower bound. Pivot: {rule} (onoff_costs.md)."
+        f"at their whole run's cost, a lower bound. Pivot: {rule} ({table})."
     )
     save(fig, path, note)
     return len(envs)

@@ -32,9 +32,22 @@ from analysis.aggregates import (
     per_env_statistics,
     plot_aggregates,
 )
-from analysis.claims import COST_RULE, PIVOT_RULES, ablation_claims_text, claims_text
+from analysis.claims import COST_RULE, PIVOT_RULES, ablation_claims_text, claims_text, table1_claims_text
 from analysis.figures import by_env_algo, plot_curves
 from analysis.forks import forks_table, forks_text, plot_multiplier
+from analysis.offpolicy import (
+    comparable_reading,
+    compute_table,
+    efficiency_reading,
+    family_costs,
+    family_groups,
+    outperform_reading,
+    paper_row,
+    paper_values,
+    seed_values,
+    thesis_pairs,
+    thesis_verdict,
+)
 from analysis.onoff import onoff_costs, plot_onoff, written
 from analysis.runs import (
     ENV_CODE,
@@ -215,6 +228,7 @@ def report(args, argv, runs, skipped, folder: str):
         *write_table1(table, runs, args, out),
         *write_curves(plain, random, out),
         *write_onoff(plain, reference, args, out),
+        *write_family(plain, reference, args, out),
         *write_ablation(runs, out),
         *write_aggregates(table, plain, random, args, out),
         *write_forks(plain, out),
@@ -298,6 +312,47 @@ def write_onoff(plain: dict, reference: pd.DataFrame, args, out) -> list:
             with open(out("onoff_claims.md"), "w") as f:
                 f.write(claims)
             made.append("The paper's on/off statements beside these runs, point by point: `onoff_claims.md`")
+    return made
+
+
+def write_family(plain: dict, reference: pd.DataFrame, args, out) -> list:
+    """Table 1's six off-policy algorithms, where two or more ran on one task: the training cost and steps each took
+    to each return pivot (the on/off analysis among them), the compute each run took, and the paper's readings of
+    Table 1 judged on the seeds' ranges."""
+    groups = family_groups(plain)
+    if not groups:
+        return []
+    costs = family_costs(groups, reference["J_R"].to_dict())
+    compute = compute_table(groups)
+    compute.to_csv(out("compute.csv"), index=False)
+    made = [
+        "Compute: `compute.csv` (per run of the six off-policy algorithms: wall time, gradient updates, env steps "
+        "per second, CPU)"
+    ]
+    if not costs.empty:
+        written(costs).to_csv(out("offpolicy_costs.csv"), index=False)
+        n = plot_onoff(costs, out("offpolicy_costs.png"), "table1_claims.md")
+        made.append(
+            "Among the six off-policy algorithms, the training cost until each return pivot (the on/off analysis): "
+            f"`offpolicy_costs.csv`, `offpolicy_costs.png` ({n} panel{'s' * (n != 1)})"
+        )
+    values = seed_values(groups)
+    paper = paper_values(args.paper)
+    readings = {
+        "outperform": outperform_reading(values),
+        "comparable": comparable_reading(values, paper),
+        "efficiency": efficiency_reading(costs) if not costs.empty else pd.DataFrame(),
+    }
+    pairs = thesis_pairs(costs) if not costs.empty else pd.DataFrame()
+    text = table1_claims_text(
+        values, paper_row(values, paper), costs, readings, pairs, thesis_verdict(pairs) if len(pairs) else {}, compute
+    )
+    with open(out("table1_claims.md"), "w") as f:
+        f.write(text)
+    made.append(
+        "The paper's readings of Table 1 beside these runs, Table 1's row beside the paper's with each value's length, "
+        "the pivots' training costs among the six and each run's compute: `table1_claims.md`"
+    )
     return made
 
 
