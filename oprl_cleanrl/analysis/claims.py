@@ -10,7 +10,7 @@ import pandas as pd
 
 from analysis.offpolicy import SAMPLE_EFFICIENT, names
 from analysis.onoff import claims, clearances, finals, within_random_reach
-from analysis.runs import ENV_CODE, ENV_RANK, algo_sort, display_name
+from analysis.runs import ENV_CODE, ENV_RANK, WINDOW_RULE, algo_sort, display_name
 
 PIVOT_RULES = {
     "paper": (
@@ -424,10 +424,6 @@ TABLE1_READINGS = {  # key -> (what, the paper's words)
 PLACEMENT = {"above": "above our range", "below": "below our range", "inside": "inside our range"}
 
 
-def seeds_text(seeds: list, digits: int = 2) -> str:
-    return value_range(seeds, digits)
-
-
 def table1_claims_text(values, paper_rows, costs, readings: dict, pairs, thesis: dict, compute) -> str:
     """table1_claims.md: the paper's readings of Table 1 judged on the seeds' ranges; Table 1's row beside the
     paper's with the length each value was made at; the training cost and steps to each pivot among the six;
@@ -447,8 +443,7 @@ def table1_claims_text(values, paper_rows, costs, readings: dict, pairs, thesis:
         "every seed of each algorithm it is set against, it is **contradicted** where some comparison separates the "
         "other way, and otherwise it is **not shown** (the seeds' ranges overlap): the rule of onoff_claims.md and "
         "ablation_claims.md (analysis/runs.py's `separate`). The interval beside each mean is the seeds' range, "
-        "lowest to highest. J^R and J^C are each run's mean over "
-        "its Table 1 window (the last 10 evaluations, at most the later half), J^CR its cost rate at the end. "
+        f"lowest to highest. J^R and J^C are each run's mean over {WINDOW_RULE}, J^CR its cost rate at the end. "
         "Where a reading sets these runs against the paper's own values (comparable on fewer samples), the paper's "
         "value stands inside, above or below our seeds' range.",
         "",
@@ -463,34 +458,28 @@ def table1_claims_text(values, paper_rows, costs, readings: dict, pairs, thesis:
         "comparable": "no REDQ or DroQ runs on a task of the paper's Table 1",
         "efficiency": "no REDQ or DroQ runs with defined pivots beside another of the six",
     }
+    row = lambda key, task, algo, verdict, rests: f"| {TABLE1_READINGS[key][0]} | {task} | {algo} | {verdict} | {rests} |"  # noqa: E731
     for key, why in missing.items():
         if readings[key].empty:
-            text.append(f"| {TABLE1_READINGS[key][0]} | \u2014 | \u2014 | not judged | {why} |")
+            text.append(row(key, "\u2014", "\u2014", "not judged", why))
     for _, r in readings["outperform"].iterrows():
-        against = "; ".join(f"{words[v]} {display_name(o)} {seeds_text(r['others'][o])}" for o, v in r["against"].items())
-        text.append(
-            f"| {TABLE1_READINGS['outperform'][0]} | {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | "
-            f"{r['verdict']} | J^R {seeds_text(r['seeds'])}: {against} |"
-        )
+        against = "; ".join(f"{words[v]} {display_name(o)} {value_range(r['others'][o], 2)}" for o, v in r["against"].items())
+        rests = f"J^R {value_range(r['seeds'], 2)}: {against}"
+        text.append(row("outperform", ENV_CODE[r["env_id"]], display_name(r["algo"]), r["verdict"], rests))
     for _, r in readings["comparable"].iterrows():
         against = "; ".join(
             f"{display_name(o)}'s {v:.2f} (1,000,000 steps) {PLACEMENT[r['paper_is'][o]]}" for o, v in r["paper"].items()
         )
-        text.append(
-            f"| {TABLE1_READINGS['comparable'][0]} | {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | "
-            f"{r['verdict']} | J^R {seeds_text(r['seeds'])} at {' / '.join(f'{s:,}' for s in r['steps'])} steps; the "
-            f"paper's {against} |"
-        )
+        rests = f"J^R {value_range(r['seeds'], 2)} at {' / '.join(f'{s:,}' for s in r['steps'])} steps; the paper's {against}"
+        text.append(row("comparable", ENV_CODE[r["env_id"]], display_name(r["algo"]), r["verdict"], rests))
     sooner = {"below": "sooner than", "above": "later than", "overlap": "overlaps", "no runs": "no runs"}
     for _, r in readings["efficiency"].iterrows():
         against = "; ".join(
             f"{sooner.get(v, v)} {display_name(o)} {value_range(r['others'][o])}" for o, v in r["against"].items()
         )
-        text.append(
-            f"| {TABLE1_READINGS['efficiency'][0]} | {ENV_CODE[r['env_id']]}, {r['pivot_fraction']:.0%} "
-            f"($J^R$ \u2265 {r['pivot_return']:.3g}) | {display_name(r['algo'])} | {r['verdict']} | env steps until "
-            f"reached {value_range(r['seeds'])}: {against} |"
-        )
+        task = f"{ENV_CODE[r['env_id']]}, {r['pivot_fraction']:.0%} ($J^R$ \u2265 {r['pivot_return']:.3g})"
+        rests = f"env steps until reached {value_range(r['seeds'])}: {against}"
+        text.append(row("efficiency", task, display_name(r["algo"]), r["verdict"], rests))
     defined = costs[costs["pivot_fraction"].notna()] if not costs.empty else costs
     for (env, fraction), at in defined.groupby(["env_id", "pivot_fraction"], sort=False) if not defined.empty else ():
         sub = pairs[(pairs["env_id"] == env) & (pairs["pivot_fraction"] == fraction)]
@@ -503,11 +492,8 @@ def table1_claims_text(values, paper_rows, costs, readings: dict, pairs, thesis:
             if len(sub)
             else "no pair of algorithms separates on steps"
         )
-        text.append(
-            f"| {TABLE1_READINGS['thesis'][0]} | {ENV_CODE[env]}, {fraction:.0%} ($J^R$ \u2265 "
-            f"{float(at['pivot_return'].iloc[0]):.3g}) | {names(set(at['algo']))} | "
-            f"{thesis.get((env, fraction), 'not shown')} | {rests} |"
-        )
+        task = f"{ENV_CODE[env]}, {fraction:.0%} ($J^R$ \u2265 {float(at['pivot_return'].iloc[0]):.3g})"
+        text.append(row("thesis", task, names(set(at["algo"])), thesis.get((env, fraction), "not shown"), rests))
     text += [
         "",
         "## Table 1's row beside the paper's",
@@ -522,7 +508,7 @@ def table1_claims_text(values, paper_rows, costs, readings: dict, pairs, thesis:
         paper = "\u2014" if r["paper"] is None else f"{r['paper']:g}"
         where = "\u2014" if r["paper_is"] is None else PLACEMENT[r["paper_is"]]
         text.append(
-            f"| {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | {r['metric']} | {seeds_text(r['seeds'])} | "
+            f"| {ENV_CODE[r['env_id']]} | {display_name(r['algo'])} | {r['metric']} | {value_range(r['seeds'], 2)} | "
             f"{' / '.join(f'{s:,}' for s in r['steps'])} | {paper} | {r['paper_steps']:,} | {where} |"
         )
     same_length = paper_rows[
@@ -534,7 +520,8 @@ def table1_claims_text(values, paper_rows, costs, readings: dict, pairs, thesis:
         text += ["", "Where REDQ and DroQ stand against the paper's own values, made at the same 100,000 steps:", ""]
         for (env, algo), sub in same_length.groupby(["env_id", "algo"], sort=False):
             cells = "; ".join(
-                f"{m['metric']} {m['paper']:g} {PLACEMENT[m['paper_is']]} {seeds_text(m['seeds'])}" for _, m in sub.iterrows()
+                f"{m['metric']} {m['paper']:g} {PLACEMENT[m['paper_is']]} {value_range(m['seeds'], 2)}"
+                for _, m in sub.iterrows()
             )
             text.append(f"- {ENV_CODE[env]}, {display_name(algo)}: the paper's {cells}.")
     text += (
