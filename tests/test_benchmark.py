@@ -278,7 +278,7 @@ def test_bad_input_is_refused_before_anything_starts(args, message, tmp_path):
 @pytest.mark.skipif(shutil.which("shellcheck") is None, reason="shellcheck is not installed")
 def test_shell_scripts_pass_shellcheck():
     result = subprocess.run(
-        ["shellcheck", BENCH, *(os.path.join(ROOT, p) for p in (".ci/run", ".ci/start_slurm.sh"))],
+        ["shellcheck", BENCH, *(os.path.join(ROOT, p) for p in (".ci/run", ".ci/start_slurm.sh", "inflight/run_table1.sh"))],
         capture_output=True,
         text=True,
     )
