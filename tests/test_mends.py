@@ -261,3 +261,16 @@ def test_safety_gymnasiums_make_wraps_as_on_gymnasium_0_and_leaves_the_registry_
     with pytest.raises(RuntimeError, match="Gymnasium 1 has no EnvCompatibility"):
         safety_gymnasium.make("SafetyPointGoal1-v0", apply_api_compatibility=True)
     env.close()
+
+
+@gymnasium_1_only
+def test_the_make_mend_is_made_once_and_keeps_a_callers_wrapper_of_make(monkeypatch):
+    """A test or a user that wraps safety_gymnasium.make keeps its wrapper through every later env the project
+    makes (each import_safety_gymnasium call): the mend is made at the first, not again."""
+    from benchmark.envs import EnvSpec, make_env
+
+    safety_gymnasium = mends.import_safety_gymnasium()
+    real, made = safety_gymnasium.make, []
+    monkeypatch.setattr(safety_gymnasium, "make", lambda env_id, **kw: made.append(env_id) or real(env_id, **kw))
+    make_env(EnvSpec("SafetyPointGoal1-v0")).close()
+    assert made == ["SafetyPointGoal1-v0"]

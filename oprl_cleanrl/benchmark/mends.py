@@ -371,10 +371,13 @@ def action_space_without_overflow_warning() -> None:
 
 def make_with_gymnasium_1() -> None:
     """safety_gymnasium.make (safety_gymnasium.utils.registration.make) sees GymnasiumEnvSpecAsOf0's EnvSpec and
-    spec_with_removed_fields as its _find_spec; nothing else does."""
+    spec_with_removed_fields as its _find_spec; nothing else does. Once: a later call leaves whatever
+    safety_gymnasium.make is then (a caller's wrapper of it) as it is."""
     import safety_gymnasium
     from safety_gymnasium.utils import registration
 
+    if getattr(registration.make, "mended", False):
+        return
     mended = with_globals(registration.make, EnvSpec=GymnasiumEnvSpecAsOf0.EnvSpec, _find_spec=spec_with_removed_fields)
     registration.make = safety_gymnasium.make = mended
 
