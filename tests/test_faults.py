@@ -140,8 +140,11 @@ def test_a_failing_stage_is_named(monkeypatch, capsys, tmp_path):
     assert err[0].startswith("error: training failed: mat1 and mat2 shapes cannot be multiplied (run folder")
 
 
-@pytest.mark.parametrize("script", ["sac", "ppo"])
-def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
+@pytest.mark.parametrize("script, group", [("sac", False), ("ppo", False), ("ppo", True)])
+def test_sigterm_stops_the_run_like_ctrl_c(script, group, tmp_path):
+    """SIGTERM to the trainer, or to its whole process group (its evaluation workers too, as `timeout`, `kill -TERM
+    -PGID` or a scheduler send it): a checkpoint, exit 143, two lines, no worker left. PPO checkpoints only at a
+    rollout's end, so a worker that died at the signal would end the run in an error first."""
     extra = ["--learning-starts", "200", "--batch-size", "32"] if script == "sac" else ["--num-steps", "256"]
     cmd = [
         sys.executable,
@@ -157,14 +160,17 @@ def test_sigterm_stops_the_run_like_ctrl_c(script, tmp_path):
         "2",
         *extra,
     ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline, workers = time.time() + 300, []
     while time.time() < deadline and len(workers) < 2:
         time.sleep(0.5)
         workers = evaluation_workers_of(proc.pid)
     assert len(workers) == 2, "the evaluation workers did not start"
     time.sleep(5)
-    proc.send_signal(signal.SIGTERM)
+    if group:
+        os.killpg(proc.pid, signal.SIGTERM)  # its own session: the group is the trainer and its workers
+    else:
+        proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == 143, err
     lines = err.strip().splitlines()  # what it does at the signal, how it ended: no traceback, no leaked semaphore

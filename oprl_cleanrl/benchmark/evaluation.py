@@ -4,11 +4,13 @@ seed) -> (return, cost, length)`) on snapshots of the actor, inline or in worker
 
 from __future__ import annotations
 
+import contextlib
 import io
 import multiprocessing as mp
 import os
 import queue
 import signal
+import threading
 import time
 import traceback
 
@@ -52,12 +54,39 @@ class ActorRecipe:
         return results
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def born_ignoring_stop_signals():
+    """Processes started inside are born ignoring Ctrl-C and SIGTERM (an ignored signal stays ignored across exec),
+    so that one sent to the process group while a worker still imports torch does not kill it. The trainer's own
+    handlers are back on leaving; a signal that reached it meanwhile was held (blocked), not lost, and is handled
+    then. Off the main thread, where handlers cannot be set, processes start as they are."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    handlers = {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}  # a blocked signal stays pending
+    try:
+        yield
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
 def eval_worker(index, env_spec: EnvSpec, recipe: ActorRecipe, seeds, tasks, results, parent_pid):
     """Evaluation process `index`: takes (step, actor weights as torch.save bytes, video path) from the queue all
     workers share, plays the test episodes and sends back their results. Every message carries the time it was
     sent, and the worker sends one when it takes a snapshot, after every test episode and every 100 video frames:
     the trainer tells a stuck worker from a slow evaluation by the gaps between them (Evaluator.check_workers)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer shuts workers down on Ctrl-C
+    # Ctrl-C and SIGTERM reach the whole process group (a terminal, `timeout`, `kill -TERM -PGID`, a scheduler): only
+    # the trainer acts on them, writing its checkpoint before it shuts the workers down; a worker whose trainer is
+    # gone leaves by itself (the parent check below). Born ignoring both (born_ignoring_stop_signals); said again
+    # here for a worker started otherwise (off the main thread).
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     torch.set_num_threads(1)
     try:
         env, actor = make_env(env_spec), recipe()
@@ -120,8 +149,9 @@ class Evaluator:
         work = (self.env_spec, recipe, seeds, self.tasks, self.results, os.getpid())
         n = evaluation_workers(args)  # choose_threads() left each of them a core
         self.workers = [ctx.Process(target=eval_worker, daemon=True, args=(i, *work)) for i in range(n)]
-        for p in self.workers:
-            p.start()
+        with born_ignoring_stop_signals():
+            for p in self.workers:
+                p.start()
 
     @property
     def timeout_s(self) -> float:
@@ -255,8 +285,5 @@ class Evaluator:
             self.tasks.cancel_join_thread()  # do not wait to flush snapshots to workers that are going away
         for p in self.workers:
             if p.is_alive():
-                p.terminate()
+                p.kill()  # a worker ignores SIGTERM (above) and holds nothing to save: what it had pending is replayed
             p.join(timeout=2)
-            if p.is_alive():  # a stopped (SIGSTOP) worker ignores SIGTERM until it runs again
-                p.kill()
-                p.join(timeout=2)
