@@ -5,7 +5,8 @@
 # the next session, so what a session leaves is kept in the repository: each complete run's config.json, eval.csv
 # and summary.json, and each stopped run's checkpoint (checkpoint.pt, checkpoint.json, config.json, eval.csv), in
 # inflight/table1/. A session that finds /work/table1_runs gone seeds it from there: complete runs are skipped and
-# stopped ones continue from their checkpoints.
+# stopped ones continue from their checkpoints. It runs the paper's stack from the repository's .venv (README's
+# install line with Python 3.11: `PYENV_VERSION=3.11.7 python3 -m venv .venv && ...`), or $PYTHON.
 #   setsid nohup inflight/run_table1.sh > /work/table1_bench.log 2>&1 < /dev/null &   # start or continue
 #   inflight/run_table1.sh --pause    # every run stops at a checkpoint (SIGTERM); then the copy below
 #   inflight/run_table1.sh --sync     # copy complete runs and stopped runs' checkpoints into inflight/table1
