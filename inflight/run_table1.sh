@@ -45,7 +45,10 @@ case "${1:-}" in
 esac
 
 if [[ ! -d "$CODE" ]]; then git -C "$REPO" worktree add --detach "$CODE" "$COMMIT" >/dev/null; fi
-if [[ ! -d "$RUNS" && -d "$KEPT" ]]; then mkdir -p "$RUNS" && cp -r "$KEPT/." "$RUNS/"; fi
+if [[ ! -d "$RUNS" && -d "$KEPT" ]]; then  # complete runs only: a stopped run's checkpoint went with the machine
+  mkdir -p "$RUNS"
+  for run in "$KEPT"/*/; do [[ -f "$run/summary.json" ]] && cp -r "$run" "$RUNS/"; done
+fi
 mkdir -p "$RUNS"
 "$CODE/benchmark.sh" table1-slice --jobs 2 --runs-dir "$RUNS"
 status=$?
